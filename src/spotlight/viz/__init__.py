@@ -1,0 +1,10 @@
+"""Figures (matplotlib, extra ``viz``). Each function draws from results and returns the Figure.
+
+Nothing in the library imports this module; it imports matplotlib lazily inside functions.
+"""
+
+from __future__ import annotations
+
+__all__: list[str] = []
+# Each area adds its figures from a private part module below, e.g.
+# from spotlight.viz._sim import plot_frame, plot_world_map
