@@ -1,0 +1,97 @@
+"""Helpers shared by the benchmark scripts: machine info, result files, tables, timing."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU, load, Python and library versions: enough to judge whether two runs compare."""
+    info: dict[str, Any] = {
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "loadavg_1m": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+    }
+    for mod in ("numpy", "scipy", "cv2", "torch", "open3d", "onnxruntime"):
+        m = sys.modules.get(mod)
+        if m is not None:
+            info[f"{mod}_version"] = getattr(m, "__version__", "?")
+    try:
+        import torch
+
+        info["torch_threads"] = torch.get_num_threads()
+    except ImportError:  # pragma: no cover
+        pass
+    return info
+
+
+def write_result(name: str, figures: dict[str, Any]) -> Path:
+    """Write ``benchmarks/results/<name>.json`` with the machine info and ``figures``."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    payload = {"benchmark": name, "machine": machine_info(), "figures": figures}
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(payload, indent=2, default=_jsonable) + "\n")
+    tmp.replace(path)
+    return path
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    return str(value)
+
+
+def print_table(rows: Sequence[dict[str, Any]], *, title: str | None = None) -> None:
+    """Print ``rows`` (dicts with the same keys) as an aligned text table."""
+    if title:
+        print(f"\n{title}")
+    if not rows:
+        print("(no rows)")
+        return
+    keys = list(rows[0])
+    cells = [[_fmt(r.get(k)) for k in keys] for r in rows]
+    widths = [max(len(k), *(len(c[i]) for c in cells)) for i, k in enumerate(keys)]
+    print("  ".join(k.ljust(w) for k, w in zip(keys, widths, strict=True)))
+    print("  ".join("-" * w for w in widths))
+    for c in cells:
+        print("  ".join(v.ljust(w) for v, w in zip(c, widths, strict=True)))
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def time_call(fn: Callable[[], Any], *, repeats: int = 20, warmup: int = 3) -> dict[str, float]:
+    """Median / p10 / p90 wall time of ``fn()`` in milliseconds after ``warmup`` calls."""
+    for _ in range(warmup):
+        fn()
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t0) * 1e3)
+    samples.sort()
+    return {
+        "median_ms": statistics.median(samples),
+        "p10_ms": samples[max(0, int(0.1 * len(samples)) - 1)],
+        "p90_ms": samples[min(len(samples) - 1, int(0.9 * len(samples)))],
+        "n": float(len(samples)),
+    }

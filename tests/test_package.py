@@ -1,0 +1,182 @@
+"""Package-level guards: light import, import direction, sorted __all__, errors, the Robot protocol."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import json
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import spotlight
+from spotlight import errors
+from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
+
+SRC = Path(spotlight.__file__).resolve().parent
+API_SURFACE = Path(__file__).parent / "data" / "api_surface.json"
+
+# Modules that may import only the foundation and third-party code (DESIGN.md "Layout").
+LOW_LEVEL = ("detect", "bbox_refine", "pose", "affordance", "articulated")
+FOUNDATION = {"types", "geometry", "errors", "_checks", "_typing", "_deps", "_progress", "_version"}
+TOP_ONLY = {
+    "sim",
+    "eval",
+    "cli",
+    "viz",
+}  # imported only by tests, examples, eval, cli (and sim itself)
+
+
+def _top(module: str) -> str:
+    return module.split(".")[1] if module.startswith("spotlight.") else ""
+
+
+def _spotlight_imports(path: Path) -> set[str]:
+    """Absolute ``spotlight.*`` modules imported anywhere in ``path`` (also inside functions)."""
+    tree = ast.parse(path.read_text())
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("spotlight")}
+        elif (
+            isinstance(node, ast.ImportFrom)
+            and node.module
+            and node.level == 0
+            and node.module.startswith("spotlight")
+        ):
+            found.add(node.module)
+            if node.module == "spotlight":
+                found |= {f"spotlight.{a.name}" for a in node.names}
+    return found
+
+
+def _owner(path: Path) -> str:
+    rel = path.relative_to(SRC)
+    return rel.parts[0].removesuffix(".py")
+
+
+def _source_files() -> list[Path]:
+    return sorted(p for p in SRC.rglob("*.py"))
+
+
+def test_import_is_light() -> None:
+    code = "import sys, spotlight; bad = [m for m in ('torch', 'open3d', 'cv2', 'matplotlib', 'httpx') if m in sys.modules]; print(bad)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+    assert out.stderr == ""
+
+
+def test_version_is_exposed() -> None:
+    out = subprocess.run(
+        [sys.executable, "-c", "import spotlight; print(spotlight.__version__)"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.strip() == spotlight.__version__
+    assert spotlight.__version__.count(".") >= 2
+
+
+@pytest.mark.parametrize("path", _source_files(), ids=lambda p: str(p.relative_to(SRC)))
+def test_import_direction(path: Path) -> None:
+    owner = _owner(path)
+    for module in _spotlight_imports(path):
+        target = _top(module)
+        if not target or target == owner or owner == "__init__":
+            continue  # the package root only re-exports lazily
+        if owner in LOW_LEVEL:
+            allowed = FOUNDATION | ({"pose"} if owner == "articulated" else set())
+            assert target in allowed, (
+                f"{path.relative_to(SRC)}: {owner} must not import spotlight.{target}"
+            )
+        if target in TOP_ONLY:
+            allowed_owners = {"eval", "cli"} | ({"viz"} if target == "sim" else set())
+            assert owner in allowed_owners, (
+                f"{path.relative_to(SRC)}: only eval and cli may import spotlight.{target}"
+            )
+
+
+def _public_modules() -> list[str]:
+    names = ["spotlight"]
+    for info in pkgutil.walk_packages([str(SRC)], prefix="spotlight."):
+        if any(part.startswith("_") for part in info.name.split(".")[1:]):
+            continue
+        if info.name.startswith("spotlight.robot.spot"):
+            continue  # needs the `spot` extra; covered in tests/robot
+        names.append(info.name)
+    return sorted(names)
+
+
+@pytest.mark.parametrize("name", _public_modules())
+def test_all_is_sorted_and_resolves(name: str) -> None:
+    module = importlib.import_module(name)
+    exported = getattr(module, "__all__", None)
+    assert exported is not None, f"{name} has no __all__"
+    assert list(exported) == sorted(exported), f"{name}.__all__ is not sorted"
+    missing = [n for n in exported if not hasattr(module, n)]
+    assert not missing, f"{name}.__all__ names missing attributes: {missing}"
+
+
+def test_api_surface_matches_checked_in_list() -> None:
+    """The public names are a contract: changing them means regenerating tests/data/api_surface.json."""
+    surface = {
+        name: sorted(getattr(importlib.import_module(name), "__all__", []))
+        for name in _public_modules()
+    }
+    expected = json.loads(API_SURFACE.read_text())
+    assert surface == expected, (
+        "public API changed: run `python tests/regenerate_api_surface.py` if intended"
+    )
+
+
+def test_error_tree() -> None:
+    assert issubclass(errors.InvalidInputError, ValueError)
+    assert issubclass(errors.MissingDependencyError, ImportError)
+    assert issubclass(errors.UnsafeCheckpointError, errors.CheckpointError)
+    for sub in (errors.VLMTimeoutError, errors.VLMResponseError):
+        assert issubclass(sub, errors.VLMError)
+    for name in errors.__all__:
+        assert issubclass(getattr(errors, name), errors.SpotlightError)
+    err = errors.VLMResponseError("bad", raw="text")
+    assert err.raw == "text" and err.body == "text"
+    inv = errors.InvalidInputError("x: bad", argument="x", expected="int", got=1.5)
+    assert (inv.argument, inv.expected, inv.got) == ("x", "int", 1.5)
+
+
+def test_require_names_the_extra() -> None:
+    from spotlight._deps import require
+
+    with pytest.raises(errors.MissingDependencyError, match=r"spotlight\[viz\]"):
+        require("not_a_real_module_xyz", extra="viz")
+    assert require("json", extra="core") is json
+
+
+def test_outcome_and_se2() -> None:
+    ok = InteractionOutcome(OutcomeStatus.SUCCESS)
+    assert ok.ok and ok.reason == ""
+    bad = InteractionOutcome("timeout")
+    assert not bad.ok and bad.status is OutcomeStatus.TIMEOUT and bad.reason == "timeout"
+    T = SE2Pose(1.0, 2.0, 1.5707963267948966).to_transform(z=0.5)
+    assert T.apply([1.0, 0.0, 0.0]).round(9).tolist() == [1.0, 3.0, 0.5]
+    with pytest.raises(errors.InvalidInputError, match="yaw"):
+        SE2Pose(0.0, 0.0, float("nan"))
+
+
+def test_unknown_attribute_is_an_attribute_error() -> None:
+    with pytest.raises(AttributeError, match="no attribute"):
+        _ = spotlight.not_a_name  # type: ignore[attr-defined]
+
+
+def test_robot_protocol_is_structural() -> None:
+    class Minimal:
+        def capture(self, camera): ...
+        def move_base(self, pose, *, timeout_s=30.0): ...
+        def move_camera(self, T_world_camera, *, timeout_s=10.0): ...
+        def execute(self, primitive, *, at, timeout_s=15.0): ...
+        def stow(self): ...
+
+    assert isinstance(Minimal(), Robot)
+    assert not isinstance(object(), Robot)
