@@ -1,0 +1,464 @@
+"""The :class:`SceneGraph`: typed records on a networkx ``MultiDiGraph`` that always stays valid."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Iterable, Iterator, Sequence
+from os import PathLike
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from spotlight._checks import as_array, check_positive
+from spotlight.errors import InvalidInputError
+from spotlight.scene_graph._records import (
+    AttributeValue,
+    ControlEvidence,
+    NodeKind,
+    NodeState,
+    Relation,
+    RelationKind,
+    SceneNode,
+)
+
+__all__ = ["SceneGraph"]
+
+logger = logging.getLogger(__name__)
+
+_NODE_FIELDS = frozenset(f.name for f in dataclasses.fields(SceneNode))
+
+
+class SceneGraph:
+    """A scene graph ``G = (V, E)`` of typed :class:`SceneNode` and :class:`Relation` records.
+
+    Every mutation keeps the graph valid: node ids are unique, every edge joins two existing
+    nodes, ``controls`` edges run from a switch to a lamp, and there is at most one edge per
+    ``(source, target, kind)``. Records are immutable; ``update_node`` replaces them.
+
+    Example:
+        >>> g = SceneGraph()
+        >>> g.add_node(SceneNode("sw", "light switch", [0, 0, 1]))
+        >>> g.add_node(SceneNode("lamp", "lamp", [2, 0, 1]))
+        >>> _ = g.add_relation("sw", "lamp", "controls")
+        >>> [n.id for n in g.lamps_controlled_by("sw")]
+        ['lamp']
+    """
+
+    def __init__(self, nodes: Iterable[SceneNode] = (), relations: Iterable[Relation] = ()) -> None:
+        """Create a graph, optionally from nodes and then relations (validated one by one)."""
+        self._g: nx.MultiDiGraph = nx.MultiDiGraph()
+        self.metadata: dict[str, AttributeValue] = {}
+        for n in nodes:
+            self.add_node(n)
+        for r in relations:
+            self._add_relation_record(r)
+
+    # ------------------------------------------------------------------ basic protocol
+    def __len__(self) -> int:
+        return int(self._g.number_of_nodes())
+
+    def __contains__(self, node_id: object) -> bool:
+        return bool(self._g.has_node(node_id))
+
+    def __iter__(self) -> Iterator[SceneNode]:
+        for _, data in self._g.nodes(data="record"):
+            yield data
+
+    def __repr__(self) -> str:
+        kinds: dict[str, int] = {}
+        for n in self:
+            kinds[n.kind.value] = kinds.get(n.kind.value, 0) + 1
+        return f"SceneGraph({len(self)} nodes {kinds}, {self._g.number_of_edges()} relations)"
+
+    def copy(self) -> SceneGraph:
+        """An independent copy (records are immutable and shared)."""
+        out = SceneGraph()
+        out._g = self._g.copy()
+        out.metadata = dict(self.metadata)
+        return out
+
+    @property
+    def nx_graph(self) -> nx.MultiDiGraph:
+        """A read-only view of the underlying networkx graph.
+
+        Node attribute ``record``, edge attribute ``record``; edge keys are the relation kinds.
+        """
+        return nx.restricted_view(self._g, [], [])
+
+    # ------------------------------------------------------------------ nodes
+    def node(self, node_id: str) -> SceneNode:
+        """The node with ``node_id``.
+
+        Raises:
+            InvalidInputError: If there is none.
+        """
+        try:
+            rec: SceneNode = self._g.nodes[node_id]["record"]
+        except (KeyError, TypeError):
+            raise InvalidInputError(
+                f"node_id: no node {node_id!r} in the graph", argument="node_id"
+            ) from None
+        return rec
+
+    def add_node(self, node: SceneNode) -> None:
+        """Add a node.
+
+        Raises:
+            InvalidInputError: If ``node`` is not a SceneNode or its id is already used.
+        """
+        if not isinstance(node, SceneNode):
+            raise InvalidInputError(
+                f"node: expected a SceneNode, got {type(node).__name__}", argument="node"
+            )
+        if node.id in self._g:
+            raise InvalidInputError(f"node: duplicate id {node.id!r}", argument="node")
+        self._g.add_node(node.id, record=node)
+
+    def add_nodes(self, nodes: Iterable[SceneNode]) -> None:
+        """Add several nodes; on a bad one nothing is added.
+
+        Raises:
+            InvalidInputError: For a duplicate id (in the graph or among ``nodes``).
+        """
+        batch = list(nodes)
+        seen: set[str] = set()
+        for n in batch:
+            if not isinstance(n, SceneNode):
+                raise InvalidInputError("nodes: expected SceneNode items", argument="nodes")
+            if n.id in self._g or n.id in seen:
+                raise InvalidInputError(f"nodes: duplicate id {n.id!r}", argument="nodes")
+            seen.add(n.id)
+        self._g.add_nodes_from((n.id, {"record": n}) for n in batch)
+
+    def update_node(self, node_id: str, **changes: Any) -> SceneNode:
+        """Replace fields of a node (``id`` cannot change) and return the new record.
+
+        Raises:
+            InvalidInputError: For an unknown node or field, an id change, or an invalid value;
+                if the new kind breaks a ``controls`` edge.
+        """
+        old = self.node(node_id)
+        unknown = set(changes) - _NODE_FIELDS
+        if unknown:
+            raise InvalidInputError(
+                f"changes: unknown node fields {sorted(unknown)}", argument="changes"
+            )
+        if "id" in changes and changes["id"] != node_id:
+            raise InvalidInputError("changes: a node's id cannot change", argument="changes")
+        new = dataclasses.replace(old, **changes)
+        if new.kind != old.kind:
+            for r in self._incident(node_id, RelationKind.CONTROLS):
+                self._check_controls(
+                    r.source,
+                    r.target,
+                    new if r.source == node_id else None,
+                    new if r.target == node_id else None,
+                )
+        self._g.nodes[node_id]["record"] = new
+        return new
+
+    def set_state(self, node_id: str, state: NodeState) -> SceneNode:
+        """Set a node's state (``"on"``/``"off"``/``None`` for lamps and switches)."""
+        return self.update_node(node_id, state=state)
+
+    def remove_node(self, node_id: str) -> SceneNode:
+        """Remove a node and every relation touching it; return the removed record."""
+        rec = self.node(node_id)
+        self._g.remove_node(node_id)
+        return rec
+
+    def nodes(
+        self, *, kind: NodeKind | str | None = None, label: str | None = None
+    ) -> list[SceneNode]:
+        """Nodes in insertion order, optionally of one ``kind`` and/or ``label`` (any case)."""
+        k = None if kind is None else _kind(kind)
+        lab = None if label is None else label.strip().lower()
+        return [
+            n
+            for n in self
+            if (k is None or n.kind is k) and (lab is None or n.label.lower() == lab)
+        ]
+
+    def lamps(self) -> list[SceneNode]:
+        """All lamp nodes."""
+        return self.nodes(kind=NodeKind.LAMP)
+
+    def switches(self) -> list[SceneNode]:
+        """All switch nodes."""
+        return self.nodes(kind=NodeKind.SWITCH)
+
+    def nearest(
+        self,
+        point: Any,
+        *,
+        k: int = 1,
+        kind: NodeKind | str | None = None,
+        label: str | None = None,
+        max_distance: float | None = None,
+    ) -> list[SceneNode]:
+        """The ``k`` nodes whose :attr:`SceneNode.position` is closest to a world point.
+
+        Args:
+            point: (3,) world-frame point, metres.
+            k: How many to return at most.
+            kind: Only nodes of this kind.
+            label: Only nodes with this class label.
+            max_distance: Only nodes within this distance (m).
+
+        Returns:
+            Up to ``k`` nodes sorted by distance (ties by insertion order); empty if none match.
+        """
+        p = as_array("point", point, (3,))
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise InvalidInputError(f"k: must be a positive integer, got {k!r}", argument="k")
+        cands = self.nodes(kind=kind, label=label)
+        if not cands:
+            return []
+        pos = np.stack([n.position for n in cands])
+        d = np.linalg.norm(pos - p, axis=1)
+        order = np.argsort(d, kind="stable")[:k]
+        if max_distance is not None:
+            r = check_positive("max_distance", max_distance, allow_zero=True)
+            order = order[d[order] <= r]
+        return [cands[int(i)] for i in order]
+
+    # ------------------------------------------------------------------ relations
+    def add_relation(
+        self,
+        source: str,
+        target: str,
+        kind: RelationKind | str,
+        *,
+        evidence: Sequence[ControlEvidence] = (),
+        confidence: float = 1.0,
+        attributes: dict[str, AttributeValue] | None = None,
+    ) -> Relation:
+        """Add (or extend) the edge ``source --kind--> target`` and return its record.
+
+        Adding a relation that exists appends ``evidence`` to it and keeps the higher confidence.
+
+        Raises:
+            InvalidInputError: For a missing node, a self-loop, or a ``controls`` edge that does
+                not run from a switch to a lamp.
+        """
+        rel = Relation(
+            source, target, _rel_kind(kind), tuple(evidence), confidence, attributes or {}
+        )
+        old = self.relation(source, target, rel.kind) if source in self and target in self else None
+        if old is not None:
+            rel = dataclasses.replace(
+                rel,
+                evidence=old.evidence + rel.evidence,
+                confidence=max(old.confidence, rel.confidence),
+                attributes={**old.attributes, **rel.attributes},
+            )
+        self._add_relation_record(rel)
+        return rel
+
+    def _add_relation_record(self, rel: Relation) -> None:
+        if not isinstance(rel, Relation):
+            raise InvalidInputError("relations: expected Relation items", argument="relations")
+        for end in ("source", "target"):
+            nid = getattr(rel, end)
+            if nid not in self._g:
+                raise InvalidInputError(
+                    f"{end}: no node {nid!r} in the graph (add the node first)", argument=end
+                )
+        if rel.source == rel.target:
+            raise InvalidInputError(
+                f"target: a relation cannot join {rel.source!r} to itself", argument="target"
+            )
+        if rel.kind is RelationKind.CONTROLS:
+            self._check_controls(rel.source, rel.target)
+        self._g.add_edge(rel.source, rel.target, key=rel.kind.value, record=rel)
+
+    def _check_controls(
+        self, source: str, target: str, src: SceneNode | None = None, dst: SceneNode | None = None
+    ) -> None:
+        s = src or self.node(source)
+        t = dst or self.node(target)
+        if s.kind is not NodeKind.SWITCH or t.kind is not NodeKind.LAMP:
+            raise InvalidInputError(
+                f"kind: 'controls' runs switch -> lamp, got {s.kind.value} {source!r} -> "
+                f"{t.kind.value} {target!r}",
+                argument="kind",
+            )
+
+    def relation(self, source: str, target: str, kind: RelationKind | str) -> Relation | None:
+        """The relation ``source --kind--> target``, or ``None`` when there is none."""
+        data = self._g.get_edge_data(source, target, key=_rel_kind(kind).value)
+        return None if data is None else data["record"]
+
+    def remove_relation(self, source: str, target: str, kind: RelationKind | str) -> Relation:
+        """Remove one relation and return it.
+
+        Raises:
+            InvalidInputError: If it does not exist.
+        """
+        rel = self.relation(source, target, kind)
+        if rel is None:
+            raise InvalidInputError(
+                f"kind: no {_rel_kind(kind).value!r} relation {source!r} -> {target!r}",
+                argument="kind",
+            )
+        self._g.remove_edge(source, target, key=rel.kind.value)
+        return rel
+
+    def relations(self, kind: RelationKind | str | None = None) -> list[Relation]:
+        """All relations, optionally of one kind."""
+        k = None if kind is None else _rel_kind(kind)
+        return [r for _, _, r in self._g.edges(data="record") if k is None or r.kind is k]
+
+    def _incident(self, node_id: str, kind: RelationKind) -> list[Relation]:
+        out = [
+            r
+            for _, _, key, r in self._g.out_edges(node_id, keys=True, data="record")
+            if key == kind.value
+        ]
+        out += [
+            r
+            for _, _, key, r in self._g.in_edges(node_id, keys=True, data="record")
+            if key == kind.value
+        ]
+        return out
+
+    def lamps_controlled_by(self, switch_id: str) -> list[SceneNode]:
+        """Lamps with a ``controls`` edge from ``switch_id`` (sorted by id)."""
+        self.node(switch_id)
+        ids = sorted(
+            t
+            for _, t, key in self._g.out_edges(switch_id, keys=True)
+            if key == RelationKind.CONTROLS.value
+        )
+        return [self.node(i) for i in ids]
+
+    def switches_controlling(self, lamp_id: str) -> list[SceneNode]:
+        """Switches with a ``controls`` edge to ``lamp_id`` (sorted by id)."""
+        self.node(lamp_id)
+        ids = sorted(
+            s
+            for s, _, key in self._g.in_edges(lamp_id, keys=True)
+            if key == RelationKind.CONTROLS.value
+        )
+        return [self.node(i) for i in ids]
+
+    def wiring(self) -> set[tuple[str, str]]:
+        """All ``controls`` edges as ``(switch_id, lamp_id)`` pairs."""
+        return {(r.source, r.target) for r in self.relations(RelationKind.CONTROLS)}
+
+    def clear_relations(self, kind: RelationKind | str | None = None) -> int:
+        """Remove all relations (of one kind); return how many were removed."""
+        rels = self.relations(kind)
+        for r in rels:
+            self._g.remove_edge(r.source, r.target, key=r.kind.value)
+        return len(rels)
+
+    # ------------------------------------------------------------------ persistence
+    def to_dict(self) -> dict[str, Any]:
+        """The versioned node-link document (JSON-ready: arrays as lists)."""
+        from spotlight.scene_graph._io import graph_to_document
+
+        return graph_to_document(self)
+
+    @classmethod
+    def from_dict(cls, document: Any) -> SceneGraph:
+        """Inverse of :meth:`to_dict` (older schema versions are migrated).
+
+        Raises:
+            InvalidInputError: For another schema, an unknown version or invalid content.
+        """
+        from spotlight.scene_graph._io import graph_from_document
+
+        return graph_from_document(document)
+
+    def to_json(self, path: str | PathLike[str], *, indent: int | None = None) -> None:
+        """Write the graph as JSON, atomically (temp file in the same folder + rename)."""
+        from spotlight.scene_graph._io import write_json
+
+        write_json(self, path, indent=indent)
+
+    @classmethod
+    def from_json(cls, path: str | PathLike[str]) -> SceneGraph:
+        """Read a graph written by :meth:`to_json`.
+
+        Raises:
+            InvalidInputError: For a missing/unreadable file, invalid JSON, another schema
+                version (newer than this library) or invalid content.
+        """
+        from spotlight.scene_graph._io import read_json
+
+        return read_json(path)
+
+    def to_graphml(self, path: str | PathLike[str]) -> None:
+        """Export to GraphML through networkx, written atomically.
+
+        Vectors are flattened to ``*_x/_y/_z`` attributes, primitives and evidence are JSON strings.
+        """
+        from spotlight.scene_graph._io import write_graphml
+
+        write_graphml(self, path)
+
+    def to_scenefun3d(self, *, visit_id: str = "") -> dict[str, Any]:
+        """SceneFun3D-style records of every node with motion primitives.
+
+        Returns:
+            ``{"visit_id", "annotations": [{"annot_id", "label", ...}], "motions":
+            [{"annot_id", "motion_type", "motion_dir", "motion_origin", "label"}]}``.
+        """
+        from spotlight.scene_graph._io import scenefun3d_records
+
+        return scenefun3d_records(self, visit_id=visit_id)
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def from_instances(
+        cls,
+        points: Any,
+        colors: Any,
+        instance_masks: Any,
+        labels: Any,
+        scores: Any,
+        label_names: Any,
+        *,
+        min_score: float = 0.0,
+        id_prefix: str = "instance_",
+        gravity_aligned: bool = True,
+    ) -> SceneGraph:
+        """Build a graph from an instance-segmented point cloud (Mask3D / OpenMask3D style).
+
+        See :func:`spotlight.scene_graph.graph_from_instances` for the arguments.
+        """
+        from spotlight.scene_graph._build import graph_from_instances
+
+        return graph_from_instances(
+            points,
+            colors,
+            instance_masks,
+            labels,
+            scores,
+            label_names,
+            min_score=min_score,
+            id_prefix=id_prefix,
+            gravity_aligned=gravity_aligned,
+        )
+
+
+def _kind(kind: NodeKind | str) -> NodeKind:
+    try:
+        return NodeKind(kind)
+    except ValueError as exc:
+        raise InvalidInputError(
+            f"kind: expected one of {[k.value for k in NodeKind]}, got {kind!r}", argument="kind"
+        ) from exc
+
+
+def _rel_kind(kind: RelationKind | str) -> RelationKind:
+    try:
+        return RelationKind(kind)
+    except ValueError as exc:
+        raise InvalidInputError(
+            f"kind: expected one of {[k.value for k in RelationKind]}, got {kind!r}",
+            argument="kind",
+        ) from exc
