@@ -1,0 +1,750 @@
+"""Checkpoint reading and writing: ultralytics ``.pt`` via a restricted unpickler, and safetensors.
+
+Ultralytics ``.pt`` files are torch zip archives whose ``data.pkl`` pickles a whole
+``DetectionModel``. ``torch.load(weights_only=False)`` would import ultralytics and run whatever the
+pickle asks for. Here the pickle is read by :class:`RestrictedUnpickler`, which resolves only
+
+* tensor rebuilding (``torch._utils._rebuild_tensor_v2``/``_rebuild_parameter``, replaced by local
+  bounds-checked versions), storage types, ``torch.Size``, torch dtypes,
+* plain containers (``collections.OrderedDict``, ``set``, ``frozenset``) and ``_codecs.encode``,
+* module classes of ``ultralytics.*`` and ``torch.nn.modules.*``, and a few ``numpy`` and ``pathlib``
+  names, all mapped to **inert placeholder classes** that only record their pickled state,
+
+and refuses every other global with :class:`~spotlight.errors.UnsafeCheckpointError`. Nothing from the
+file is ever called except those functions. The placeholders are then walked to recover the
+``state_dict``, ``yaml``, ``names`` and ``stride``.
+"""
+
+from __future__ import annotations
+
+import collections
+import io
+import json
+import logging
+import math
+import pickle
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import torch
+from torch import Tensor
+
+from spotlight.detect._model import (
+    SCALES,
+    YOLOV8_BACKBONE,
+    YOLOV8_HEAD,
+    ModelConfig,
+    YoloV8,
+    _literal,
+)
+from spotlight.errors import CheckpointError, InvalidInputError, UnsafeCheckpointError
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "LoadedCheckpoint",
+    "RestrictedUnpickler",
+    "load_checkpoint",
+    "load_safetensors",
+    "load_ultralytics_pt",
+    "read_torch_pickle",
+    "save_safetensors",
+]
+
+logger = logging.getLogger(__name__)
+
+FORMAT_NAME = "spotlight-yolov8"
+FORMAT_VERSION = 1
+_META_KEY = "spotlight"
+
+_STORAGE_DTYPES: dict[str, torch.dtype] = {
+    "HalfStorage": torch.float16,
+    "FloatStorage": torch.float32,
+    "DoubleStorage": torch.float64,
+    "BFloat16Storage": torch.bfloat16,
+    "LongStorage": torch.int64,
+    "IntStorage": torch.int32,
+    "ShortStorage": torch.int16,
+    "CharStorage": torch.int8,
+    "ByteStorage": torch.uint8,
+    "BoolStorage": torch.bool,
+    "UntypedStorage": torch.uint8,
+}
+_TORCH_DTYPES: dict[str, torch.dtype] = {
+    name: getattr(torch, name)
+    for name in (
+        "float16",
+        "float32",
+        "float64",
+        "bfloat16",
+        "int64",
+        "int32",
+        "int16",
+        "int8",
+        "uint8",
+        "bool",
+        "half",
+        "float",
+        "double",
+        "long",
+        "int",
+    )
+}
+_TASK_BY_MODEL = {
+    "DetectionModel": "detect",
+    "SegmentationModel": "segment",
+    "PoseModel": "pose",
+    "ClassificationModel": "classify",
+    "OBBModel": "obb",
+    "WorldModel": "world (open-vocabulary detect)",
+    "YOLOEModel": "yoloe",
+    "YOLOESegModel": "yoloe-segment",
+    "RTDETRDetectionModel": "rtdetr",
+}
+_TASK_BY_HEAD = {
+    "Detect": "detect",
+    "Segment": "segment",
+    "Pose": "pose",
+    "Classify": "classify",
+    "OBB": "obb",
+    "WorldDetect": "world (open-vocabulary detect)",
+    "v10Detect": "yolov10 detect (end-to-end)",
+    "RTDETRDecoder": "rtdetr",
+}
+
+
+# ------------------------------------------------------------------------------------------------
+# restricted unpickling
+# ------------------------------------------------------------------------------------------------
+class Placeholder:
+    """Inert stand-in for a pickled class instance: records constructor args and state only."""
+
+    qualname: ClassVar[str] = "?"
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> Placeholder:
+        obj = object.__new__(cls)
+        obj.__dict__["_args"] = args
+        obj.__dict__["_state"] = {}
+        return obj
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.__dict__["_args"] = args
+        self.__dict__["_kwargs"] = kwargs
+
+    def __setstate__(self, state: Any) -> None:
+        if isinstance(state, tuple) and len(state) == 2 and isinstance(state[1], dict | None):
+            state = state[0]
+        self.__dict__["_state"] = state if isinstance(state, dict) else {"_value": state}
+
+    @property
+    def state(self) -> dict[str, Any]:
+        """The pickled ``__dict__`` (``{}`` when there was none)."""
+        st = self.__dict__.get("_state", {})
+        return st if isinstance(st, dict) else {}
+
+    def __repr__(self) -> str:
+        return f"<placeholder {self.qualname}>"
+
+
+@dataclass(frozen=True)
+class _StorageType:
+    dtype: torch.dtype
+
+
+def _codecs_encode(obj: Any, encoding: str = "utf-8", errors: str = "strict") -> bytes:
+    if not isinstance(obj, str) or encoding.lower() not in {"latin1", "latin-1", "utf-8", "utf8"}:
+        raise UnsafeCheckpointError(
+            "refusing _codecs.encode with unexpected arguments", global_name="_codecs.encode"
+        )
+    return obj.encode(encoding, errors)
+
+
+def _path_as_str(*parts: Any) -> str:
+    return "/".join(str(p) for p in parts)
+
+
+def _rebuild_tensor(
+    storage: Any,
+    storage_offset: Any,
+    size: Any,
+    stride: Any,
+    requires_grad: Any = False,
+    backward_hooks: Any = None,
+    metadata: Any = None,
+) -> Tensor:
+    if not isinstance(storage, Tensor) or storage.dim() != 1:
+        raise CheckpointError("corrupt checkpoint: tensor without a storage")
+    try:
+        offset = int(storage_offset)
+        shape = tuple(int(s) for s in size)
+        strides = tuple(int(s) for s in stride)
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError("corrupt checkpoint: bad tensor size/stride") from exc
+    if len(shape) != len(strides) or offset < 0 or any(s < 0 for s in shape + strides):
+        raise CheckpointError("corrupt checkpoint: bad tensor size/stride")
+    if math.prod(shape) > 0:
+        last = offset + sum((n - 1) * st for n, st in zip(shape, strides, strict=True))
+        if last >= storage.numel():
+            raise CheckpointError("corrupt checkpoint: tensor exceeds its storage")
+    elif offset > storage.numel():
+        raise CheckpointError("corrupt checkpoint: tensor exceeds its storage")
+    return storage.as_strided(shape, strides, offset)
+
+
+def _rebuild_parameter(data: Any, requires_grad: Any = False, backward_hooks: Any = None) -> Tensor:
+    if not isinstance(data, Tensor):
+        raise CheckpointError("corrupt checkpoint: parameter without a tensor")
+    return data
+
+
+def _rebuild_parameter_with_state(
+    data: Any, requires_grad: Any = False, backward_hooks: Any = None, state: Any = None
+) -> Tensor:
+    return _rebuild_parameter(data)
+
+
+class RestrictedUnpickler(pickle.Unpickler):
+    """A pickle reader that resolves only an allow-list of globals (see the module docstring).
+
+    Args:
+        file: The pickle stream.
+        read_record: ``key -> bytes`` for the archive's storage records (``<prefix>/data/<key>``).
+    """
+
+    _SAFE: ClassVar[dict[tuple[str, str], Any]] = {
+        ("collections", "OrderedDict"): collections.OrderedDict,
+        ("builtins", "set"): set,
+        ("__builtin__", "set"): set,
+        ("builtins", "frozenset"): frozenset,
+        ("__builtin__", "frozenset"): frozenset,
+        ("_codecs", "encode"): _codecs_encode,
+        ("torch", "Size"): torch.Size,
+        ("torch._utils", "_rebuild_tensor_v2"): _rebuild_tensor,
+        ("torch._utils", "_rebuild_parameter"): _rebuild_parameter,
+        ("torch._utils", "_rebuild_parameter_with_state"): _rebuild_parameter_with_state,
+        ("pathlib", "PosixPath"): _path_as_str,
+        ("pathlib", "WindowsPath"): _path_as_str,
+        ("pathlib", "PurePosixPath"): _path_as_str,
+        ("pathlib", "PureWindowsPath"): _path_as_str,
+    }
+    _NUMPY_INERT: ClassVar[set[str]] = {"_reconstruct", "scalar", "dtype", "ndarray"}
+
+    def __init__(self, file: io.BufferedIOBase, read_record: Any) -> None:
+        super().__init__(file)
+        self._read_record = read_record
+        self._storages: dict[str, Tensor] = {}
+        self._placeholders: dict[str, type[Placeholder]] = {}
+        self.globals_seen: set[str] = set()
+
+    def _placeholder(self, qualname: str) -> type[Placeholder]:
+        cls = self._placeholders.get(qualname)
+        if cls is None:
+            cls = type(qualname.rsplit(".", 1)[-1], (Placeholder,), {"qualname": qualname})
+            self._placeholders[qualname] = cls
+        return cls
+
+    def find_class(self, module: str, name: str) -> Any:
+        """Resolve ``module.name`` from the allow-list, else raise :class:`UnsafeCheckpointError`."""
+        qual = f"{module}.{name}"
+        self.globals_seen.add(qual)
+        safe = self._SAFE.get((module, name))
+        if safe is not None:
+            return safe
+        if module == "torch" and name in _STORAGE_DTYPES:
+            return _StorageType(_STORAGE_DTYPES[name])
+        if module == "torch" and name in _TORCH_DTYPES:
+            return _TORCH_DTYPES[name]
+        is_module_class = (
+            module.startswith("ultralytics.") or module.startswith("torch.nn.modules.")
+        ) and name.isidentifier()
+        numpy_inert = module.split(".")[0] == "numpy" and name in self._NUMPY_INERT
+        if is_module_class or numpy_inert:
+            return self._placeholder(qual)
+        raise UnsafeCheckpointError(
+            f"checkpoint refused: the pickle references {qual!r}, which is not on the allow-list of "
+            "tensor/container/module globals (loading it could run arbitrary code)",
+            global_name=qual,
+        )
+
+    def persistent_load(self, pid: Any) -> Any:
+        """Resolve a ``('storage', type, key, location, numel)`` record to a flat tensor."""
+        if not (isinstance(pid, tuple) and len(pid) == 5 and pid[0] == "storage"):
+            raise CheckpointError(f"corrupt checkpoint: unexpected persistent id {pid!r:.80}")
+        _, stype, key, _location, numel = pid
+        if not isinstance(stype, _StorageType):
+            raise CheckpointError(f"corrupt checkpoint: unknown storage type {stype!r:.80}")
+        key = str(key)
+        cached = self._storages.get(key)
+        if cached is not None:
+            return cached
+        raw = self._read_record(key)
+        itemsize = torch.empty((), dtype=stype.dtype).element_size()
+        if not isinstance(numel, int) or numel < 0 or len(raw) < numel * itemsize:
+            raise CheckpointError(
+                f"corrupt checkpoint: storage {key} has {len(raw)} bytes, expected {numel} × {itemsize}"
+            )
+        buf = bytearray(raw[: numel * itemsize])
+        flat = (
+            torch.frombuffer(buf, dtype=stype.dtype)
+            if numel > 0
+            else torch.empty(0, dtype=stype.dtype)
+        )
+        self._storages[key] = flat
+        return flat
+
+
+def read_torch_pickle(path: str | Path) -> Any:
+    """Read the object pickled in a torch zip archive, resolving only allow-listed globals.
+
+    Args:
+        path: A file written by ``torch.save`` (zip format, torch >= 1.6).
+
+    Returns:
+        The unpickled object; class instances are :class:`Placeholder` subclasses.
+
+    Raises:
+        UnsafeCheckpointError: If the pickle references a global that is not allowed.
+        CheckpointError: If the file is missing, not a torch zip archive, or corrupt.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise CheckpointError(f"checkpoint not found: {p}")
+    try:
+        zf = zipfile.ZipFile(p)
+    except zipfile.BadZipFile as exc:
+        with p.open("rb") as fh:
+            head = fh.read(2)
+        hint = (
+            " (this looks like a legacy pre-1.6 torch file or a bare pickle; re-save it with a "
+            "current torch.save)"
+            if head[:1] == b"\x80"
+            else ""
+        )
+        raise CheckpointError(
+            f"{p}: not a torch zip checkpoint (expected a zip archive with <name>/data.pkl){hint}"
+        ) from exc
+    with zf:
+        names = zf.namelist()
+        pkls = [n for n in names if n.endswith("/data.pkl") and n.count("/") == 1]
+        if not pkls:
+            what = (
+                "a TorchScript archive"
+                if any(n.endswith("/constants.pkl") for n in names)
+                else "no data.pkl"
+            )
+            raise CheckpointError(f"{p}: not a torch checkpoint ({what}); expected <name>/data.pkl")
+        prefix = pkls[0][: -len("data.pkl")]
+        order = f"{prefix}byteorder"
+        if order in names and zf.read(order).strip() not in {b"little", b""}:
+            raise CheckpointError(f"{p}: big-endian checkpoints are not supported")
+        member_names = set(names)
+
+        def read_record(key: str) -> bytes:
+            member = f"{prefix}data/{key}"
+            if member not in member_names:
+                raise CheckpointError(f"{p}: corrupt checkpoint, storage record {member} missing")
+            return zf.read(member)
+
+        try:
+            data = zf.read(pkls[0])
+            return RestrictedUnpickler(io.BytesIO(data), read_record).load()
+        except CheckpointError:
+            raise
+        except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, ValueError, TypeError,
+                AttributeError, IndexError, KeyError, RuntimeError, OverflowError,
+                MemoryError) as exc:  # fmt: skip
+            raise CheckpointError(f"{p}: corrupt checkpoint ({type(exc).__name__}: {exc})") from exc
+
+
+# ------------------------------------------------------------------------------------------------
+# placeholder tree → state_dict + attributes
+# ------------------------------------------------------------------------------------------------
+def _module_state_dict(root: Placeholder) -> dict[str, Tensor]:
+    out: dict[str, Tensor] = {}
+
+    def walk(mod: Any, prefix: str, depth: int) -> None:
+        if depth > 64:
+            raise CheckpointError("corrupt checkpoint: module tree too deep")
+        if not isinstance(mod, Placeholder):
+            return
+        st = mod.state
+        params = st.get("_parameters") or {}
+        buffers = st.get("_buffers") or {}
+        non_persistent = st.get("_non_persistent_buffers_set") or set()
+        for name, t in list(params.items()) + [
+            (n, b) for n, b in buffers.items() if n not in non_persistent
+        ]:
+            if t is None:
+                continue
+            if not isinstance(t, Tensor):
+                raise CheckpointError(f"corrupt checkpoint: {prefix}{name} is not a tensor")
+            out[f"{prefix}{name}"] = t
+        for name, child in (st.get("_modules") or {}).items():
+            if child is not None:
+                walk(child, f"{prefix}{name}.", depth + 1)
+
+    walk(root, "", 0)
+    return out
+
+
+def _layer_classes(root: Placeholder) -> list[str]:
+    seq = (root.state.get("_modules") or {}).get("model")
+    if not isinstance(seq, Placeholder):
+        return []
+    return [
+        type(m).qualname if isinstance(m, Placeholder) else type(m).__name__
+        for m in (seq.state.get("_modules") or {}).values()
+    ]
+
+
+def _names_list(names: Any, nc: int) -> list[str]:
+    if isinstance(names, Mapping):
+        try:
+            items = sorted((int(k), str(v)) for k, v in names.items())
+        except (TypeError, ValueError) as exc:
+            raise CheckpointError(f"checkpoint names are not {{int: str}}: {names!r:.120}") from exc
+        if [k for k, _ in items] != list(range(len(items))):
+            raise CheckpointError(f"checkpoint names have non-contiguous ids: {names!r:.120}")
+        out = [v for _, v in items]
+    elif isinstance(names, (list, tuple)):
+        out = [str(v) for v in names]
+    else:
+        out = [f"class{i}" for i in range(nc)]
+    if len(out) != nc:
+        raise CheckpointError(f"checkpoint has {len(out)} class names for nc={nc}")
+    return out
+
+
+def _norm_rows(rows: Any) -> Any:
+    return json.loads(json.dumps(rows, default=str).replace('"None"', "null"))
+
+
+def _config_from_yaml(yaml: Mapping[str, Any], nc: int, reg_max: int) -> ModelConfig:
+    if yaml.get("activation") not in (None, "nn.SiLU()"):
+        raise CheckpointError(
+            f"unsupported activation {yaml.get('activation')!r} (YOLOv8 uses SiLU)"
+        )
+    max_channels: float = 1 << 30
+    depth = float(yaml.get("depth_multiple", 1.0))
+    width = float(yaml.get("width_multiple", 1.0))
+    scale = None
+    scales = yaml.get("scales")
+    if isinstance(scales, Mapping) and scales:
+        scale = yaml.get("scale") or next(iter(scales))
+        try:
+            depth, width, max_channels = (float(v) for v in scales[scale])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"checkpoint yaml has a bad scale {scale!r}") from exc
+    backbone = _norm_rows(yaml.get("backbone"))
+    head = _norm_rows(yaml.get("head"))
+    if backbone is None or head is None:
+        raise CheckpointError("checkpoint yaml has no backbone/head")
+    std_b, std_h = _norm_rows(YOLOV8_BACKBONE), _norm_rows(YOLOV8_HEAD)
+    is_std = backbone == std_b and head == std_h
+    if is_std and scale in SCALES and SCALES[str(scale)] != (depth, width, int(max_channels)):
+        scale = None
+    return ModelConfig(
+        nc=nc,
+        depth=depth,
+        width=width,
+        max_channels=int(min(max_channels, 1 << 30)),
+        scale=str(scale) if (is_std and scale in SCALES) else None,
+        reg_max=reg_max,
+        backbone=None
+        if is_std
+        else [[r[0], r[1], r[2], [_literal(a, nc) for a in r[3]]] for r in backbone],
+        head=None
+        if is_std
+        else [[r[0], r[1], r[2], [_literal(a, nc) for a in r[3]]] for r in head],
+    )
+
+
+def _config_from_state_dict(sd: Mapping[str, Tensor]) -> tuple[ModelConfig, bool]:
+    """Infer a standard scale from tensor shapes (for bare state_dicts with no metadata)."""
+    try:
+        nc = int(sd["model.22.cv3.0.2.weight"].shape[0])
+        reg_max = int(sd["model.22.cv2.0.2.weight"].shape[0]) // 4
+    except KeyError as exc:
+        raise CheckpointError(
+            "state_dict is not a YOLOv8 detection model (no model.22.cv2/cv3 head weights)"
+        ) from exc
+    fused = not any(".bn." in k for k in sd)
+    for scale, (d, w, mc) in SCALES.items():
+        cfg = ModelConfig(nc=nc, depth=d, width=w, max_channels=mc, scale=scale, reg_max=reg_max)
+        ref = YoloV8(cfg)
+        if fused:
+            ref.fuse()
+        ref_sd = ref.state_dict()
+        if set(ref_sd) == set(sd) and all(ref_sd[k].shape == sd[k].shape for k in sd):
+            return cfg, fused
+    raise CheckpointError(
+        "state_dict does not match any standard YOLOv8 scale (n/s/m/l/x); custom models need "
+        "metadata (save them with YoloDetector.save)"
+    )
+
+
+@dataclass
+class LoadedCheckpoint:
+    """A checkpoint turned into a model plus its metadata."""
+
+    model: YoloV8
+    names: list[str]
+    source_format: str
+    imgsz: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _build_and_load(
+    cfg: ModelConfig, sd: Mapping[str, Tensor], *, fused: bool, where: str
+) -> YoloV8:
+    try:
+        model = YoloV8(cfg)
+    except InvalidInputError as exc:
+        raise CheckpointError(f"{where}: unsupported architecture: {exc}") from exc
+    if fused:
+        model.fuse()
+    sd32 = {k: (v.float() if v.is_floating_point() else v) for k, v in sd.items()}
+    result = model.load_state_dict(sd32, strict=False)
+    if result.missing_keys or result.unexpected_keys:
+        raise CheckpointError(
+            f"{where}: weights do not match YOLOv8 ({cfg.scale or 'custom'}, nc={cfg.nc}): "
+            f"missing {result.missing_keys[:4]}{'…' if len(result.missing_keys) > 4 else ''}, "
+            f"unexpected {result.unexpected_keys[:4]}"
+            f"{'…' if len(result.unexpected_keys) > 4 else ''}"
+        )
+    return model.eval()
+
+
+def _safe_load_state_dict(
+    cfg: ModelConfig, sd: Mapping[str, Tensor], *, fused: bool, where: str
+) -> YoloV8:
+    try:
+        return _build_and_load(cfg, sd, fused=fused, where=where)
+    except RuntimeError as exc:  # shape mismatch from load_state_dict
+        raise CheckpointError(f"{where}: weights do not match the architecture: {exc}") from exc
+
+
+def load_ultralytics_pt(path: str | Path) -> LoadedCheckpoint:
+    """Load an ultralytics-format ``.pt`` detection checkpoint without executing pickled code.
+
+    Accepts ``{"model": DetectionModel, "ema": ..., ...}`` dicts as ultralytics writes them (the EMA
+    weights are used when present, as ultralytics does), a pickled ``DetectionModel`` itself, or a
+    plain ``state_dict`` of a standard scale (also nested as ``{"model": state_dict}``).
+
+    Raises:
+        UnsafeCheckpointError: If the pickle references a global outside the allow-list.
+        CheckpointError: For a corrupt file, a non-detection task (naming it) or mismatching weights.
+    """
+    p = Path(path)
+    obj = read_torch_pickle(p)
+    top: Mapping[str, Any] = obj if isinstance(obj, Mapping) else {"model": obj}
+    model_obj = top.get("ema") or top.get("model")
+    train_args = top.get("train_args") if isinstance(top.get("train_args"), Mapping) else {}
+    assert isinstance(train_args, Mapping)
+    if model_obj is None and top and all(isinstance(v, Tensor) for v in top.values()):
+        model_obj = dict(top)
+    if isinstance(model_obj, Mapping) and all(isinstance(v, Tensor) for v in model_obj.values()):
+        sd = {str(k): v for k, v in model_obj.items()}
+        cfg, fused = _config_from_state_dict(sd)
+        names_any = top.get("names")
+        names = _names_list(names_any, cfg.nc)
+        model = _safe_load_state_dict(cfg, sd, fused=fused, where=str(p))
+        return LoadedCheckpoint(model, names, "state_dict")
+    if not isinstance(model_obj, Placeholder):
+        raise CheckpointError(
+            f"{p}: expected an ultralytics checkpoint (a dict with a 'model' DetectionModel) or a "
+            f"state_dict, got {type(model_obj).__name__}"
+        )
+    cls_name = model_obj.qualname.rsplit(".", 1)[-1]
+    layers = _layer_classes(model_obj)
+    head_name = layers[-1].rsplit(".", 1)[-1] if layers else ""
+    task = _TASK_BY_MODEL.get(cls_name) or _TASK_BY_HEAD.get(head_name)
+    arg_task = train_args.get("task")
+    if task != "detect" or head_name != "Detect" or arg_task not in (None, "detect"):
+        held = (
+            task
+            if task and task != "detect"
+            else (arg_task or _TASK_BY_HEAD.get(head_name) or cls_name)
+        )
+        raise CheckpointError(
+            f"{p}: this checkpoint holds a {held!r} model ({model_obj.qualname}, head {head_name or '?'}); "
+            "only 'detect' models are supported"
+        )
+    st = model_obj.state
+    sd = _module_state_dict(model_obj)
+    head_obj = ((st.get("_modules") or {}).get("model")).state["_modules"][str(len(layers) - 1)]  # type: ignore[union-attr]
+    head_state = head_obj.state if isinstance(head_obj, Placeholder) else {}
+    if head_state.get("end2end") or head_state.get("_end2end"):
+        raise CheckpointError(f"{p}: end-to-end (NMS-free) heads are not supported")
+    nc_any = st.get("nc", head_state.get("nc"))
+    yaml = st.get("yaml")
+    if not isinstance(yaml, Mapping):
+        raise CheckpointError(f"{p}: checkpoint model has no 'yaml' architecture description")
+    try:
+        nc = int(nc_any if nc_any is not None else yaml["nc"])
+        reg_max = int(head_state.get("reg_max", 16))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"{p}: checkpoint does not state nc/reg_max") from exc
+    cfg = _config_from_yaml(yaml, nc, reg_max)
+    fused = not any(".bn." in k for k in sd) and any(k.endswith(".conv.bias") for k in sd)
+    model = _safe_load_state_dict(cfg, sd, fused=fused, where=str(p))
+    stride = st.get("stride")
+    if isinstance(stride, Tensor) and not torch.equal(stride.float().flatten(), model.stride):
+        raise CheckpointError(
+            f"{p}: checkpoint stride {stride.tolist()} differs from the architecture's "
+            f"{model.stride.tolist()}"
+        )
+    names = _names_list(st.get("names", top.get("names")), nc)
+    imgsz_any = train_args.get("imgsz")
+    imgsz = int(imgsz_any) if isinstance(imgsz_any, int) else None
+    extra = {k: top[k] for k in ("version", "date") if isinstance(top.get(k), str)}
+    logger.debug("loaded ultralytics checkpoint %s: %s", p, cfg)
+    return LoadedCheckpoint(model, names, "ultralytics", imgsz=imgsz, extra=extra)
+
+
+# ------------------------------------------------------------------------------------------------
+# safetensors
+# ------------------------------------------------------------------------------------------------
+def _meta_from(path: Path, header: Mapping[str, str] | None) -> dict[str, Any]:
+    text = (header or {}).get(_META_KEY)
+    if text is None:
+        side = path.with_suffix(".json")
+        if not side.is_file():
+            raise CheckpointError(
+                f"{path}: no spotlight metadata (neither in the safetensors header nor in {side.name})"
+            )
+        text = side.read_text(encoding="utf-8")
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CheckpointError(f"{path}: metadata is not valid JSON: {exc}") from exc
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+        raise CheckpointError(f"{path}: metadata format is not {FORMAT_NAME!r}")
+    if int(meta.get("format_version", 0)) > FORMAT_VERSION:
+        raise CheckpointError(
+            f"{path}: metadata format_version {meta.get('format_version')} is newer than this "
+            f"library's {FORMAT_VERSION}"
+        )
+    return meta
+
+
+def load_safetensors(path: str | Path) -> LoadedCheckpoint:
+    """Load the library's own ``.safetensors`` (+ JSON metadata) format.
+
+    The metadata is read from the safetensors header (key ``"spotlight"``), or else from a sidecar
+    ``<stem>.json``.
+
+    Raises:
+        CheckpointError: If the file or its metadata is missing/corrupt, the task is not ``detect``,
+            or the tensors do not match the described model.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise CheckpointError(f"checkpoint not found: {p}")
+    from safetensors import safe_open
+
+    try:
+        with safe_open(str(p), framework="pt") as f:
+            header = f.metadata()
+            sd = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118 (safe_open API)
+    except Exception as exc:  # safetensors raises its own untyped errors
+        raise CheckpointError(f"{p}: not a valid safetensors file ({exc})") from exc
+    meta = _meta_from(p, header)
+    task = meta.get("task", "detect")
+    if task != "detect":
+        raise CheckpointError(
+            f"{p}: this checkpoint holds a {task!r} model; only 'detect' is supported"
+        )
+    try:
+        cfg = ModelConfig.from_dict(meta["model"])
+        names = [str(n) for n in meta["names"]]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"{p}: metadata lacks a valid 'model'/'names' entry ({exc})") from exc
+    if len(names) != cfg.nc:
+        raise CheckpointError(f"{p}: {len(names)} names for nc={cfg.nc}")
+    model = _safe_load_state_dict(cfg, sd, fused=bool(meta.get("fused", False)), where=str(p))
+    imgsz = meta.get("imgsz")
+    return LoadedCheckpoint(
+        model, names, "safetensors", imgsz=int(imgsz) if isinstance(imgsz, int) else None,
+        extra={k: v for k, v in meta.items() if k not in {"model", "names"}},
+    )  # fmt: skip
+
+
+def save_safetensors(
+    path: str | Path,
+    model: YoloV8,
+    names: list[str],
+    *,
+    imgsz: int | None = None,
+    sidecar: bool = True,
+    half: bool = False,
+) -> Path:
+    """Write ``model`` as ``.safetensors`` with the metadata in the header (and a ``.json`` sidecar).
+
+    Args:
+        path: Output path; ``.safetensors`` is appended when it has another suffix.
+        model: The network (fused or not; the metadata records which).
+        names: Class names, ``len == model.nc``.
+        imgsz: Training image size to record (informational).
+        sidecar: Also write ``<stem>.json`` with the same metadata, for people and other tools.
+        half: Store floating tensors as float16 (they are cast back to float32 on load).
+
+    Returns:
+        The path written.
+    """
+    from safetensors.torch import save_file
+
+    p = Path(path)
+    if p.suffix != ".safetensors":
+        p = p.with_name(p.name + ".safetensors")
+    if len(names) != model.nc:
+        raise InvalidInputError(f"names: {len(names)} names for nc={model.nc}", argument="names")
+    meta = {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "task": "detect",
+        "names": list(names),
+        "model": model.config.to_dict(),
+        "stride": model.stride.tolist(),
+        "fused": bool(model.fused),
+        "imgsz": imgsz,
+    }
+    tensors = {}
+    for k, v in model.state_dict().items():
+        t = v.detach().to("cpu")
+        if half and t.is_floating_point():
+            t = t.half()
+        tensors[k] = t.contiguous().clone()
+    text = json.dumps(meta)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(p), metadata={_META_KEY: text})
+    if sidecar:
+        p.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    return p
+
+
+def load_checkpoint(path: str | Path) -> LoadedCheckpoint:
+    """Load ``.pt`` (ultralytics or state_dict, restricted unpickler) or ``.safetensors``.
+
+    The format is chosen by content (a zip archive → torch; otherwise safetensors), not by suffix.
+
+    Raises:
+        UnsafeCheckpointError: For a pickle global outside the allow-list.
+        CheckpointError: For a missing, corrupt or unsupported file.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise CheckpointError(f"checkpoint not found: {p}")
+    if zipfile.is_zipfile(p):
+        return load_ultralytics_pt(p)
+    with p.open("rb") as fh:
+        head = fh.read(16)
+    if p.suffix == ".safetensors" or (len(head) >= 9 and head[8:9] == b"{"):
+        return load_safetensors(p)
+    raise CheckpointError(
+        f"{p}: unknown checkpoint format (expected an ultralytics/torch .pt zip archive or "
+        ".safetensors with spotlight metadata)"
+    )

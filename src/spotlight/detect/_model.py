@@ -1,0 +1,686 @@
+"""The YOLOv8 detection network in plain PyTorch, written from the published architecture.
+
+Module and parameter names follow ultralytics' ``DetectionModel`` one to one, so an ultralytics
+``state_dict`` loads with **the identity mapping**: layer ``i`` of the yaml is ``model.{i}``, and inside
+it the names are ultralytics' own (``conv``/``bn`` of a ``Conv``, ``cv1``/``cv2``/``m.{k}`` of a ``C2f``,
+``cv2.{level}.{j}`` / ``cv3.{level}.{j}`` / ``dfl.conv`` of the ``Detect`` head).
+
+In training mode the model returns the list of raw per-level head maps, each
+``(B, 4 * reg_max + nc, H / s, W / s)`` for the strides in ``model.stride`` (8, 16, 32). In eval mode it
+returns the decoded ``(B, 4 + nc, N)`` tensor: rows 0-3 are ``cx, cy, w, h`` in input pixels, rows
+``4:`` the per-class sigmoid scores; ``N`` runs over stride 8, 16, 32 levels, row-major inside a level.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+from torch.nn import functional
+
+from spotlight.errors import InvalidInputError
+
+__all__ = [
+    "SCALES",
+    "YOLOV8_BACKBONE",
+    "YOLOV8_HEAD",
+    "C2f",
+    "Concat",
+    "Conv",
+    "DFL",
+    "Detect",
+    "ModelConfig",
+    "SPPF",
+    "Bottleneck",
+    "Upsample",
+    "YoloV8",
+    "build_model",
+    "fuse_conv_and_bn",
+    "make_divisible",
+]
+
+#: ``scale -> (depth_multiple, width_multiple, max_channels)``, as in ultralytics' ``yolov8.yaml``.
+SCALES: dict[str, tuple[float, float, int]] = {
+    "n": (0.33, 0.25, 1024),
+    "s": (0.33, 0.50, 1024),
+    "m": (0.67, 0.75, 768),
+    "l": (1.00, 1.00, 512),
+    "x": (1.00, 1.25, 512),
+}
+
+#: ``[from, repeats, module, args]`` rows of ``yolov8.yaml`` (backbone), layers 0-9.
+YOLOV8_BACKBONE: list[list[Any]] = [
+    [-1, 1, "Conv", [64, 3, 2]],  # 0-P1/2
+    [-1, 1, "Conv", [128, 3, 2]],  # 1-P2/4
+    [-1, 3, "C2f", [128, True]],
+    [-1, 1, "Conv", [256, 3, 2]],  # 3-P3/8
+    [-1, 6, "C2f", [256, True]],
+    [-1, 1, "Conv", [512, 3, 2]],  # 5-P4/16
+    [-1, 6, "C2f", [512, True]],
+    [-1, 1, "Conv", [1024, 3, 2]],  # 7-P5/32
+    [-1, 3, "C2f", [1024, True]],
+    [-1, 1, "SPPF", [1024, 5]],  # 9
+]
+
+#: ``[from, repeats, module, args]`` rows of ``yolov8.yaml`` (neck + head), layers 10-22.
+YOLOV8_HEAD: list[list[Any]] = [
+    [-1, 1, "nn.Upsample", [None, 2, "nearest"]],
+    [[-1, 6], 1, "Concat", [1]],  # cat backbone P4
+    [-1, 3, "C2f", [512]],  # 12
+    [-1, 1, "nn.Upsample", [None, 2, "nearest"]],
+    [[-1, 4], 1, "Concat", [1]],  # cat backbone P3
+    [-1, 3, "C2f", [256]],  # 15 (P3/8-small)
+    [-1, 1, "Conv", [256, 3, 2]],
+    [[-1, 12], 1, "Concat", [1]],  # cat head P4
+    [-1, 3, "C2f", [512]],  # 18 (P4/16-medium)
+    [-1, 1, "Conv", [512, 3, 2]],
+    [[-1, 9], 1, "Concat", [1]],  # cat head P5
+    [-1, 3, "C2f", [1024]],  # 21 (P5/32-large)
+    [[15, 18, 21], 1, "Detect", ["nc"]],  # Detect(P3, P4, P5)
+]
+
+_BN_EPS = 1e-3
+_BN_MOMENTUM = 0.03
+
+
+def make_divisible(x: float, divisor: int = 8) -> int:
+    """Smallest multiple of ``divisor`` that is >= ``x`` (ultralytics' channel rounding)."""
+    return int(math.ceil(x / divisor) * divisor)
+
+
+def _autopad(k: int, d: int = 1) -> int:
+    """'same' padding for an odd kernel ``k`` with dilation ``d``."""
+    if d > 1:
+        k = d * (k - 1) + 1
+    return k // 2
+
+
+def fuse_conv_and_bn(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> nn.Conv2d:
+    """Fold an eval-mode BatchNorm into the preceding convolution.
+
+    Args:
+        conv: The convolution (with or without bias).
+        bn: The BatchNorm that follows it; its running statistics are used.
+
+    Returns:
+        A new ``Conv2d`` with bias whose output equals ``bn(conv(x))`` in eval mode.
+    """
+    fused = nn.Conv2d(
+        conv.in_channels,
+        conv.out_channels,
+        kernel_size=conv.kernel_size,  # type: ignore[arg-type]
+        stride=conv.stride,  # type: ignore[arg-type]
+        padding=conv.padding,  # type: ignore[arg-type]
+        dilation=conv.dilation,  # type: ignore[arg-type]
+        groups=conv.groups,
+        bias=True,
+    ).to(device=conv.weight.device, dtype=conv.weight.dtype)
+    fused.requires_grad_(False)
+    with torch.no_grad():
+        assert bn.running_var is not None
+        assert bn.running_mean is not None
+        scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+        w = conv.weight.view(conv.out_channels, -1)
+        fused.weight.copy_((torch.diag(scale) @ w).view(fused.weight.shape))
+        b_conv = (
+            torch.zeros(conv.out_channels, device=w.device, dtype=w.dtype)
+            if conv.bias is None
+            else conv.bias
+        )
+        b_bn = bn.bias - bn.weight * bn.running_mean / torch.sqrt(bn.running_var + bn.eps)
+        assert fused.bias is not None
+        fused.bias.copy_(scale * b_conv + b_bn)
+    return fused
+
+
+class Conv(nn.Module):
+    """Conv2d (no bias) → BatchNorm2d (eps 1e-3, momentum 0.03) → SiLU; ``padding = k // 2``.
+
+    After :meth:`fuse` the BatchNorm is folded into ``conv`` (which then has a bias) and ``bn`` is an
+    ``nn.Identity``.
+    """
+
+    def __init__(
+        self, c1: int, c2: int, k: int = 1, s: int = 1, g: int = 1, d: int = 1, act: bool = True
+    ) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(c1, c2, k, s, _autopad(k, d), groups=g, dilation=d, bias=False)
+        self.bn: nn.Module = nn.BatchNorm2d(c2, eps=_BN_EPS, momentum=_BN_MOMENTUM)
+        self.act = bool(act)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(B, c1, H, W) → (B, c2, H / s, W / s)."""
+        y = self.bn(self.conv(x))
+        return functional.silu(y) if self.act else y
+
+    def fuse(self) -> None:
+        """Fold ``bn`` into ``conv`` (inference only)."""
+        if isinstance(self.bn, nn.BatchNorm2d):
+            self.conv = fuse_conv_and_bn(self.conv, self.bn)
+            self.bn = nn.Identity()
+
+
+class Bottleneck(nn.Module):
+    """Two 3x3 ``Conv`` with an optional residual (used when ``shortcut`` and ``c1 == c2``)."""
+
+    def __init__(
+        self,
+        c1: int,
+        c2: int,
+        shortcut: bool = True,
+        g: int = 1,
+        k: tuple[int, int] = (3, 3),
+        e: float = 0.5,
+    ) -> None:
+        super().__init__()
+        c_ = int(c2 * e)
+        self.cv1 = Conv(c1, c_, k[0], 1)
+        self.cv2 = Conv(c_, c2, k[1], 1, g=g)
+        self.add = bool(shortcut and c1 == c2)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(B, c1, H, W) → (B, c2, H, W)."""
+        y: Tensor = self.cv2(self.cv1(x))
+        return x + y if self.add else y
+
+
+class C2f(nn.Module):
+    """CSP bottleneck with two convolutions, YOLOv8's main block.
+
+    ``cv1`` splits into two halves of ``c = int(c2 * e)`` channels; each of the ``n`` bottlenecks
+    takes the last chunk; ``cv2`` fuses the ``2 + n`` chunks.
+    """
+
+    def __init__(
+        self, c1: int, c2: int, n: int = 1, shortcut: bool = False, g: int = 1, e: float = 0.5
+    ) -> None:
+        super().__init__()
+        self.c = int(c2 * e)
+        self.cv1 = Conv(c1, 2 * self.c, 1, 1)
+        self.cv2 = Conv((2 + n) * self.c, c2, 1)
+        self.m = nn.ModuleList(
+            Bottleneck(self.c, self.c, shortcut, g, k=(3, 3), e=1.0) for _ in range(n)
+        )
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(B, c1, H, W) → (B, c2, H, W)."""
+        y = list(self.cv1(x).chunk(2, 1))
+        for m in self.m:
+            y.append(m(y[-1]))
+        out: Tensor = self.cv2(torch.cat(y, 1))
+        return out
+
+
+class SPPF(nn.Module):
+    """Spatial pyramid pooling, fast: three chained ``k``x``k`` max-pools, concatenated."""
+
+    def __init__(self, c1: int, c2: int, k: int = 5) -> None:
+        super().__init__()
+        c_ = c1 // 2
+        self.cv1 = Conv(c1, c_, 1, 1)
+        self.cv2 = Conv(c_ * 4, c2, 1, 1)
+        self.m = nn.MaxPool2d(kernel_size=k, stride=1, padding=k // 2)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(B, c1, H, W) → (B, c2, H, W)."""
+        y = [self.cv1(x)]
+        for _ in range(3):
+            y.append(self.m(y[-1]))
+        out: Tensor = self.cv2(torch.cat(y, 1))
+        return out
+
+
+class Concat(nn.Module):
+    """Concatenate a list of tensors along ``dimension``."""
+
+    def __init__(self, dimension: int = 1) -> None:
+        super().__init__()
+        self.d = dimension
+
+    def forward(self, x: list[Tensor]) -> Tensor:
+        """Concatenation of ``x`` along ``self.d``."""
+        return torch.cat(x, self.d)
+
+
+class Upsample(nn.Module):
+    """Nearest-neighbour upsampling by an integer ``scale_factor`` (``nn.Upsample`` equivalent)."""
+
+    def __init__(self, scale_factor: int = 2) -> None:
+        super().__init__()
+        self.scale_factor = int(scale_factor)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(B, C, H, W) → (B, C, s·H, s·W)."""
+        return functional.interpolate(x, scale_factor=float(self.scale_factor), mode="nearest")
+
+
+class DFL(nn.Module):
+    """Distribution focal loss integral: softmax over ``c1`` bins, expectation against ``0..c1-1``.
+
+    The fixed 1x1 convolution ``conv`` (weight ``arange(c1)``) is kept as a (frozen) parameter because
+    ultralytics' ``state_dict`` carries it.
+    """
+
+    def __init__(self, c1: int = 16) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(c1, 1, 1, bias=False).requires_grad_(False)
+        with torch.no_grad():
+            self.conv.weight.copy_(torch.arange(c1, dtype=torch.float32).view(1, c1, 1, 1))
+        self.c1 = c1
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(B, 4 * c1, A) logits → (B, 4, A) expected distances in grid units."""
+        b, _, a = x.shape
+        out: Tensor = self.conv(x.view(b, 4, self.c1, a).transpose(2, 1).softmax(1))
+        return out.view(b, 4, a)
+
+
+def make_anchors(
+    shapes: Sequence[tuple[int, int]],
+    strides: Sequence[float],
+    *,
+    offset: float = 0.5,
+    dtype: torch.dtype = torch.float32,
+    device: torch.device | None = None,
+) -> tuple[Tensor, Tensor]:
+    """Anchor points (grid-cell centres, grid units) and their strides for every level.
+
+    Args:
+        shapes: ``(h, w)`` of each feature map, stride order.
+        strides: Stride of each level in pixels.
+        offset: Cell-centre offset (0.5).
+        dtype: Output dtype.
+        device: Output device.
+
+    Returns:
+        ``(A, 2)`` anchor ``(x, y)`` and ``(A, 1)`` strides, levels concatenated, row-major per level.
+    """
+    points, stride_list = [], []
+    for (h, w), s in zip(shapes, strides, strict=True):
+        sx = torch.arange(w, device=device, dtype=dtype) + offset
+        sy = torch.arange(h, device=device, dtype=dtype) + offset
+        gy, gx = torch.meshgrid(sy, sx, indexing="ij")
+        points.append(torch.stack((gx, gy), -1).view(-1, 2))
+        stride_list.append(torch.full((h * w, 1), float(s), dtype=dtype, device=device))
+    return torch.cat(points), torch.cat(stride_list)
+
+
+class Detect(nn.Module):
+    """YOLOv8's anchor-free decoupled head with DFL box regression.
+
+    For each level: ``cv2[i]`` = Conv3x3 → Conv3x3 → Conv1x1 to ``4 * reg_max`` box logits, ``cv3[i]`` =
+    Conv3x3 → Conv3x3 → Conv1x1 to ``nc`` class logits.
+    """
+
+    stride: Tensor
+
+    def __init__(self, nc: int, ch: Sequence[int], *, reg_max: int = 16) -> None:
+        super().__init__()
+        self.nc = int(nc)
+        self.nl = len(ch)
+        self.reg_max = int(reg_max)
+        self.no = self.nc + 4 * self.reg_max
+        c2 = max(16, ch[0] // 4, 4 * self.reg_max)
+        c3 = max(ch[0], min(self.nc, 100))
+        self.cv2 = nn.ModuleList(
+            nn.Sequential(Conv(x, c2, 3), Conv(c2, c2, 3), nn.Conv2d(c2, 4 * self.reg_max, 1))
+            for x in ch
+        )
+        self.cv3 = nn.ModuleList(
+            nn.Sequential(Conv(x, c3, 3), Conv(c3, c3, 3), nn.Conv2d(c3, self.nc, 1)) for x in ch
+        )
+        self.dfl: nn.Module = DFL(self.reg_max) if self.reg_max > 1 else nn.Identity()
+        self.register_buffer("stride", torch.zeros(self.nl), persistent=False)
+        self._anchor_key: tuple[Any, ...] | None = None
+        self._anchors = torch.empty(0)
+        self._strides = torch.empty(0)
+
+    def _anchors_for(self, feats: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
+        shapes = [(int(f.shape[2]), int(f.shape[3])) for f in feats]
+        key = (tuple(shapes), feats[0].dtype, feats[0].device, tuple(self.stride.tolist()))
+        if torch.jit.is_tracing() or torch.onnx.is_in_onnx_export():  # type: ignore[no-untyped-call,attr-defined]
+            anchors, strides = make_anchors(
+                shapes, self.stride.tolist(), dtype=feats[0].dtype, device=feats[0].device
+            )
+            return anchors.transpose(0, 1), strides.transpose(0, 1)
+        if key != self._anchor_key:
+            anchors, strides = make_anchors(
+                shapes, self.stride.tolist(), dtype=feats[0].dtype, device=feats[0].device
+            )
+            self._anchors, self._strides = anchors.transpose(0, 1), strides.transpose(0, 1)
+            self._anchor_key = key
+        return self._anchors, self._strides
+
+    def forward(self, x: list[Tensor]) -> list[Tensor] | Tensor:
+        """Per-level features → raw maps (training) or decoded ``(B, 4 + nc, A)`` (eval)."""
+        feats = [torch.cat((self.cv2[i](x[i]), self.cv3[i](x[i])), 1) for i in range(self.nl)]
+        if self.training:
+            return feats
+        return self.decode(feats)
+
+    def decode(self, feats: Sequence[Tensor]) -> Tensor:
+        """Decode raw per-level maps ``(B, 4 * reg_max + nc, h, w)`` into ``(B, 4 + nc, A)``.
+
+        Rows 0-3 are ``cx, cy, w, h`` in input pixels, rows ``4:`` sigmoid class scores.
+        """
+        b = feats[0].shape[0]
+        anchors, strides = self._anchors_for(feats)
+        x_cat = torch.cat([f.reshape(b, self.no, -1) for f in feats], 2)
+        box, cls = torch.split(x_cat, [4 * self.reg_max, self.nc], 1)
+        dist = self.dfl(box)
+        lt, rb = dist.chunk(2, 1)
+        a = anchors.unsqueeze(0)
+        x1y1 = a - lt
+        x2y2 = a + rb
+        dbox = torch.cat(((x1y1 + x2y2) / 2, x2y2 - x1y1), 1) * strides
+        return torch.cat((dbox, cls.sigmoid()), 1)
+
+    def bias_init(self) -> None:
+        """Ultralytics' head bias prior (box logits 1.0, class prior 5 objects per 640² image)."""
+        with torch.no_grad():
+            for a, b, s in zip(self.cv2, self.cv3, self.stride.tolist(), strict=True):
+                box_out, cls_out = a[-1], b[-1]  # type: ignore[index]
+                box_out.bias.fill_(1.0)
+                cls_out.bias[: self.nc] = math.log(5 / self.nc / (640 / s) ** 2)
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """What is needed to rebuild a YOLOv8 network (the library's checkpoint metadata stores it).
+
+    Attributes:
+        nc: Number of classes.
+        depth: Depth multiple (repeats of each C2f are ``max(round(n * depth), 1)``).
+        width: Width multiple (channels are ``make_divisible(min(c, max_channels) * width, 8)``).
+        max_channels: Channel cap before the width multiple.
+        scale: The standard scale letter these multiples come from, or ``None`` for custom ones.
+        reg_max: DFL bins per box side.
+        backbone: yaml rows of the backbone; ``None`` means YOLOv8's.
+        head: yaml rows of the neck + head; ``None`` means YOLOv8's.
+    """
+
+    nc: int
+    depth: float
+    width: float
+    max_channels: int
+    scale: str | None = None
+    reg_max: int = 16
+    backbone: list[list[Any]] | None = None
+    head: list[list[Any]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict (``backbone``/``head`` omitted when they are YOLOv8's)."""
+        d: dict[str, Any] = {
+            "nc": self.nc,
+            "depth": self.depth,
+            "width": self.width,
+            "max_channels": self.max_channels,
+            "scale": self.scale,
+            "reg_max": self.reg_max,
+        }
+        if self.backbone is not None:
+            d["backbone"] = self.backbone
+        if self.head is not None:
+            d["head"] = self.head
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ModelConfig:
+        """Inverse of :meth:`to_dict`."""
+        return cls(
+            nc=int(d["nc"]),
+            depth=float(d["depth"]),
+            width=float(d["width"]),
+            max_channels=int(d["max_channels"]),
+            scale=None if d.get("scale") is None else str(d["scale"]),
+            reg_max=int(d.get("reg_max", 16)),
+            backbone=d.get("backbone"),
+            head=d.get("head"),
+        )
+
+
+_MODULES = {"Conv", "C2f", "SPPF", "nn.Upsample", "Upsample", "Concat", "Detect"}
+
+
+def _literal(a: Any, nc: int) -> Any:
+    if a == "nc":
+        return nc
+    if isinstance(a, str):
+        try:
+            return ast.literal_eval(a)
+        except (ValueError, SyntaxError):
+            return a
+    return a
+
+
+def _parse_layers(cfg: ModelConfig) -> tuple[list[nn.Module], list[int], list[int], list[int]]:
+    """Build the layer list like ultralytics' ``parse_model``.
+
+    Returns:
+        The layers, the sorted ``save`` indices, the output channels and the stride of each layer.
+    """
+    rows = (cfg.backbone if cfg.backbone is not None else YOLOV8_BACKBONE) + (
+        cfg.head if cfg.head is not None else YOLOV8_HEAD
+    )
+    ch: list[int] = []  # output channels of each layer
+    strides: list[int] = []  # total stride of each layer's output
+    layers: list[nn.Module] = []
+    save: list[int] = []
+    n_backbone = len(cfg.backbone if cfg.backbone is not None else YOLOV8_BACKBONE)
+    for i, row in enumerate(rows):
+        if not (isinstance(row, (list, tuple)) and len(row) == 4):
+            raise InvalidInputError(f"model config: layer {i} is not [from, n, module, args]")
+        f, n, name, args = row
+        where = "head" if i >= n_backbone else "backbone"
+        if name not in _MODULES:
+            raise InvalidInputError(
+                f"model config: layer {i} uses {name!r}; only the YOLOv8 modules "
+                f"{sorted(_MODULES)} are supported",
+                argument=where,
+            )
+        args = [_literal(a, cfg.nc) for a in args]
+        n = max(round(int(n) * cfg.depth), 1) if int(n) > 1 else int(n)
+        src = [f] if isinstance(f, int) else list(f)
+        for j in src:
+            if not isinstance(j, int) or not (j == -1 or 0 <= j < i or -i <= j < 0):
+                raise InvalidInputError(
+                    f"model config: layer {i} has a bad 'from' {f!r}", argument=where
+                )
+        c_in = [ch[j] if i > 0 else 3 for j in src]
+        s_in = [strides[j] if i > 0 else 1 for j in src]
+        m: nn.Module
+        if name in {"Conv", "C2f", "SPPF"}:
+            c1, c2 = c_in[0], int(args[0])
+            if c2 != cfg.nc:
+                c2 = make_divisible(min(c2, cfg.max_channels) * cfg.width, 8)
+            if name == "Conv":
+                k = int(args[1]) if len(args) > 1 else 1
+                s = int(args[2]) if len(args) > 2 else 1
+                if n == 1:
+                    m = Conv(c1, c2, k, s)
+                else:
+                    m = nn.Sequential(*(Conv(c1 if r == 0 else c2, c2, k, s) for r in range(n)))
+                stride = s_in[0] * s**n
+            elif name == "C2f":
+                m = C2f(c1, c2, n, bool(args[1]) if len(args) > 1 else False)
+                stride = s_in[0]
+            else:
+                m = SPPF(c1, c2, int(args[1]) if len(args) > 1 else 5)
+                stride = s_in[0]
+            c_out = c2
+        elif name in {"nn.Upsample", "Upsample"}:
+            factor = int(args[1]) if len(args) > 1 else 2
+            if len(args) > 2 and args[2] != "nearest":
+                raise InvalidInputError(
+                    f"model config: layer {i} upsample mode {args[2]!r} (only 'nearest')",
+                    argument=where,
+                )
+            m = Upsample(factor)
+            c_out = c_in[0]
+            stride = max(s_in[0] // factor, 1)
+        elif name == "Concat":
+            m = Concat(int(args[0]) if args else 1)
+            c_out = sum(c_in)
+            stride = s_in[0]
+        else:  # Detect
+            if i != len(rows) - 1:
+                raise InvalidInputError(
+                    "model config: Detect must be the last layer", argument=where
+                )
+            m = Detect(cfg.nc, c_in, reg_max=cfg.reg_max)
+            m.stride.copy_(torch.tensor([float(s) for s in s_in]))
+            c_out, stride = 0, 0
+        m.i, m.f, m.type = i, f, name  # type: ignore[assignment]
+        save.extend(j % i for j in src if j != -1)
+        layers.append(m)
+        ch.append(c_out)
+        strides.append(stride)
+    return layers, sorted(set(save)), ch, strides
+
+
+class YoloV8(nn.Module):
+    """The YOLOv8 detection model (ultralytics ``DetectionModel`` equivalent).
+
+    Attributes:
+        model: The layers, ``model.{i}`` as in ultralytics (an ``nn.ModuleList``).
+        stride: ``(nl,)`` float tensor of the head strides in pixels, ``[8, 16, 32]``.
+        nc: Number of classes.
+        reg_max: DFL bins per box side (16).
+        config: The :class:`ModelConfig` it was built from.
+        save: Indices of layers whose outputs are consumed later.
+    """
+
+    stride: Tensor
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        if config.nc < 1:
+            raise InvalidInputError(f"nc: must be >= 1, got {config.nc}", argument="nc")
+        if not (config.depth > 0 and config.width > 0 and config.max_channels >= 8):
+            raise InvalidInputError(
+                f"depth/width/max_channels: must be positive, got {config.depth}, {config.width}, "
+                f"{config.max_channels}",
+                argument="width",
+            )
+        self.config = config
+        layers, self.save, self.channels, _ = _parse_layers(config)
+        self.model = nn.ModuleList(layers)
+        head = self.model[-1]
+        if not isinstance(head, Detect):
+            raise InvalidInputError("model config: the last layer must be Detect", argument="head")
+        self.register_buffer("stride", head.stride.clone(), persistent=False)
+        self.nc = config.nc
+        self.reg_max = config.reg_max
+        self.fused = False
+
+    @property
+    def head(self) -> Detect:
+        """The ``Detect`` layer."""
+        head = self.model[-1]
+        assert isinstance(head, Detect)
+        return head
+
+    def forward(self, x: Tensor) -> list[Tensor] | Tensor:
+        """Run the network.
+
+        Args:
+            x: (B, 3, H, W) float input in [0, 1], RGB; ``H`` and ``W`` multiples of the largest stride.
+
+        Returns:
+            Training mode: list of ``(B, 4 * reg_max + nc, H / s, W / s)`` per stride. Eval mode:
+            ``(B, 4 + nc, N)`` decoded boxes (``cx, cy, w, h`` pixels) and class scores.
+        """
+        y: list[Tensor | None] = []
+        out: Any = x
+        for m in self.model:
+            f: Any = m.f
+            if f != -1:
+                out = y[f] if isinstance(f, int) else [out if j == -1 else y[j] for j in f]
+            out = m(out)
+            y.append(out if m.i in self.save else None)
+        result: list[Tensor] | Tensor = out
+        return result
+
+    def fuse(self) -> YoloV8:
+        """Fold every BatchNorm into its convolution, in place (inference only); returns ``self``."""
+        for m in self.modules():
+            if isinstance(m, Conv):
+                m.fuse()
+        self.fused = True
+        return self.eval()
+
+    def initialize_weights(self) -> None:
+        """Ultralytics' init for training from scratch: BN eps/momentum and the head bias prior."""
+        for m in self.modules():
+            if isinstance(m, nn.BatchNorm2d):
+                m.eps, m.momentum = _BN_EPS, _BN_MOMENTUM
+        self.head.bias_init()
+
+    def num_parameters(self) -> int:
+        """Total number of parameter elements."""
+        return sum(p.numel() for p in self.parameters())
+
+
+def build_model(
+    scale: str | None = "n",
+    nc: int = 80,
+    *,
+    depth: float | None = None,
+    width: float | None = None,
+    max_channels: int | None = None,
+    reg_max: int = 16,
+) -> YoloV8:
+    """Build a randomly initialised YOLOv8 detection network.
+
+    Args:
+        scale: ``"n" | "s" | "m" | "l" | "x"``; ``None`` needs all of ``depth``, ``width`` and
+            ``max_channels``.
+        nc: Number of classes.
+        depth: Override of the scale's depth multiple (e.g. ``0.2``).
+        width: Override of the scale's width multiple (e.g. ``0.125`` for a model smaller than n).
+        max_channels: Override of the scale's channel cap.
+        reg_max: DFL bins per side.
+
+    Returns:
+        A :class:`YoloV8` in training mode, with ultralytics' initialisation (head bias prior).
+
+    Raises:
+        InvalidInputError: For an unknown scale, ``nc < 1`` or non-positive multiples.
+
+    Example:
+        >>> m = build_model("n", nc=1)
+        >>> m.stride.tolist(), m.nc, m.reg_max
+        ([8.0, 16.0, 32.0], 1, 16)
+    """
+    if isinstance(nc, bool) or not isinstance(nc, int) or nc < 1:
+        raise InvalidInputError(f"nc: must be an integer >= 1, got {nc!r}", argument="nc")
+    if scale is not None and scale not in SCALES:
+        raise InvalidInputError(
+            f"scale: expected one of {sorted(SCALES)} or None, got {scale!r}", argument="scale"
+        )
+    if scale is None and None in (depth, width, max_channels):
+        raise InvalidInputError("scale: None needs depth, width and max_channels", argument="scale")
+    base = SCALES[scale] if scale is not None else (0.0, 0.0, 0)
+    custom = any(v is not None for v in (depth, width, max_channels))
+    cfg = ModelConfig(
+        nc=nc,
+        depth=float(depth) if depth is not None else base[0],
+        width=float(width) if width is not None else base[1],
+        max_channels=int(max_channels) if max_channels is not None else base[2],
+        scale=None if custom else scale,
+        reg_max=reg_max,
+    )
+    model = YoloV8(cfg)
+    model.initialize_weights()
+    return model
+
+
+def clone_model(model: YoloV8) -> YoloV8:
+    """Deep copy of ``model`` (weights included)."""
+    return copy.deepcopy(model)
