@@ -1,0 +1,421 @@
+"""Swing doors and drawers: handle matching, handle axis, hinge, lever and opening trajectory.
+
+The paper's extension (Sec. "Extension to Swing Doors"): a handle placed eccentrically in its
+front's box means a revolute door hinged at the far edge of the box; a centred handle means a
+prismatic drawer pulled along the front's normal. The handle's major axis (PCA) sets the
+gripper roll, and a door's trajectory is the handle's circle about the hinge,
+``τ(α) = −l·[sin α, ±(1 − cos α), 0]`` in the initial handle frame, for ``α ∈ [0, π/2]``.
+
+Differences from the authors' code, on purpose:
+
+- the motion type is decided here (door vs drawer) by a measured eccentricity threshold;
+  a handle exactly at the centre is a drawer, never a dropped detection;
+- the hinge axis and the lever are 3D, from the front's fitted plane, not from pixel columns;
+- a ``ROTATION`` primitive's ``origin`` lies **on the hinge axis** (DESIGN.md: a turn rotates
+  about ``axis`` through ``origin``); the handle centre is kept in ``Articulation.handle_center``;
+- the trajectory is composed as rotations about the hinge (no mixed Euler conventions).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from spotlight._checks import as_array, as_unit_vector, check_in_range, check_positive
+from spotlight._typing import Vec3
+from spotlight.errors import InvalidInputError, PoseError
+from spotlight.geometry import (
+    Transform,
+    intersect_ray_plane,
+    orthonormal_basis,
+    rotation_about_axis,
+)
+from spotlight.pose import fit_plane_ransac
+from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, MotionType, RGBDFrame
+
+__all__ = [
+    "Articulation",
+    "ArticulationKind",
+    "ArticulationQuality",
+    "HandleAxis",
+    "estimate_articulation",
+    "gripper_frame",
+    "gripper_roll",
+    "handle_axis",
+    "match_handles",
+    "opening_trajectory",
+]
+
+MIN_IOA = 0.9
+ECCENTRICITY_THRESHOLD = 0.2
+ROUND_HANDLE_RATIO = 2.0
+MIN_HANDLE_POINTS = 10
+
+
+class ArticulationKind(str, enum.Enum):
+    """What kind of articulated front a handle belongs to."""
+
+    DOOR = "door"
+    DRAWER = "drawer"
+
+
+def _box_of(item: BBox | Detection) -> BBox:
+    if isinstance(item, Detection):
+        return item.bbox
+    if isinstance(item, BBox):
+        return item
+    raise InvalidInputError(
+        f"expected a BBox or Detection, got {type(item).__name__}", argument="fronts/handles"
+    )
+
+
+def _ioa(front: BBox, handle: BBox) -> float:
+    """Intersection area over the handle's area."""
+    return front.intersection_area(handle) / handle.area
+
+
+def match_handles(
+    fronts: Sequence[BBox | Detection],
+    handles: Sequence[BBox | Detection],
+    *,
+    min_ioa: float = MIN_IOA,
+) -> list[tuple[BBox | Detection, BBox | Detection]]:
+    """Pair each handle with the front (door or drawer) that contains it.
+
+    Score = 10·IoA + the front's confidence (1 for a plain ``BBox``), IoA = intersection
+    area / handle area; the Hungarian algorithm (``scipy.optimize.linear_sum_assignment``)
+    maximises the total score, and pairs with ``IoA ≤ min_ioa`` are dropped (the authors'
+    threshold: 0.9, i.e. the handle lies almost entirely inside the front).
+
+    Returns:
+        ``(front, handle)`` pairs sorted by the handle's top-left corner (y, then x).
+
+    Raises:
+        InvalidInputError: If an item is not a BBox/Detection or ``min_ioa`` is outside [0, 1].
+    """
+    threshold = check_in_range("min_ioa", min_ioa, 0.0, 1.0)
+    if not fronts or not handles:
+        return []
+    front_boxes = [_box_of(f) for f in fronts]
+    handle_boxes = [_box_of(h) for h in handles]
+    ioa = np.array([[_ioa(f, h) for h in handle_boxes] for f in front_boxes])
+    conf = np.array([f.score if isinstance(f, Detection) else 1.0 for f in fronts])
+    rows, cols = linear_sum_assignment(-(10.0 * ioa + conf[:, None]))
+    pairs = [
+        (fronts[r], handles[c]) for r, c in zip(rows, cols, strict=True) if ioa[r, c] > threshold
+    ]
+    return sorted(pairs, key=lambda p: (_box_of(p[1]).y1, _box_of(p[1]).x1))
+
+
+class HandleAxis(NamedTuple):
+    """The major axis of a handle's points (PCA)."""
+
+    axis: (
+        Vec3  # (3,) unit, world frame; sign chosen so that axis·up >= 0 (or +x/+y for a level bar)
+    )
+    extent: float  # length of the points along the axis, m (5th to 95th percentile)
+    width: float  # the same across the axis, in the front plane, m
+    is_round: bool  # extent / width below the threshold: a knob, the axis is meaningless
+
+
+def handle_axis(
+    points: Any, *, round_ratio: float = ROUND_HANDLE_RATIO, up: Any = (0.0, 0.0, 1.0)
+) -> HandleAxis:
+    """Major axis of a handle from its 3D points by PCA.
+
+    Args:
+        points: (N, 3) world points of the handle, N ≥ ``MIN_HANDLE_POINTS``; non-finite rows are
+            an error (filter them first).
+        round_ratio: A handle whose extent is less than ``round_ratio`` × its width is reported as
+            round (a knob): ``is_round=True``.
+        up: World up, used only to fix the sign of the axis.
+
+    Raises:
+        InvalidInputError: Non-finite points or a wrong shape.
+        PoseError: Fewer than ``MIN_HANDLE_POINTS`` points.
+    """
+    pts = as_array("points", points, (None, 3))
+    if len(pts) < MIN_HANDLE_POINTS:
+        raise PoseError(f"handle_axis: too few handle points ({len(pts)} < {MIN_HANDLE_POINTS})")
+    centred = pts - pts.mean(axis=0)
+    _, vecs = np.linalg.eigh(centred.T @ centred / len(pts))
+    axis, second = vecs[:, 2], vecs[:, 1]
+    u = as_unit_vector("up", up)
+    ref = (
+        u
+        if abs(axis @ u) > 1e-6
+        else np.array([1.0, 0.0, 0.0])
+        if abs(axis[0]) > 1e-6
+        else np.array([0.0, 1.0, 0.0])
+    )
+    if axis @ ref < 0:
+        axis = -axis
+    along, across = centred @ axis, centred @ second
+    extent = float(np.percentile(along, 95) - np.percentile(along, 5))
+    width = float(np.percentile(across, 95) - np.percentile(across, 5))
+    return HandleAxis(
+        axis, extent, width, extent < check_positive("round_ratio", round_ratio) * max(width, 1e-9)
+    )
+
+
+def gripper_roll(axis: Any, up: Any = (0.0, 0.0, 1.0)) -> float:
+    """Gripper roll about the approach axis that aligns the fingers with a bar handle, radians.
+
+    ``roll = π/2 − angle(axis, up)`` with the angle between lines in [0, π/2] (the authors'
+    rule): 0 for a horizontal bar, π/2 for a vertical one.
+    """
+    a = as_unit_vector("axis", axis)
+    u = as_unit_vector("up", up)
+    return math.pi / 2 - math.acos(min(1.0, abs(float(a @ u))))
+
+
+@dataclass(frozen=True, slots=True)
+class ArticulationQuality:
+    """How much evidence an articulation estimate rests on."""
+
+    front_inlier_ratio: float  # RANSAC inliers among the front points (handle box removed)
+    front_points: int
+    handle_points: int
+    eccentricity: float  # signed lateral handle offset from the front centre / front width
+
+
+@dataclass(frozen=True, slots=True)
+class Articulation:
+    """A door or drawer: its motion, in the world frame.
+
+    Attributes:
+        kind: ``DOOR`` (revolute) or ``DRAWER`` (prismatic).
+        primitive: The motion primitive. Door: ``ROTATION`` about the hinge ``axis`` through a point
+            on the hinge; a positive angle (right-hand rule) opens it. Drawer: ``TRANSLATION`` with
+            ``axis`` = the front's outward normal; opening pulls along ``+axis``.
+        handle_center: (3,) centre of the handle, m.
+        normal: (3,) outward unit normal of the front (towards the robot).
+        lever: Door: orthogonal distance handle → hinge axis, m; drawer: 0.
+        direction: Door: +1 if the hinge axis (oriented to open) points up, −1 if down — the ``±``
+            of the paper's ``τ(α)``; drawer: +1.
+        handle: The handle's PCA axis.
+        roll: Gripper roll for the handle, radians (:func:`gripper_roll`).
+        quality: The evidence.
+    """
+
+    kind: ArticulationKind
+    primitive: MotionPrimitive
+    handle_center: Vec3
+    normal: Vec3
+    lever: float
+    direction: int
+    handle: HandleAxis
+    roll: float
+    quality: ArticulationQuality
+
+    @property
+    def axis(self) -> Vec3:
+        """The motion axis (hinge for doors, pull direction for drawers)."""
+        return self.primitive.axis
+
+    @property
+    def origin(self) -> Vec3:
+        """A point on the hinge (doors) or the handle centre (drawers)."""
+        return self.primitive.origin
+
+    @property
+    def handle_pose(self) -> ElementPose:
+        """The handle centre with the front's outward normal."""
+        return ElementPose(self.handle_center, self.normal)
+
+
+def _edge_point(frame: RGBDFrame, u: float, v: float, normal: Vec3, offset: float) -> Vec3:
+    """World point where the camera ray through pixel (u, v) meets the front plane."""
+    T = frame.T_world_camera
+    ray = T.rotate(frame.intrinsics.rays([[u, v]])[0])
+    hit = intersect_ray_plane(T.translation, ray, normal, offset)
+    if hit is None:
+        raise PoseError(
+            f"estimate_articulation: the ray through pixel ({u:.0f}, {v:.0f}) misses the front plane"
+        )
+    return hit
+
+
+def _front_plane(
+    frame: RGBDFrame, front: BBox, handle: BBox, rng: np.random.Generator, threshold: float
+) -> tuple[Vec3, float, float, int]:
+    """Plane of the front's points outside the handle box, normal towards the camera."""
+    fp = frame.points(bbox=front)
+    keep = ~(
+        (fp.uv[:, 0] >= handle.x1)
+        & (fp.uv[:, 0] <= handle.x2)
+        & (fp.uv[:, 1] >= handle.y1)
+        & (fp.uv[:, 1] <= handle.y2)
+    )
+    pts = fp.points_world[keep]
+    if len(pts) < 3:
+        raise PoseError(
+            f"estimate_articulation: only {len(pts)} valid front points outside the handle box"
+        )
+    fit = fit_plane_ransac(pts, threshold=threshold, iterations=300, rng=rng)
+    if not fit.success:
+        raise PoseError(f"estimate_articulation: no front plane ({fit.reason})")
+    n = fit.normal
+    if n @ (frame.T_world_camera.translation - pts.mean(axis=0)) < 0:
+        n = -n
+    return n, float(-n @ pts[fit.inlier_mask].mean(axis=0)), fit.inlier_ratio, len(pts)
+
+
+def estimate_articulation(
+    frame: RGBDFrame,
+    front_bbox: BBox,
+    handle_bbox: BBox,
+    *,
+    eccentricity_threshold: float = ECCENTRICITY_THRESHOLD,
+    plane_threshold: float = 0.01,
+    up: Any = (0.0, 0.0, 1.0),
+    rng: np.random.Generator | int | None = 0,
+) -> Articulation:
+    """Estimate a door's hinge or a drawer's pull axis from one RGB-D view of front and handle.
+
+    Args:
+        frame: Posed RGB-D frame seeing the whole front.
+        front_bbox: Box of the door leaf / drawer front, pixels.
+        handle_bbox: Box of its handle, pixels; must lie inside ``front_bbox``.
+        eccentricity_threshold: ``|lateral handle offset| / front width`` above which the front is
+            a door hinged at the far edge; at or below, a drawer. 0.2 separates the simulator's
+            doors (≈ 0.4) from its drawers (≈ 0) with margin on both sides.
+        plane_threshold: RANSAC inlier distance of the front plane, m.
+        up: World up (hinge axes of doors are near it).
+        rng: Seed or generator of the RANSAC.
+
+    Raises:
+        InvalidInputError: The handle box is not inside the front box, or a bad threshold.
+        PoseError: Too few valid handle or front points, or no plane.
+    """
+    if not isinstance(front_bbox, BBox) or not isinstance(handle_bbox, BBox):
+        raise InvalidInputError(
+            "front_bbox/handle_bbox: expected BBox values", argument="handle_bbox"
+        )
+    if _ioa(front_bbox, handle_bbox) < 0.5:
+        raise InvalidInputError(
+            f"handle_bbox: {handle_bbox} is not inside the front box {front_bbox} (IoA {_ioa(front_bbox, handle_bbox):.2f})",
+            argument="handle_bbox",
+        )
+    thr = check_in_range("eccentricity_threshold", eccentricity_threshold, 0.0, 0.5)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    u = as_unit_vector("up", up)
+    handle_pts = frame.points(bbox=handle_bbox).points_world
+    if len(handle_pts) < MIN_HANDLE_POINTS:
+        raise PoseError(
+            f"estimate_articulation: too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})"
+        )
+    normal, offset, inlier_ratio, n_front = _front_plane(
+        frame, front_bbox, handle_bbox, gen, plane_threshold
+    )
+    # the handle protrudes: keep the points in front of the plane, then take their median
+    height = handle_pts @ normal + offset
+    bar = handle_pts[height > 0.5 * plane_threshold]
+    bar = bar if len(bar) >= MIN_HANDLE_POINTS else handle_pts
+    center = np.median(bar, axis=0)
+    axis_info = handle_axis(bar, up=u)
+
+    cy = (front_bbox.y1 + front_bbox.y2) / 2
+    left = _edge_point(frame, front_bbox.x1, cy, normal, offset)
+    right = _edge_point(frame, front_bbox.x2, cy, normal, offset)
+    width = float(np.linalg.norm(right - left))
+    lateral = (right - left) / max(width, 1e-9)
+    on_plane = center - (center @ normal + offset) * normal
+    ecc = float((on_plane - (left + right) / 2) @ lateral) / max(width, 1e-9)
+    quality = ArticulationQuality(inlier_ratio, n_front, len(bar), ecc)
+    roll = gripper_roll(axis_info.axis, u) if not axis_info.is_round else 0.0
+
+    if abs(ecc) <= thr:
+        prim = MotionPrimitive(MotionType.TRANSLATION, normal, center, label="drawer pull")
+        return Articulation(
+            ArticulationKind.DRAWER, prim, center, normal, 0.0, 1, axis_info, roll, quality
+        )
+
+    # hinge on the edge opposite the handle: its direction from the top and bottom of that edge
+    hinge_u = front_bbox.x1 if ecc > 0 else front_bbox.x2
+    top = _edge_point(frame, hinge_u, front_bbox.y1, normal, offset)
+    bottom = _edge_point(frame, hinge_u, front_bbox.y2, normal, offset)
+    hinge_dir = top - bottom
+    hinge_dir = hinge_dir - (hinge_dir @ normal) * normal
+    if np.linalg.norm(hinge_dir) < 1e-6:
+        raise PoseError("estimate_articulation: degenerate hinge edge")
+    hinge_dir /= np.linalg.norm(hinge_dir)
+    hinge_point = (top + bottom) / 2
+    r = center - hinge_point
+    foot = hinge_point + (r @ hinge_dir) * hinge_dir
+    lever = float(np.linalg.norm(center - foot))
+    if (
+        np.cross(hinge_dir, center - foot) @ normal < 0
+    ):  # orient so a positive rotation pulls the handle out
+        hinge_dir = -hinge_dir
+    direction = 1 if hinge_dir @ u >= 0 else -1
+    prim = MotionPrimitive(MotionType.ROTATION, hinge_dir, foot, label="door swing")
+    return Articulation(
+        ArticulationKind.DOOR, prim, center, normal, lever, direction, axis_info, roll, quality
+    )
+
+
+def gripper_frame(
+    handle: ElementPose, *, roll: float = 0.0, up: Any = (0.0, 0.0, 1.0)
+) -> Transform:
+    """``T_world_gripper`` grasping a handle: x = approach (into the front, −normal), then ``roll`` about x.
+
+    Before the roll, y is the front's lateral axis and z its vertical axis (``orthonormal_basis``).
+    """
+    lateral, vertical, normal = orthonormal_basis(handle.normal, up)
+    R0 = np.stack([-normal, -lateral, vertical], axis=1)  # right-handed: (-n) × (-l) = v
+    R = R0 @ rotation_about_axis([1.0, 0.0, 0.0], roll)
+    return Transform.from_rt(R, handle.center, "world", "gripper")
+
+
+def opening_trajectory(
+    articulation: Articulation,
+    *,
+    angle: float = math.pi / 2,
+    steps: int = 5,
+    distance: float = 0.3,
+) -> list[Transform]:
+    """Gripper waypoints ``T_world_gripper`` that open a door or a drawer from the grasp pose.
+
+    Door: the grasp pose rotated about the hinge by ``α_k = k·angle/steps``, k = 1..steps. In the
+    initial handle frame the positions are the paper's ``τ(α) = −l·[sin α, ±(1 − cos α), 0]``, and
+    the orientation turns with the leaf (rotation composed about the hinge, no Euler angles).
+    Drawer: ``steps`` equal pulls along the axis to ``distance`` metres.
+
+    Raises:
+        InvalidInputError: ``angle`` outside (0, π], ``steps`` < 1 or a non-positive ``distance``.
+    """
+    a = (
+        float(angle)
+        if isinstance(angle, (int, float)) and not isinstance(angle, bool)
+        else math.nan
+    )
+    if not (0.0 < a <= math.pi):
+        raise InvalidInputError(f"angle: must be in (0, π], got {angle!r}", argument="angle")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise InvalidInputError(
+            f"steps: must be a positive integer, got {steps!r}", argument="steps"
+        )
+    d = check_positive("distance", distance)
+    T0 = gripper_frame(articulation.handle_pose, roll=articulation.roll)
+    out = []
+    for k in range(1, steps + 1):
+        if articulation.kind is ArticulationKind.DOOR:
+            R = rotation_about_axis(articulation.axis, a * k / steps)
+            o = articulation.origin
+            M = np.eye(4)
+            M[:3, :3] = R
+            M[:3, 3] = o - R @ o
+            out.append(Transform(M, "world", "world") @ T0)
+        else:
+            shift = Transform.from_rt(
+                np.eye(3), articulation.axis * d * k / steps, "world", "world"
+            )
+            out.append(shift @ T0)
+    return out
