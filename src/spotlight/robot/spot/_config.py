@@ -1,0 +1,252 @@
+"""``SpotConfig``: every number the Spot adapter sends to the robot, validated once."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from spotlight.errors import InvalidInputError
+
+__all__ = [
+    "FORCE_CAP_N",
+    "SDK_DEFAULT_MAX_FORCE_N",
+    "SDK_DEFAULT_MAX_TORQUE_NM",
+    "TORQUE_CAP_NM",
+    "CameraSources",
+    "SpotConfig",
+]
+
+SDK_DEFAULT_MAX_FORCE_N = 60.0
+"""``ArmImpedanceCommand.Request.max_force_mag`` when it is left unset."""
+SDK_DEFAULT_MAX_TORQUE_NM = 15.0
+"""``ArmImpedanceCommand.Request.max_torque_mag`` when it is left unset."""
+FORCE_CAP_N = 30.0
+"""Highest ``max_force_n`` the config accepts: half the SDK's default."""
+TORQUE_CAP_NM = 7.5
+"""Highest ``max_torque_nm`` the config accepts: half the SDK's default."""
+
+_Vec6 = tuple[float, float, float, float, float, float]
+_Vec3 = tuple[float, float, float]
+
+
+def invalid_input_from(exc: ValidationError, model: str) -> InvalidInputError:
+    """Turn pydantic's ``ValidationError`` into an ``InvalidInputError`` naming the field(s)."""
+    parts: list[str] = []
+    fields: list[str] = []
+    for err in exc.errors():
+        cause = (err.get("ctx") or {}).get("error")
+        loc = ".".join(str(p) for p in err["loc"])
+        if not loc and isinstance(cause, InvalidInputError) and cause.argument:
+            loc = cause.argument
+        loc = loc or model
+        fields.append(loc)
+        parts.append(f"{loc}: {err['msg']} (got {err.get('input')!r:.80})")
+    return InvalidInputError(
+        f"{model}: " + "; ".join(parts), argument=fields[0] if fields else None
+    )
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    def __init__(self, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            raise invalid_input_from(exc, type(self).__name__) from None
+
+
+class CameraSources(_Frozen):
+    """The two image sources of one logical camera: colour, and depth registered to it.
+
+    Args:
+        color: Image source name of the colour (or greyscale) image.
+        depth: Image source name of the depth image registered to ``color`` (same size,
+            same sensor frame), e.g. ``hand_depth_in_hand_color_frame``.
+    """
+
+    color: str = Field(min_length=1)
+    depth: str = Field(min_length=1)
+
+
+def _default_cameras() -> dict[str, CameraSources]:
+    body = ("frontleft", "frontright", "left", "right", "back")
+    cams = {"hand": CameraSources(color="hand_color_image", depth="hand_depth_in_hand_color_frame")}
+    for name in body:
+        cams[name] = CameraSources(
+            color=f"{name}_fisheye_image", depth=f"{name}_depth_in_visual_frame"
+        )
+    return cams
+
+
+class SpotConfig(_Frozen):
+    """Parameters of :class:`~spotlight.robot.spot.SpotRobot` and of the proto builders.
+
+    Distances are metres, angles degrees, durations seconds, forces newtons, torques N·m.
+    Defaults follow the SpotLight authors' light-switch demo where they are known
+    (``../shared/reference/original-implementation.md`` §7). Building with a bad value raises
+    :class:`~spotlight.errors.InvalidInputError` naming the field.
+
+    Attributes:
+        world_frame: The Spot frame that plays the role of spotlight's world frame: ``"vision"``
+            (visual odometry, default) or ``"odom"`` (kinematic odometry). Every pose the
+            adapter reports or accepts is in this frame.
+        cameras: Logical camera name (what ``capture(camera)`` takes) → image sources.
+        image_quality_percent: JPEG quality requested for colour images.
+        color_format: ``"jpeg"`` (smaller) or ``"raw"`` (lossless) colour images.
+        stiffness: Impedance diagonal stiffness ``[x, y, z, rx, ry, rz]`` in the desired-tool
+            frame (N/m and N·m/rad), non-negative; tool x points into the surface.
+        damping: Impedance diagonal damping ``[x, y, z, rx, ry, rz]`` (N·s/m, N·m·s/rad),
+            non-negative.
+        max_force_n: ``max_force_mag`` of every impedance command; at most ``FORCE_CAP_N``
+            (the SDK default is 60 N).
+        max_torque_nm: ``max_torque_mag`` of every impedance command; at most ``TORQUE_CAP_NM``.
+        push_force_n: Feed-forward force along tool x during a press (authors: 8 N);
+            at most ``max_force_n``.
+        push_approach_m: Stand-off in front of the contact point before a press (authors: 0.05).
+        push_depth_m: How far past the surface the impedance target lies (authors: 0.04).
+        push_retreat_m: Stand-off to retreat to after a press (authors: 0.10).
+        push_duration_s: Duration of the impedance press trajectory (authors: 6).
+        push_gripper_open_fraction: Claw opening during a press, 0 closed … 1 open (authors: 1).
+        press_stall_is_contact: Whether an impedance press that reports STALLED counts as having
+            pressed (the surface stops the tool before the target 4 cm behind it). When
+            ``False`` a stalled press ends the primitive with ``STALLED``.
+        contact_offset_z_m: Added to the world z of every contact point (the authors used
+            +0.045 with their printed gripper extension; 0 for a stock gripper).
+        turn_approach_m: Stand-off before gripping a knob (authors: 0.045).
+        turn_angle_deg: Knob rotation, right-handed about the primitive axis (authors: 70).
+        turn_retreat_m: Retreat after a turn (authors: 0.15).
+        turn_duration_s: Duration of the impedance turn trajectory (authors: 6).
+        toggle_lever_m: Distance from the lever pivot (primitive origin) to where the tool
+            touches the lever, along the surface normal.
+        toggle_lead_deg: The sweep starts this far before the lever's rest angle.
+        toggle_angle_deg: Sweep angle about the primitive axis past the rest angle.
+        toggle_approach_m: Stand-off before a toggle sweep.
+        toggle_retreat_m: Retreat after a toggle sweep.
+        toggle_duration_s: Duration of the impedance sweep.
+        gripper_max_velocity_rps: Claw opening/closing speed limit (authors: 0.75 when closing).
+        gripper_max_torque_nm: Claw torque once contact is detected (SDK default 5.5).
+        gripper_duration_s: Time budget for one gripper motion.
+        arm_move_duration_s: Duration of each Cartesian (approach / retreat / camera) move.
+        arm_max_linear_velocity_mps: Cartesian tool speed limit.
+        arm_max_angular_velocity_rps: Cartesian tool angular speed limit.
+        base_max_linear_velocity_mps: Base speed limit for ``move_base``.
+        base_max_angular_velocity_rps: Base yaw-rate limit for ``move_base``.
+        base_require_settled: ``move_base`` succeeds only once the body has settled at the goal.
+        wrist_to_tool_m: Tool frame offset along the wrist x axis (SDK default 0.19557: the
+            ``hand`` frame between the jaws).
+        shoulder_in_body: Arm base position in the body frame, used by the reach check.
+        min_reach_m: Targets closer than this to the shoulder are unreachable.
+        max_reach_m: Targets farther than this from the shoulder are unreachable.
+        feedback_period_s: Interval between feedback polls.
+        feedback_slack_s: Extra time each step may take beyond its trajectory duration.
+        stow_timeout_s: Time budget for ``stow``.
+    """
+
+    world_frame: Literal["vision", "odom"] = "vision"
+    cameras: dict[str, CameraSources] = Field(default_factory=_default_cameras, min_length=1)
+    image_quality_percent: int = Field(75, ge=1, le=100)
+    color_format: Literal["jpeg", "raw"] = "jpeg"
+
+    stiffness: _Vec6 = (200.0, 500.0, 500.0, 60.0, 60.0, 60.0)
+    damping: _Vec6 = (2.5, 2.5, 2.5, 1.0, 1.0, 1.0)
+    max_force_n: float = Field(20.0, gt=0.0, le=FORCE_CAP_N)
+    max_torque_nm: float = Field(5.0, gt=0.0, le=TORQUE_CAP_NM)
+
+    push_force_n: float = Field(8.0, ge=0.0)
+    push_approach_m: float = Field(0.05, gt=0.0, le=0.5)
+    push_depth_m: float = Field(0.04, ge=0.0, le=0.10)
+    push_retreat_m: float = Field(0.10, gt=0.0, le=0.5)
+    push_duration_s: float = Field(6.0, gt=0.0, le=30.0)
+    push_gripper_open_fraction: float = Field(1.0, ge=0.0, le=1.0)
+    press_stall_is_contact: bool = True
+    contact_offset_z_m: float = Field(0.0, ge=-0.2, le=0.2)
+
+    turn_approach_m: float = Field(0.045, gt=0.0, le=0.5)
+    turn_angle_deg: float = Field(70.0, gt=0.0, le=180.0)
+    turn_retreat_m: float = Field(0.15, gt=0.0, le=0.5)
+    turn_duration_s: float = Field(6.0, gt=0.0, le=30.0)
+
+    toggle_lever_m: float = Field(0.015, ge=0.0, le=0.10)
+    toggle_lead_deg: float = Field(20.0, ge=0.0, le=90.0)
+    toggle_angle_deg: float = Field(40.0, gt=0.0, le=120.0)
+    toggle_approach_m: float = Field(0.05, gt=0.0, le=0.5)
+    toggle_retreat_m: float = Field(0.10, gt=0.0, le=0.5)
+    toggle_duration_s: float = Field(4.0, gt=0.0, le=30.0)
+
+    gripper_max_velocity_rps: float = Field(0.75, gt=0.0, le=10.0)
+    gripper_max_torque_nm: float = Field(5.5, gt=0.0, le=10.0)
+    gripper_duration_s: float = Field(1.5, gt=0.0, le=10.0)
+
+    arm_move_duration_s: float = Field(2.0, gt=0.0, le=30.0)
+    arm_max_linear_velocity_mps: float = Field(0.5, gt=0.0, le=2.0)
+    arm_max_angular_velocity_rps: float = Field(1.5, gt=0.0, le=6.0)
+
+    base_max_linear_velocity_mps: float = Field(0.5, gt=0.0, le=1.6)
+    base_max_angular_velocity_rps: float = Field(0.8, gt=0.0, le=2.0)
+    base_require_settled: bool = True
+
+    wrist_to_tool_m: float = Field(0.19557, ge=0.0, le=0.5)
+    shoulder_in_body: _Vec3 = (0.292, 0.0, 0.188)
+    min_reach_m: float = Field(0.15, ge=0.0)
+    max_reach_m: float = Field(0.85, gt=0.0, le=1.0)
+
+    feedback_period_s: float = Field(0.1, gt=0.0, le=5.0)
+    feedback_slack_s: float = Field(2.0, ge=0.0, le=60.0)
+    stow_timeout_s: float = Field(6.0, gt=0.0, le=60.0)
+
+    @field_validator("stiffness", "damping")
+    @classmethod
+    def _non_negative_finite(cls, value: _Vec6) -> _Vec6:
+        bad = [v for v in value if not (v >= 0.0 and v < float("inf"))]
+        if bad:
+            raise ValueError(f"every entry must be finite and >= 0, got {list(value)}")
+        return value
+
+    @field_validator("shoulder_in_body")
+    @classmethod
+    def _finite(cls, value: _Vec3) -> _Vec3:
+        if not all(abs(v) < float("inf") for v in value):
+            raise ValueError(f"must be finite, got {list(value)}")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SpotConfig:
+        if self.push_force_n > self.max_force_n:
+            raise InvalidInputError(
+                f"push_force_n ({self.push_force_n} N) exceeds max_force_n ({self.max_force_n} N)",
+                argument="push_force_n",
+            )
+        if self.min_reach_m >= self.max_reach_m:
+            raise InvalidInputError(
+                f"min_reach_m ({self.min_reach_m}) must be below max_reach_m ({self.max_reach_m})",
+                argument="min_reach_m",
+            )
+        return self
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> SpotConfig:
+        """Load from a ``.json`` or ``.yaml``/``.yml`` file.
+
+        Raises:
+            InvalidInputError: If the file is missing, unreadable, or holds bad values.
+        """
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise InvalidInputError(f"path: cannot read {p}: {exc}", argument="path") from exc
+        import yaml
+
+        try:
+            data = (
+                yaml.safe_load(text) if p.suffix.lower() in {".yaml", ".yml"} else json.loads(text)
+            )
+        except (ValueError, yaml.YAMLError) as exc:
+            raise InvalidInputError(f"path: {p} is not valid: {exc}", argument="path") from exc
+        if not isinstance(data, dict):
+            raise InvalidInputError(f"path: {p} must hold a mapping", argument="path")
+        return cls(**data)

@@ -1,0 +1,185 @@
+"""``ImageResponse`` protos → :class:`~spotlight.types.RGBDFrame`."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+
+from spotlight._typing import ImageU8
+from spotlight.errors import RobotError
+from spotlight.geometry import WORLD, CameraIntrinsics, Transform
+from spotlight.robot.spot._sdk import sdk, transform_from_se3_proto
+from spotlight.types import RGBDFrame
+
+__all__ = [
+    "decode_color",
+    "decode_depth",
+    "frame_from_image_responses",
+    "intrinsics_from_source",
+    "snapshot_transform",
+]
+
+logger = logging.getLogger(__name__)
+
+
+def _check_ok(response: Any) -> None:
+    image = sdk().image_pb2
+    if response.status != image.ImageResponse.STATUS_OK:
+        name = image.ImageResponse.Status.Name(response.status)
+        raise RobotError(f"image source {response.source.name!r} answered {name}")
+
+
+def _cv2() -> Any:
+    from spotlight._deps import require
+
+    return require("cv2", extra="core")
+
+
+def decode_color(image: Any) -> ImageU8:
+    """Decode a ``bosdyn.api.Image`` (JPEG or RAW; greyscale, RGB or RGBA) to (H, W, 3) RGB uint8.
+
+    Raises:
+        RobotError: For an unsupported format or a corrupt payload.
+    """
+    pb = sdk().image_pb2.Image
+    rows, cols = int(image.rows), int(image.cols)
+    if image.format == pb.FORMAT_JPEG:
+        cv2 = _cv2()
+        buf = np.frombuffer(image.data, dtype=np.uint8)
+        arr = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if buf.size else None
+        if arr is None:
+            raise RobotError("colour image: JPEG payload could not be decoded")
+        if arr.ndim == 2:
+            rgb = np.repeat(arr[:, :, None], 3, axis=2)
+        elif arr.shape[2] == 4:
+            rgb = cv2.cvtColor(arr, cv2.COLOR_BGRA2RGB)
+        else:
+            rgb = cv2.cvtColor(arr, cv2.COLOR_BGR2RGB)  # OpenCV decodes to BGR
+    elif image.format == pb.FORMAT_RAW:
+        channels = {
+            pb.PIXEL_FORMAT_GREYSCALE_U8: 1,
+            pb.PIXEL_FORMAT_RGB_U8: 3,
+            pb.PIXEL_FORMAT_RGBA_U8: 4,
+        }.get(image.pixel_format)
+        if channels is None:
+            raise RobotError(
+                f"colour image: unsupported pixel format {pb.PixelFormat.Name(image.pixel_format)}"
+            )
+        flat = np.frombuffer(image.data, dtype=np.uint8)
+        if flat.size != rows * cols * channels:
+            raise RobotError(f"colour image: {flat.size} bytes for {rows}x{cols}x{channels} pixels")
+        arr = flat.reshape(rows, cols, channels)
+        rgb = np.repeat(arr, 3, axis=2) if channels == 1 else arr[:, :, :3]
+    else:
+        raise RobotError(f"colour image: unsupported format {pb.Format.Name(image.format)}")
+    if rows and cols and rgb.shape[:2] != (rows, cols):
+        raise RobotError(f"colour image: decoded {rgb.shape[:2]}, header says {(rows, cols)}")
+    return np.ascontiguousarray(rgb, dtype=np.uint8)
+
+
+def decode_depth(image: Any) -> np.ndarray:
+    """Decode a RAW ``PIXEL_FORMAT_DEPTH_U16`` image to (H, W) uint16 units.
+
+    Raises:
+        RobotError: For another format or a payload of the wrong size.
+    """
+    pb = sdk().image_pb2.Image
+    if image.format != pb.FORMAT_RAW or image.pixel_format != pb.PIXEL_FORMAT_DEPTH_U16:
+        raise RobotError(
+            f"depth image: expected RAW DEPTH_U16, got {pb.Format.Name(image.format)} "
+            f"{pb.PixelFormat.Name(image.pixel_format)}"
+        )
+    rows, cols = int(image.rows), int(image.cols)
+    flat = np.frombuffer(image.data, dtype="<u2")
+    if flat.size != rows * cols:
+        raise RobotError(f"depth image: {len(image.data)} bytes for {rows}x{cols} uint16 pixels")
+    return flat.reshape(rows, cols).astype(np.uint16)
+
+
+def intrinsics_from_source(source: Any, width: int, height: int) -> CameraIntrinsics:
+    """Pinhole intrinsics of an ``ImageSource``, scaled to a ``width`` × ``height`` image.
+
+    A Brown–Conrady source gives its pinhole part (its distortion is not applied; logged).
+
+    Raises:
+        RobotError: For a Kannala–Brandt (fisheye) or missing camera model.
+    """
+    model = source.WhichOneof("camera_models")
+    if model == "pinhole":
+        k = source.pinhole.intrinsics
+    elif model == "pinhole_brown_conrady":
+        logger.warning("source %r: Brown-Conrady distortion is ignored", source.name)
+        k = source.pinhole_brown_conrady.intrinsics.pinhole_intrinsics
+    else:
+        raise RobotError(
+            f"image source {source.name!r}: camera model {model!r} is not a pinhole model"
+        )
+    sx = width / source.cols if source.cols else 1.0
+    sy = height / source.rows if source.rows else 1.0
+    fx, fy = k.focal_length.x * sx, k.focal_length.y * sy
+    if not (fx > 0 and fy > 0):
+        raise RobotError(f"image source {source.name!r}: focal length is not positive")
+    # Pixel centres at integer coordinates (OpenCV); scaling keeps them as in CameraIntrinsics.scaled.
+    cx = (k.principal_point.x + 0.5) * sx - 0.5
+    cy = (k.principal_point.y + 0.5) * sy - 0.5
+    return CameraIntrinsics(fx, fy, cx, cy, int(width), int(height))
+
+
+def snapshot_transform(snapshot: Any, parent: str, child: str) -> Transform:
+    """``T_parent_child`` from a ``FrameTreeSnapshot``.
+
+    Raises:
+        RobotError: If the snapshot does not connect the two frames.
+    """
+    pose = sdk().frame_helpers.get_a_tform_b(snapshot, parent, child)
+    if pose is None:
+        raise RobotError(f"transforms snapshot does not connect {parent!r} and {child!r}")
+    return transform_from_se3_proto(pose)
+
+
+def frame_from_image_responses(color: Any, depth: Any, *, world_frame: str = "vision") -> RGBDFrame:
+    """Turn a colour and a registered depth ``ImageResponse`` into a posed :class:`RGBDFrame`.
+
+    Args:
+        color: ``ImageResponse`` of the colour source (JPEG or RAW).
+        depth: ``ImageResponse`` of the depth source registered to it (RAW DEPTH_U16, same size,
+            ``source.depth_scale`` units per metre).
+        world_frame: Spot frame used as spotlight's world frame (``"vision"`` or ``"odom"``).
+
+    Returns:
+        The frame: RGB, depth in metres (0 = no return), intrinsics from the colour source's
+        pinhole model, ``T_world_camera`` from the colour shot's transforms snapshot
+        (world frame → ``frame_name_image_sensor``, an OpenCV-style optical frame), and the
+        acquisition time in seconds (robot clock).
+
+    Raises:
+        RobotError: A source answered with an error status, an unsupported format or camera
+            model, mismatched sizes, or a snapshot without the needed frames.
+    """
+    _check_ok(color)
+    _check_ok(depth)
+    rgb = decode_color(color.shot.image)
+    raw = decode_depth(depth.shot.image)
+    if raw.shape != rgb.shape[:2]:
+        raise RobotError(
+            f"depth source {depth.source.name!r} is {raw.shape[1]}x{raw.shape[0]} but colour "
+            f"{color.source.name!r} is {rgb.shape[1]}x{rgb.shape[0]}: request a depth source "
+            "registered to the colour camera (…_depth_in_…_frame)"
+        )
+    scale = float(depth.source.depth_scale)
+    if not scale > 0:
+        raise RobotError(f"depth source {depth.source.name!r}: depth_scale must be positive")
+    K = intrinsics_from_source(color.source, rgb.shape[1], rgb.shape[0])
+    shot = color.shot
+    T = snapshot_transform(shot.transforms_snapshot, world_frame, shot.frame_name_image_sensor)
+    stamp = shot.acquisition_time.seconds + shot.acquisition_time.nanos * 1e-9
+    return RGBDFrame(
+        rgb=rgb,
+        depth=raw,
+        intrinsics=K,
+        T_world_camera=Transform(T.matrix, WORLD, "camera"),
+        timestamp=float(stamp) if shot.HasField("acquisition_time") else None,
+        depth_scale=1.0 / scale,
+    )

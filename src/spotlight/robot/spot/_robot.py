@@ -1,0 +1,403 @@
+"""``SpotRobot``: the :class:`~spotlight.robot.Robot` verbs on a Boston Dynamics Spot with an arm."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from spotlight._checks import check_positive
+from spotlight.errors import InvalidInputError, RobotError
+from spotlight.geometry import HAND, Transform, as_transform
+from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
+from spotlight.robot.spot._builders import (
+    CommandStep,
+    build_arm_cartesian_command,
+    build_gripper_command,
+    build_hand_camera_command,
+    build_image_requests,
+    build_plan_commands,
+    build_se2_trajectory_command,
+    build_stop_command,
+    build_stow_command,
+)
+from spotlight.robot.spot._config import SpotConfig
+from spotlight.robot.spot._feedback import StepState, read_feedback
+from spotlight.robot.spot._images import frame_from_image_responses, snapshot_transform
+from spotlight.robot.spot._plan import (
+    PrimitivePlan,
+    UnsupportedPrimitiveError,
+    plan_primitive,
+    reach_violations,
+)
+from spotlight.robot.spot._sdk import sdk
+from spotlight.types import ElementPose, MotionPrimitive, RGBDFrame
+
+__all__ = ["SpotClients", "SpotRobot"]
+
+logger = logging.getLogger(__name__)
+
+_T = TypeVar("_T")
+
+_STATUS = {
+    StepState.DONE: OutcomeStatus.SUCCESS,
+    StepState.STALLED: OutcomeStatus.STALLED,
+    StepState.CANCELLED: OutcomeStatus.CANCELLED,
+    StepState.TIMEOUT: OutcomeStatus.TIMEOUT,
+    StepState.FAILED: OutcomeStatus.FAILED,
+}
+
+
+@dataclass(frozen=True)
+class SpotClients:
+    """The SDK clients :class:`SpotRobot` talks through (anything with the same methods works).
+
+    Attributes:
+        command: A ``RobotCommandClient``: ``robot_command(command, end_time_secs=...)`` → id,
+            ``robot_command_feedback(id)`` → ``RobotCommandFeedbackResponse``.
+        image: An ``ImageClient``: ``get_image(requests)`` → list of ``ImageResponse``.
+        state: A ``RobotStateClient``: ``get_robot_state()`` → ``RobotState``.
+    """
+
+    command: Any
+    image: Any
+    state: Any
+
+    @classmethod
+    def from_robot(cls, robot: Any) -> SpotClients:
+        """Get the three clients from an authenticated, time-synced ``bosdyn.client.Robot``."""
+        s = require_sdk()
+        try:
+            return cls(
+                command=robot.ensure_client(
+                    s.robot_command.RobotCommandClient.default_service_name
+                ),
+                image=robot.ensure_client(s.image.ImageClient.default_service_name),
+                state=robot.ensure_client(s.robot_state.RobotStateClient.default_service_name),
+            )
+        except sdk().errors as exc:
+            raise RobotError(f"connecting the SDK clients: {exc}") from exc
+
+
+@dataclass(frozen=True)
+class _ClientModules:
+    robot_command: Any
+    image: Any
+    robot_state: Any
+
+
+def require_sdk() -> _ClientModules:
+    """The bosdyn client modules (raises ``MissingDependencyError`` naming the ``spot`` extra)."""
+    from spotlight._deps import require
+
+    return _ClientModules(
+        robot_command=require("bosdyn.client.robot_command", extra="spot"),
+        image=require("bosdyn.client.image", extra="spot"),
+        robot_state=require("bosdyn.client.robot_state", extra="spot"),
+    )
+
+
+class SpotRobot:
+    """:class:`~spotlight.robot.Robot` on a Spot with an arm, through injected SDK clients.
+
+    The adapter neither acquires the lease, nor powers the robot on, nor handles the e-stop:
+    the caller does that (see ``docs/spot.md``) and passes clients whose robot holds the lease.
+    Every pose it accepts or returns is in ``config.world_frame`` (``"vision"`` by default),
+    which plays the role of spotlight's world frame.
+
+    Args:
+        config: A :class:`SpotConfig`.
+        clients: :class:`SpotClients` (``SpotClients.from_robot(robot)`` on a real Spot).
+        clock: Monotonic clock for deadlines (s); injectable for tests.
+        sleep: Sleep between feedback polls; injectable for tests.
+        wall_clock: Local wall clock (s since the epoch) for the commands' ``end_time_secs``.
+
+    Raises:
+        MissingDependencyError: Without ``bosdyn-client`` (``pip install 'spotlight[spot]'``).
+        InvalidInputError: If ``config`` or ``clients`` have the wrong type.
+    """
+
+    def __init__(
+        self,
+        config: SpotConfig,
+        clients: SpotClients,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        wall_clock: Callable[[], float] = time.time,
+    ) -> None:
+        sdk()  # fail early, with the extra's name, when bosdyn is missing
+        if not isinstance(config, SpotConfig):
+            raise InvalidInputError("config: expected a SpotConfig", argument="config")
+        if not isinstance(clients, SpotClients):
+            raise InvalidInputError("clients: expected SpotClients", argument="clients")
+        self.config = config
+        self.clients = clients
+        self._clock = clock
+        self._sleep = sleep
+        self._wall_clock = wall_clock
+        self._T_hand_camera: Transform | None = None
+
+    # -- Robot verbs --------------------------------------------------------------------------
+    def capture(self, camera: str) -> RGBDFrame:
+        """Capture a registered RGB-D frame from a configured camera (``"hand"``, ``"frontleft"`` …).
+
+        Raises:
+            InvalidInputError: For a camera name that is not in ``config.cameras``.
+            RobotError: If the SDK call fails or the image responses cannot be used.
+        """
+        sources = self.config.cameras.get(camera) if isinstance(camera, str) else None
+        if sources is None:
+            raise InvalidInputError(
+                f"camera: unknown camera {camera!r}; configured: {sorted(self.config.cameras)}",
+                argument="camera",
+            )
+        requests = build_image_requests(
+            sources.color,
+            sources.depth,
+            quality_percent=self.config.image_quality_percent,
+            color_format=self.config.color_format,
+        )
+        responses = self._call("get_image", self.clients.image.get_image, requests)
+        by_name = {r.source.name: r for r in responses}
+        missing = [n for n in (sources.color, sources.depth) if n not in by_name]
+        if missing:
+            raise RobotError(f"get_image: no response for source(s) {missing}")
+        color, depth = by_name[sources.color], by_name[sources.depth]
+        frame = frame_from_image_responses(color, depth, world_frame=self.config.world_frame)
+        if camera == "hand":
+            self._T_hand_camera = snapshot_transform(
+                color.shot.transforms_snapshot, HAND, color.shot.frame_name_image_sensor
+            )
+        return frame
+
+    def move_base(self, pose: SE2Pose, *, timeout_s: float = 30.0) -> InteractionOutcome:
+        """Walk the body to an SE(2) pose in the world frame.
+
+        Returns:
+            ``SUCCESS`` at the goal (settled when ``base_require_settled``), ``STALLED`` when the
+            path is blocked, ``CANCELLED`` when overridden, ``TIMEOUT``, or ``FAILED``.
+
+        Raises:
+            RobotError: A lost connection or lease, or any other SDK error (its message kept).
+        """
+        start = self._clock()
+        budget = check_positive("timeout_s", timeout_s)
+        cfg = self.config
+        cmd = build_se2_trajectory_command(
+            pose,
+            frame_name=cfg.world_frame,
+            max_linear_velocity_mps=cfg.base_max_linear_velocity_mps,
+            max_angular_velocity_rps=cfg.base_max_angular_velocity_rps,
+        )
+        step = CommandStep("move_base", cmd, ("mobility",), budget)
+        state, reason = self._run(step, start + budget, stop_parts=("mobility",))
+        return self._outcome(state, reason, start)
+
+    def move_camera(
+        self, T_world_camera: Transform, *, timeout_s: float = 10.0
+    ) -> InteractionOutcome:
+        """Move the arm so the hand camera reaches ``T_world_camera`` (OpenCV camera frame).
+
+        Returns ``UNREACHABLE`` (nothing moves) when the hand target lies outside the reach
+        shell around the shoulder.
+
+        Raises:
+            RobotError: A lost connection or lease, or any other SDK error.
+        """
+        start = self._clock()
+        T = as_transform(T_world_camera, "T_world_camera")
+        budget = check_positive("timeout_s", timeout_s)
+        T_hand_camera = self._hand_camera_extrinsics()
+        T_world_hand = Transform(T.matrix @ T_hand_camera.inverse().matrix)
+        unreachable = self._reach_check((T_world_hand,))
+        if unreachable:
+            return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
+        cfg = self.config
+        cmd = build_hand_camera_command(
+            T,
+            T_hand_camera,
+            frame_name=cfg.world_frame,
+            duration_s=cfg.arm_move_duration_s,
+            max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
+            max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
+            wrist_to_tool_m=cfg.wrist_to_tool_m,
+        )
+        step = CommandStep("move_camera", cmd, ("arm_cartesian",), cfg.arm_move_duration_s)
+        state, reason = self._run(step, start + budget, stop_parts=("arm",))
+        return self._outcome(state, reason, start)
+
+    def execute(
+        self, primitive: MotionPrimitive, *, at: ElementPose, timeout_s: float = 15.0
+    ) -> InteractionOutcome:
+        """Push, turn or toggle the element at ``at`` (see :func:`plan_primitive`).
+
+        Before anything moves, every planned tool pose is checked against the reach shell; if
+        one is outside, the outcome is ``UNREACHABLE``. When a step fails after the tool touched
+        the element, the adapter re-opens the claw (turns) and retreats before returning the
+        failing step's outcome.
+
+        Returns:
+            ``SUCCESS``, ``UNREACHABLE``, ``STALLED``, ``CANCELLED``, ``TIMEOUT`` or ``FAILED``
+            (unsupported primitive, e.g. a pull; or the robot froze).
+
+        Raises:
+            RobotError: A lost connection or lease, or any other SDK error.
+        """
+        start = self._clock()
+        budget = check_positive("timeout_s", timeout_s)
+        try:
+            plan = plan_primitive(primitive, at, self.config)
+        except UnsupportedPrimitiveError as exc:
+            return InteractionOutcome(OutcomeStatus.FAILED, str(exc), 0.0)
+        unreachable = self._reach_check(plan.targets)
+        if unreachable:
+            return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
+        steps = build_plan_commands(plan, self.config)
+        deadline = start + budget
+        touched = False
+        for step in steps:
+            touched = touched or step.contact
+            state, reason = self._run(step, deadline, stop_parts=("arm",))
+            if state is StepState.STALLED and step.stall_ok:
+                logger.debug("step %s stalled against the surface: counted as pressed", step.name)
+                state = StepState.DONE
+            if state is not StepState.DONE:
+                reason = f"{plan.kind.value} step {step.name!r}: {reason}"
+                if touched:
+                    reason += self._back_off(plan)
+                return self._outcome(state, reason, start)
+        logger.info("%s %r done in %.1f s", plan.kind.value, plan.label, self._clock() - start)
+        return InteractionOutcome(OutcomeStatus.SUCCESS, "", self._clock() - start)
+
+    def stow(self) -> InteractionOutcome:
+        """Close the claw and stow the arm (one synchronized command).
+
+        Raises:
+            RobotError: A lost connection or lease, or any other SDK error.
+        """
+        start = self._clock()
+        step = CommandStep(
+            "stow", build_stow_command(), ("arm_named", "gripper"), self.config.stow_timeout_s
+        )
+        state, reason = self._run(step, start + self.config.stow_timeout_s, stop_parts=("arm",))
+        return self._outcome(state, reason, start)
+
+    # -- internals ----------------------------------------------------------------------------
+    def _call(self, what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
+        try:
+            return fn(*args, **kwargs)
+        except sdk().errors as exc:
+            raise RobotError(f"{what}: {exc}") from exc
+
+    def _outcome(self, state: StepState, reason: str, start: float) -> InteractionOutcome:
+        return InteractionOutcome(_STATUS[state], reason, max(0.0, self._clock() - start))
+
+    def _run(
+        self, step: CommandStep, deadline: float, *, stop_parts: tuple[str, ...]
+    ) -> tuple[StepState, str]:
+        """Send one command and poll its feedback until it ends or a deadline passes."""
+        cfg = self.config
+        t0 = self._clock()
+        step_deadline = min(deadline, t0 + step.duration_s + cfg.feedback_slack_s)
+        remaining = max(step_deadline - t0, 0.0)
+        if remaining <= 0.0:
+            return StepState.TIMEOUT, f"no time left for step {step.name!r}"
+        cmd_id = self._call(
+            f"robot_command ({step.name})",
+            self.clients.command.robot_command,
+            step.command,
+            end_time_secs=self._wall_clock() + remaining,
+        )
+        while True:
+            response = self._call(
+                f"robot_command_feedback ({step.name})",
+                self.clients.command.robot_command_feedback,
+                cmd_id,
+            )
+            state, reason = read_feedback(
+                response, step.parts, require_settled=cfg.base_require_settled
+            )
+            if state is not StepState.IN_PROGRESS:
+                return state, reason
+            now = self._clock()
+            if now >= step_deadline:
+                self._stop(stop_parts)
+                return StepState.TIMEOUT, (
+                    f"step {step.name!r} did not finish within {step_deadline - t0:.1f} s"
+                )
+            self._sleep(min(cfg.feedback_period_s, max(step_deadline - now, 0.0)))
+
+    def _stop(self, parts: tuple[str, ...]) -> None:
+        cmd = build_stop_command(arm="arm" in parts, mobility="mobility" in parts)
+        self._call("robot_command (stop)", self.clients.command.robot_command, cmd)
+
+    def _back_off(self, plan: PrimitivePlan) -> str:
+        """Best effort after a failure in contact: re-open the claw and retreat."""
+        cfg = self.config
+        steps: list[CommandStep] = []
+        if plan.reopen_gripper:
+            steps.append(
+                CommandStep(
+                    "release", build_gripper_command(1.0), ("gripper",), cfg.gripper_duration_s
+                )
+            )
+        steps.append(
+            CommandStep(
+                "back_off",
+                build_arm_cartesian_command(
+                    plan.retreat,
+                    frame_name=cfg.world_frame,
+                    duration_s=cfg.arm_move_duration_s,
+                    max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
+                    max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
+                    wrist_to_tool_m=cfg.wrist_to_tool_m,
+                ),
+                ("arm_cartesian",),
+                cfg.arm_move_duration_s,
+            )
+        )
+        for step in steps:
+            state, reason = self._run(
+                step, self._clock() + step.duration_s + cfg.feedback_slack_s, stop_parts=("arm",)
+            )
+            if state is not StepState.DONE:
+                logger.warning("back-off step %s ended %s: %s", step.name, state.value, reason)
+                return f"; back-off {step.name!r} ended {state.value}"
+        return "; backed off"
+
+    def _body_pose(self) -> Transform:
+        state = self._call("get_robot_state", self.clients.state.get_robot_state)
+        snapshot = state.kinematic_state.transforms_snapshot
+        return snapshot_transform(snapshot, self.config.world_frame, "body")
+
+    def _reach_check(self, targets: tuple[Transform, ...]) -> str:
+        cfg = self.config
+        problems = reach_violations(
+            targets,
+            self._body_pose(),
+            shoulder_in_body=cfg.shoulder_in_body,
+            min_reach_m=cfg.min_reach_m,
+            max_reach_m=cfg.max_reach_m,
+        )
+        return "out of the arm's reach: " + "; ".join(problems) if problems else ""
+
+    def _hand_camera_extrinsics(self) -> Transform:
+        """``T_hand_camera``: from the last hand capture, else from one hand colour image."""
+        if self._T_hand_camera is None:
+            sources = self.config.cameras.get("hand")
+            if sources is None:
+                raise RobotError("move_camera: config.cameras has no 'hand' camera")
+            request = build_image_requests(
+                sources.color, sources.depth, quality_percent=self.config.image_quality_percent
+            )[:1]
+            responses = self._call("get_image", self.clients.image.get_image, request)
+            if not responses:
+                raise RobotError(f"get_image: no response for {sources.color!r}")
+            shot = responses[0].shot
+            self._T_hand_camera = snapshot_transform(
+                shot.transforms_snapshot, HAND, shot.frame_name_image_sensor
+            )
+        return self._T_hand_camera
