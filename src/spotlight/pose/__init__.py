@@ -1,0 +1,51 @@
+"""3D pose of functional elements from RGB-D: plane fits, single-view estimates, close-up views.
+
+The pieces of the paper's pose stage (Sec. III-C): :func:`fit_plane_ransac` (vectorised numpy
+RANSAC with a least-squares refit), :func:`estimate_pose` (box centre + plane normal in the world
+frame, with :func:`estimate_pose_detailed` returning the :class:`EstimateQuality`),
+:func:`refinement_viewpoints` (the authors' close-up camera poses, or a ring),
+:func:`gate_view` (accept a view only within 5 cm of the coarse estimate) and
+:func:`average_poses` (the paper's mean, or a robust quality-weighted mean).
+
+Example:
+    >>> import numpy as np
+    >>> from spotlight.geometry import CameraIntrinsics
+    >>> from spotlight.types import BBox, RGBDFrame
+    >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
+    >>> frame = RGBDFrame(np.zeros((48, 64, 3), np.uint8), np.full((48, 64), 0.5, np.float32),
+    ...                   K, np.eye(4))
+    >>> est = estimate_pose_detailed(frame, BBox(20, 14, 44, 34))
+    >>> est.quality.inlier_ratio
+    1.0
+    >>> len(refinement_viewpoints(est.pose, 4))
+    4
+"""
+
+from __future__ import annotations
+
+from spotlight.pose._average import average_poses, quality_weight
+from spotlight.pose._estimate import (
+    EstimateQuality,
+    PoseConfig,
+    PoseEstimate,
+    estimate_pose,
+    estimate_pose_detailed,
+)
+from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
+from spotlight.pose._views import AUTHORS_VIEW_OFFSETS, ViewGate, gate_view, refinement_viewpoints
+
+__all__ = [
+    "AUTHORS_VIEW_OFFSETS",
+    "EstimateQuality",
+    "PlaneFit",
+    "PoseConfig",
+    "PoseEstimate",
+    "ViewGate",
+    "average_poses",
+    "estimate_pose",
+    "estimate_pose_detailed",
+    "fit_plane_ransac",
+    "gate_view",
+    "quality_weight",
+    "refinement_viewpoints",
+]

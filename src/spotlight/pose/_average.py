@@ -1,0 +1,129 @@
+"""Averaging single-view poses: the paper's mean and a robust, quality-weighted variant."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+
+from spotlight._checks import check_positive
+from spotlight._typing import FloatArray
+from spotlight.errors import InvalidInputError, PoseError
+from spotlight.pose._estimate import EstimateQuality, PoseEstimate
+from spotlight.types import ElementPose
+
+__all__ = ["average_poses", "quality_weight"]
+
+logger = logging.getLogger(__name__)
+
+
+def quality_weight(quality: EstimateQuality) -> float:
+    """Weight of a single-view estimate in robust averaging: inlier share × depth validity share."""
+    return max(float(quality.inlier_ratio) * float(quality.valid_fraction), 1e-6)
+
+
+def _as_pose_list(
+    poses: Sequence[ElementPose | PoseEstimate], weights: Sequence[float] | None
+) -> tuple[list[ElementPose], FloatArray]:
+    items = list(poses)
+    if not items:
+        raise PoseError("average_poses: no poses to average (every view was rejected?)")
+    out: list[ElementPose] = []
+    auto: list[float] = []
+    for i, p in enumerate(items):
+        if isinstance(p, PoseEstimate):
+            out.append(p.pose)
+            auto.append(quality_weight(p.quality))
+        elif isinstance(p, ElementPose):
+            out.append(p)
+            auto.append(1.0)
+        else:
+            raise InvalidInputError(
+                f"poses[{i}]: expected an ElementPose or PoseEstimate, got {type(p).__name__}",
+                argument="poses",
+            )
+    if weights is None:
+        w = np.asarray(auto, dtype=np.float64)
+    else:
+        w = np.asarray(weights, dtype=np.float64).reshape(-1)
+        if w.shape != (len(out),):
+            raise InvalidInputError(
+                f"weights: need one per pose ({len(out)}), got {w.shape}", argument="weights"
+            )
+        if not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+            raise InvalidInputError(
+                "weights: must be finite, non-negative and not all zero", argument="weights"
+            )
+    return out, w
+
+
+def _weighted_mean(centers: FloatArray, normals: FloatArray, w: FloatArray) -> ElementPose:
+    ws = w / w.sum()
+    c = ws @ centers
+    nrm = ws @ normals
+    length = float(np.linalg.norm(nrm))
+    if length < 1e-6:
+        raise PoseError("average_poses: the normals cancel out; no mean direction")
+    return ElementPose(c, nrm / length)
+
+
+def average_poses(
+    poses: Sequence[ElementPose | PoseEstimate],
+    *,
+    method: Literal["mean", "robust"] = "mean",
+    weights: Sequence[float] | None = None,
+    max_angle_deg: float = 8.0,
+    max_distance: float = 0.015,
+) -> ElementPose:
+    """Fuse single-view poses of one element into one pose (world frame).
+
+    ``"mean"`` is the paper's: arithmetic mean of the centres and of the normals, renormalised
+    (weights are ignored). ``"robust"``: take as reference the view whose normal has the least
+    summed angle to the others (ties broken by weight) and the per-axis median centre, drop
+    views whose normal deviates more than ``max_angle_deg`` from the reference or whose centre
+    lies farther than ``max_distance`` from it, and return the weighted mean of the rest.
+    With :class:`~spotlight.pose.PoseEstimate` inputs and no ``weights``, each view is weighted
+    by :func:`quality_weight`.
+
+    Args:
+        poses: One pose (or estimate) per accepted view.
+        method: ``"mean"`` or ``"robust"``.
+        weights: Optional non-negative weight per pose (robust only).
+        max_angle_deg: Robust: normal deviation that rejects a view, degrees.
+        max_distance: Robust: centre distance that rejects a view, metres.
+
+    Returns:
+        The fused :class:`~spotlight.types.ElementPose`.
+
+    Raises:
+        PoseError: If ``poses`` is empty or the normals cancel out.
+        InvalidInputError: For a bad ``method``, weights or threshold.
+    """
+    if method not in ("mean", "robust"):
+        raise InvalidInputError(
+            f"method: must be 'mean' or 'robust', got {method!r}", argument="method"
+        )
+    max_angle = np.deg2rad(check_positive("max_angle_deg", max_angle_deg))
+    max_dist = check_positive("max_distance", max_distance)
+    items, w = _as_pose_list(poses, weights)
+    centers = np.stack([p.center for p in items])
+    normals = np.stack([p.normal for p in items])
+    if method == "mean":
+        return _weighted_mean(centers, normals, np.ones(len(items)))
+    if len(items) == 1:
+        return items[0]
+    ang = np.arccos(np.clip(normals @ normals.T, -1.0, 1.0))  # (n, n)
+    score = ang.sum(axis=1) - 1e-9 * w  # medoid; weight breaks ties
+    if len(items) == 2:
+        if w[0] == w[1]:
+            return _weighted_mean(centers, normals, w)
+        score = -w  # two views: a medoid is a tie, trust the better-weighted one
+    ref = int(np.argmin(score))
+    center_ref = np.median(centers, axis=0) if len(items) > 2 else centers[ref]
+    keep = (ang[ref] <= max_angle) & (np.linalg.norm(centers - center_ref, axis=1) <= max_dist)
+    keep[ref] = True
+    if not keep.all():
+        logger.debug("robust average: dropped %d of %d views", int((~keep).sum()), len(items))
+    return _weighted_mean(centers[keep], normals[keep], w[keep])

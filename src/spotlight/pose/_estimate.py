@@ -1,0 +1,323 @@
+"""Single-view pose of a functional element from an RGB-D frame and its bounding box."""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from spotlight._typing import Vec3
+from spotlight.errors import InvalidInputError, PoseError
+from spotlight.geometry import intersect_ray_plane
+from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
+from spotlight.types import BBox, ElementPose, RGBDFrame
+
+__all__ = [
+    "EstimateQuality",
+    "PoseConfig",
+    "PoseEstimate",
+    "estimate_pose",
+    "estimate_pose_detailed",
+]
+
+logger = logging.getLogger(__name__)
+
+CenterMode = Literal["depth", "plane"]
+
+
+class PoseConfig(BaseModel):
+    """Settings of :func:`estimate_pose`; the field names and defaults are its keyword arguments.
+
+    Use as ``estimate_pose(frame, box, **cfg.model_dump())``.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    ransac_threshold: float = Field(0.004, gt=0, description="Plane inlier distance, metres.")
+    ransac_iterations: int = Field(300, ge=1, description="Most RANSAC hypotheses.")
+    ransac_sample_size: int = Field(3, ge=3, description="Points per RANSAC hypothesis.")
+    ransac_confidence: float | None = Field(
+        0.999, gt=0, lt=1, description="Early-stop confidence; None runs every iteration."
+    )
+    plane_bbox_scale: float = Field(
+        1.0, gt=0, description="The plane is fitted on the box scaled by this about its centre."
+    )
+    stride: int = Field(1, ge=1, description="Use every stride-th pixel for the plane fit.")
+    center_window: int = Field(
+        2, ge=0, description="Half-size (px) of the window whose median depth gives the centre."
+    )
+    center_mode: CenterMode = Field(
+        "depth",
+        description="'depth': window median depth at the box centre (plane ray hit when empty); "
+        "'plane': always the box-centre ray's hit on the fitted plane.",
+    )
+    min_inlier_ratio: float = Field(
+        0.0, ge=0, le=1, description="Raise PoseError below this plane inlier share."
+    )
+    seed: int = Field(0, ge=0, description="RANSAC seed (the estimate is deterministic).")
+
+
+@dataclass(frozen=True, slots=True)
+class EstimateQuality:
+    """How much evidence a single-view pose rests on; use it to reject weak estimates.
+
+    Attributes:
+        n_pixels: Pixels of the plane-fit region (after clipping and stride).
+        n_valid: Of those, pixels with a finite, positive depth.
+        n_nan: Pixels with NaN depth (ignored).
+        n_inf: Pixels with ±inf depth (ignored).
+        n_nonpositive: Pixels with depth 0 or below (ignored).
+        valid_fraction: ``n_valid / n_pixels`` in [0, 1].
+        n_inliers: Plane inliers.
+        inlier_ratio: ``n_inliers / n_valid``.
+        rms: Inlier RMS distance to the plane, metres.
+        center_source: ``"depth"`` (window median) or ``"plane"`` (ray hit on the plane).
+        center_depth: Depth of the centre along the camera z axis, metres.
+    """
+
+    n_pixels: int
+    n_valid: int
+    n_nan: int
+    n_inf: int
+    n_nonpositive: int
+    valid_fraction: float
+    n_inliers: int
+    inlier_ratio: float
+    rms: float
+    center_source: CenterMode
+    center_depth: float
+
+    @property
+    def n_invalid(self) -> int:
+        """Ignored pixels (NaN, inf or non-positive depth)."""
+        return self.n_nan + self.n_inf + self.n_nonpositive
+
+
+@dataclass(frozen=True, slots=True)
+class PoseEstimate:
+    """:func:`estimate_pose_detailed` output: the pose, its quality and the plane fit (world frame)."""
+
+    pose: ElementPose
+    quality: EstimateQuality
+    plane: PlaneFit
+
+
+def _crop_bounds(bbox: BBox, width: int, height: int) -> tuple[int, int, int, int]:
+    """Integer pixel range [u0, u1) × [v0, v1) whose centres lie in ``bbox`` (as RGBDFrame.points)."""
+    b = bbox.clip(width, height)
+    u0, v0 = math.ceil(b.x1), math.ceil(b.y1)
+    u1, v1 = min(width, math.floor(b.x2) + 1), min(height, math.floor(b.y2) + 1)
+    return u0, v0, u1, v1
+
+
+def _window_depth(frame: RGBDFrame, u: float, v: float, half: int) -> float:
+    """Median valid depth in the (2·half+1)² window around pixel (u, v); NaN when none is valid."""
+    H, W = frame.shape
+    i, j = round(u), round(v)
+    if not (0 <= i < W and 0 <= j < H):
+        return float("nan")
+    win = frame.depth[max(0, j - half) : j + half + 1, max(0, i - half) : i + half + 1]
+    z = win[np.isfinite(win) & (win > 0)]
+    return float(np.median(z)) if z.size else float("nan")
+
+
+def estimate_pose_detailed(
+    frame: RGBDFrame,
+    bbox: BBox,
+    *,
+    ransac_threshold: float = 0.004,
+    ransac_iterations: int = 300,
+    ransac_sample_size: int = 3,
+    ransac_confidence: float | None = 0.999,
+    plane_bbox_scale: float = 1.0,
+    stride: int = 1,
+    center_window: int = 2,
+    center_mode: CenterMode = "depth",
+    min_inlier_ratio: float = 0.0,
+    seed: int = 0,
+) -> PoseEstimate:
+    """Estimate an element's world-frame centre and interaction normal from one RGB-D frame.
+
+    The normal is the least-squares refit of a RANSAC plane through the box's valid depth
+    points, oriented out of the surface (towards the camera). The centre is the box centre's
+    ray at the median valid depth of a small window (``center_mode="depth"``), or the ray's hit
+    on the fitted plane (``"plane"``, and the fallback when the window holds no valid depth).
+    Pixels with NaN, inf, 0 or negative depth are ignored and counted in the quality.
+
+    Args:
+        frame: The posed RGB-D frame (its ``T_world_camera`` gives the world frame).
+        bbox: The element's box, full-image pixels (clipped to the image).
+        ransac_threshold: Plane inlier distance, metres.
+        ransac_iterations: Most RANSAC hypotheses.
+        ransac_sample_size: Points per hypothesis (>= 3).
+        ransac_confidence: Early-stop confidence in (0, 1), or None to run all iterations.
+        plane_bbox_scale: Fit the plane on the box scaled by this factor about its centre.
+        stride: Use every ``stride``-th pixel along both axes for the plane fit.
+        center_window: Half-size in pixels of the centre-depth window.
+        center_mode: ``"depth"`` or ``"plane"`` (see above).
+        min_inlier_ratio: Raise :class:`PoseError` when the plane's inlier share is below this.
+        seed: RANSAC seed.
+
+    Returns:
+        :class:`PoseEstimate` with the :class:`~spotlight.types.ElementPose` (world frame),
+        its :class:`EstimateQuality` and the :class:`PlaneFit`.
+
+    Raises:
+        PoseError: If the box has no valid depth, fewer than 3 valid points, only collinear
+            points, or a plane with too little support.
+        InvalidInputError: For a bad argument (e.g. a box outside the image).
+    """
+    if not isinstance(frame, RGBDFrame):
+        raise InvalidInputError(
+            f"frame: expected an RGBDFrame, got {type(frame).__name__}", argument="frame"
+        )
+    if not isinstance(bbox, BBox):
+        raise InvalidInputError(
+            f"bbox: expected a BBox, got {type(bbox).__name__}", argument="bbox"
+        )
+    _validate_config(
+        ransac_threshold=ransac_threshold,
+        ransac_iterations=ransac_iterations,
+        ransac_sample_size=ransac_sample_size,
+        ransac_confidence=ransac_confidence,
+        plane_bbox_scale=plane_bbox_scale,
+        stride=stride,
+        center_window=center_window,
+        center_mode=center_mode,
+        min_inlier_ratio=min_inlier_ratio,
+        seed=seed,
+    )
+    H, W = frame.shape
+    fit_box = bbox if plane_bbox_scale == 1.0 else bbox.expand(plane_bbox_scale)
+    u0, v0, u1, v1 = _crop_bounds(fit_box, W, H)
+    raw = frame.depth[v0:v1:stride, u0:u1:stride]
+    n_pixels = int(raw.size)
+    n_nan = int(np.count_nonzero(np.isnan(raw)))
+    n_inf = int(np.count_nonzero(np.isinf(raw)))
+    n_nonpos = int(np.count_nonzero(raw <= 0))
+    fp = frame.points(bbox=fit_box, stride=stride)
+    pts = fp.points_world
+    n_valid = len(pts)
+    where = f"bbox {bbox}"
+    if n_valid == 0:
+        raise PoseError(
+            f"no valid depth in {where}: all {n_pixels} pixels are NaN ({n_nan}), inf ({n_inf}) "
+            f"or <= 0 ({n_nonpos})"
+        )
+    if n_valid < 3:
+        raise PoseError(f"fewer than 3 valid depth points in {where}: got {n_valid}")
+    plane = fit_plane_ransac(
+        pts,
+        threshold=ransac_threshold,
+        iterations=ransac_iterations,
+        sample_size=ransac_sample_size,
+        rng=np.random.default_rng(seed),
+        confidence=ransac_confidence,
+        min_inlier_ratio=min_inlier_ratio,
+    )
+    if not plane.success:
+        if "collinear" in plane.reason or "identical" in plane.reason:
+            raise PoseError(f"all valid points in {where} are collinear: {plane.reason}")
+        raise PoseError(f"plane fit failed in {where}: {plane.reason}")
+    T = frame.T_world_camera
+    cam = T.translation
+    normal: Vec3 = np.array(plane.normal, dtype=np.float64)
+    # orient out of the surface, towards the camera that sees it
+    c_mean = pts[plane.inlier_mask].mean(axis=0)
+    if normal @ (cam - c_mean) < 0:
+        normal = -normal
+    offset = plane.offset if normal @ plane.normal > 0 else -plane.offset
+    u, v = bbox.center
+    K = frame.intrinsics
+    ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
+    source: CenterMode = center_mode
+    z = _window_depth(frame, u, v, center_window) if center_mode == "depth" else float("nan")
+    if math.isfinite(z):
+        center = T.apply(ray_cam * z)
+    else:
+        source = "plane"
+        hit = intersect_ray_plane(cam, T.rotate(ray_cam), normal, offset)
+        if hit is None:
+            raise PoseError(f"the centre ray of {where} does not meet the fitted plane")
+        center = hit
+        z = float((T.inverse().apply(hit))[2])
+    quality = EstimateQuality(
+        n_pixels=n_pixels,
+        n_valid=n_valid,
+        n_nan=n_nan,
+        n_inf=n_inf,
+        n_nonpositive=n_nonpos,
+        valid_fraction=n_valid / n_pixels if n_pixels else 0.0,
+        n_inliers=plane.n_inliers,
+        inlier_ratio=plane.inlier_ratio,
+        rms=plane.rms,
+        center_source=source,
+        center_depth=z,
+    )
+    logger.debug(
+        "pose from %s: %d/%d valid, inliers %.2f, centre from %s",
+        where,
+        n_valid,
+        n_pixels,
+        plane.inlier_ratio,
+        source,
+    )
+    return PoseEstimate(ElementPose(center, normal), quality, plane)
+
+
+def _validate_config(**kwargs: object) -> None:
+    """Check keyword arguments against :class:`PoseConfig`; raise InvalidInputError naming one."""
+    try:
+        PoseConfig.model_validate(kwargs)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        name = str(err["loc"][0]) if err["loc"] else "config"
+        raise InvalidInputError(
+            f"{name}: {err['msg']} (got {kwargs.get(name)!r})", argument=name
+        ) from exc
+
+
+def estimate_pose(
+    frame: RGBDFrame,
+    bbox: BBox,
+    *,
+    ransac_threshold: float = 0.004,
+    ransac_iterations: int = 300,
+    ransac_sample_size: int = 3,
+    ransac_confidence: float | None = 0.999,
+    plane_bbox_scale: float = 1.0,
+    stride: int = 1,
+    center_window: int = 2,
+    center_mode: CenterMode = "depth",
+    min_inlier_ratio: float = 0.0,
+    seed: int = 0,
+) -> ElementPose:
+    """Estimate an element's world-frame pose from one RGB-D frame; see :func:`estimate_pose_detailed`.
+
+    Example:
+        >>> from spotlight.geometry import CameraIntrinsics
+        >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
+        >>> frame = RGBDFrame(np.zeros((48, 64, 3), np.uint8), np.full((48, 64), 0.5, np.float32),
+        ...                   K, np.eye(4))
+        >>> pose = estimate_pose(frame, BBox(20, 14, 44, 34))
+        >>> (pose.normal.round(6) + 0.0).tolist(), round(float(pose.center[2]), 6)
+        ([0.0, 0.0, -1.0], 0.5)
+    """
+    return estimate_pose_detailed(
+        frame,
+        bbox,
+        ransac_threshold=ransac_threshold,
+        ransac_iterations=ransac_iterations,
+        ransac_sample_size=ransac_sample_size,
+        ransac_confidence=ransac_confidence,
+        plane_bbox_scale=plane_bbox_scale,
+        stride=stride,
+        center_window=center_window,
+        center_mode=center_mode,
+        min_inlier_ratio=min_inlier_ratio,
+        seed=seed,
+    ).pose

@@ -1,0 +1,199 @@
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from spotlight.errors import InvalidInputError, PoseError
+from spotlight.geometry import CameraIntrinsics, look_at
+from spotlight.pose import PoseConfig, estimate_pose, estimate_pose_detailed
+from spotlight.types import BBox, ElementPose, RGBDFrame
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip(a @ b, -1, 1))))
+
+
+def test_config_matches_signature() -> None:
+    for fn in (estimate_pose, estimate_pose_detailed):
+        kw = {
+            n: p.default
+            for n, p in inspect.signature(fn).parameters.items()
+            if p.kind is p.KEYWORD_ONLY
+        }
+        assert kw == {n: f.default for n, f in PoseConfig.model_fields.items()}
+    cfg = PoseConfig()
+    assert PoseConfig.model_config["frozen"] is True
+    assert PoseConfig.model_config["extra"] == "forbid"
+    with pytest.raises(ValueError, match="extra"):
+        PoseConfig(unknown=1)  # type: ignore[call-arg]
+    assert set(cfg.model_dump()) == set(PoseConfig.model_fields)
+
+
+def test_noise_free_wall_is_exact(make_wall) -> None:
+    frame, box, truth = make_wall()
+    est = estimate_pose_detailed(frame, box)
+    assert _angle_deg(est.pose.normal, truth.normal) < 0.01
+    assert np.linalg.norm(est.pose.center - truth.center) < 1e-3
+    assert est.quality.inlier_ratio == 1.0
+    assert est.quality.n_invalid == 0
+    assert est.quality.center_source == "depth"
+    # normal points out of the wall, towards the camera
+    assert est.pose.normal @ (frame.T_world_camera.translation - est.pose.center) > 0
+
+
+def test_noisy_wall_with_dropout(make_wall, rng: np.random.Generator) -> None:
+    frame, box, truth = make_wall(noise=0.0015, dropout=0.2, rng=rng)
+    est = estimate_pose_detailed(frame, box)
+    assert _angle_deg(est.pose.normal, truth.normal) < 1.0
+    assert np.linalg.norm(est.pose.center - truth.center) < 0.004
+    q = est.quality
+    assert 0.7 < q.valid_fraction < 0.9
+    assert q.n_nonpositive == q.n_pixels - q.n_valid
+    assert q.n_nan == q.n_inf == 0
+
+
+def test_protruding_knob_does_not_tilt_the_normal(make_wall, rng: np.random.Generator) -> None:
+    frame, box, truth = make_wall(knob_radius=0.025, knob_height=0.02, noise=0.001, rng=rng)
+    est = estimate_pose_detailed(frame, box)
+    assert _angle_deg(est.pose.normal, truth.normal) < 1.0
+    # the centre in depth mode lies on the knob face, in plane mode on the wall
+    on_knob = est.pose.center - truth.center
+    assert abs(on_knob @ truth.normal - 0.02) < 0.004
+    plane = estimate_pose(frame, box, center_mode="plane")
+    assert abs((plane.center - truth.center) @ truth.normal) < 0.003
+
+
+def test_nan_inf_zero_are_ignored_and_counted(make_wall) -> None:
+    frame, box, truth = make_wall()
+    depth = frame.depth.copy()
+    u0, v0 = int(np.ceil(box.x1)), int(np.ceil(box.y1))
+    depth[v0, u0 : u0 + 5] = np.nan
+    depth[v0 + 1, u0 : u0 + 4] = np.inf
+    depth[v0 + 2, u0 : u0 + 3] = 0.0
+    depth[v0 + 3, u0 : u0 + 2] = -1.0
+    bad = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
+    est = estimate_pose_detailed(bad, box)
+    assert (est.quality.n_nan, est.quality.n_inf, est.quality.n_nonpositive) == (5, 4, 5)
+    assert est.quality.n_invalid == 14
+    assert np.isfinite(est.pose.center).all()
+    assert np.isfinite(est.pose.normal).all()
+    assert _angle_deg(est.pose.normal, truth.normal) < 0.01
+
+
+def test_centre_falls_back_to_plane_when_centre_has_no_depth(make_wall) -> None:
+    frame, box, truth = make_wall()
+    depth = frame.depth.copy()
+    cu, cv = (round(c) for c in box.center)
+    depth[cv - 4 : cv + 5, cu - 4 : cu + 5] = np.nan
+    holed = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
+    est = estimate_pose_detailed(holed, box)
+    assert est.quality.center_source == "plane"
+    assert np.linalg.norm(est.pose.center - truth.center) < 1e-3
+    assert abs(est.quality.center_depth - frame.depth[cv, cu]) < 1e-3
+
+
+def test_no_valid_depth(make_wall) -> None:
+    frame, box, _ = make_wall()
+    depth = frame.depth.copy()
+    depth[:] = np.nan
+    with pytest.raises(PoseError, match="no valid depth"):
+        estimate_pose(RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera), box)
+
+
+def test_fewer_than_three_points(make_wall) -> None:
+    frame, _box, _ = make_wall()
+    depth = np.zeros_like(frame.depth)
+    depth[100, 150:152] = 0.4
+    f2 = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
+    with pytest.raises(PoseError, match="fewer than 3"):
+        estimate_pose(f2, BBox(140, 90, 170, 110))
+
+
+def test_collinear_points(make_wall) -> None:
+    frame, _, _ = make_wall()
+    # a one-pixel-high box: the points lie on one line (the plane ∩ the row's plane of rays)
+    with pytest.raises(PoseError, match="collinear"):
+        estimate_pose(frame, BBox(120.5, 99.6, 180.5, 100.4))
+
+
+def test_non_rigid_transform_is_rejected(intrinsics: CameraIntrinsics) -> None:
+    T = np.eye(4)
+    T[0, 0] = 2.0
+    with pytest.raises(InvalidInputError, match="T_world_camera"):
+        RGBDFrame(np.zeros((240, 320, 3), np.uint8), np.ones((240, 320), np.float32), intrinsics, T)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "arg"),
+    [
+        ({"ransac_threshold": -1.0}, "ransac_threshold"),
+        ({"stride": 0}, "stride"),
+        ({"center_mode": "middle"}, "center_mode"),
+        ({"ransac_confidence": 2.0}, "ransac_confidence"),
+    ],
+    ids=["threshold", "stride", "mode", "confidence"],
+)
+def test_bad_keyword_arguments(make_wall, kwargs: dict[str, object], arg: str) -> None:
+    frame, box, _ = make_wall()
+    with pytest.raises(InvalidInputError, match=arg):
+        estimate_pose(frame, box, **kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_frame_and_box(make_wall) -> None:
+    frame, box, _ = make_wall()
+    with pytest.raises(InvalidInputError, match="frame"):
+        estimate_pose("frame", box)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="bbox"):
+        estimate_pose(frame, (1, 2, 3, 4))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="bbox"):
+        estimate_pose(frame, BBox(1000, 1000, 1100, 1100))
+
+
+def test_deterministic(make_wall, rng: np.random.Generator) -> None:
+    frame, box, _ = make_wall(noise=0.002, rng=rng)
+    a = estimate_pose(frame, box, seed=3)
+    b = estimate_pose(frame, box, seed=3)
+    assert a == b
+
+
+def test_config_round_trip_drives_the_function(make_wall) -> None:
+    frame, box, _ = make_wall(noise=0.001)
+    cfg = PoseConfig(plane_bbox_scale=1.5, center_mode="plane")
+    est = estimate_pose_detailed(frame, box, **cfg.model_dump())
+    assert est.quality.center_source == "plane"
+    assert est.quality.n_pixels > box.area * 1.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x1=st.floats(-50, 330),
+    y1=st.floats(-50, 250),
+    w=st.floats(0.5, 200),
+    h=st.floats(0.5, 200),
+    drop=st.floats(0, 1),
+    seed=st.integers(0, 100),
+)
+def test_any_box_gives_a_pose_or_a_clear_error(
+    x1: float, y1: float, w: float, h: float, drop: float, seed: int
+) -> None:
+    intrinsics = CameraIntrinsics.from_fov(320, 240, hfov_deg=60)
+    gen = np.random.default_rng(seed)
+    depth = (0.5 + gen.normal(0, 0.002, (240, 320))).astype(np.float32)
+    mask = gen.random((240, 320)) < drop
+    depth[mask] = gen.choice(np.array([0.0, np.nan, np.inf], np.float32), mask.sum())
+    frame = RGBDFrame(
+        np.zeros((240, 320, 3), np.uint8), depth, intrinsics, look_at([0, 0, 1], [1, 0, 1])
+    )
+    try:
+        est = estimate_pose_detailed(frame, BBox(x1, y1, x1 + w, y1 + h))
+    except (PoseError, InvalidInputError) as exc:
+        message = str(exc)
+        assert message, "errors must say what was wrong"
+        return
+    assert isinstance(est.pose, ElementPose)
+    assert np.isfinite(est.pose.center).all()
+    assert est.quality.n_valid >= 3
