@@ -1,0 +1,303 @@
+"""Phrase tables for the parsers: regular expressions per field value, and exact value aliases.
+
+All patterns run on *normalised* text (see :func:`normalise`): lower case, ``_`` and dashes
+turned into spaces or ``-``, curly quotes straightened, markdown emphasis removed.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__: list[str] = []
+
+_WS = re.compile(r"[ \t\f\v]+")
+
+
+_TRANSLATE = str.maketrans(
+    {
+        "\u2018": "'",
+        "\u2019": "'",
+        "\u201c": '"',
+        "\u201d": '"',
+        "\u2013": "-",
+        "\u2014": "-",
+        "\u2212": "-",
+        "\u00a0": " ",
+        "*": " ",
+        "`": " ",
+        "_": " ",
+        "\u2192": " -> ",
+        "\u27f6": " -> ",
+        "\u21d2": " -> ",
+    }
+)
+
+
+def normalise(text: str) -> str:
+    """Lower-case, straighten quotes, unify dashes/arrows, drop markdown emphasis, squeeze spaces."""
+    t = text.lower().translate(_TRANSLATE)
+    t = t.replace("=>", "->").replace("-->", "->")
+    return _WS.sub(" ", t)
+
+
+def compile_table(table: dict[str, list[str]]) -> dict[str, list[re.Pattern[str]]]:
+    """Compile every pattern with word boundaries at both ends."""
+    return {k: [re.compile(rf"(?<![\w]){p}(?![\w])") for p in v] for k, v in table.items()}
+
+
+# Numbers -----------------------------------------------------------------------------------------
+NUMBER_WORDS: dict[str, int] = {
+    "1": 1,
+    "one": 1,
+    "single": 1,
+    "a single": 1,
+    "mono": 1,
+    "2": 2,
+    "two": 2,
+    "double": 2,
+    "dual": 2,
+    "twin": 2,
+    "a pair of": 2,
+    "pair of": 2,
+    "3": 3,
+    "three": 3,
+    "triple": 3,
+    "4": 4,
+    "four": 4,
+    "quad": 4,
+    "quadruple": 4,
+}
+_NUM = r"(?P<num>a pair of|pair of|one|single|two|double|dual|twin|three|triple|four|quadruple|quad|[1-4])"
+_BUTTON_NOUN = (
+    r"(?:gang|gangs|push ?buttons?|push-buttons?|buttons?|paddles?|rockers?|keys?|knobs?|dials?|"
+    r"levers?|toggles?|switch(?:es)?|rocker switch(?:es)?|panels?|pads?|controls?)"
+)
+COUNT_PATTERN = re.compile(
+    rf"(?<![\w.]){_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?[- ]{_BUTTON_NOUN}(?![\w])"
+)
+# "a push button", "a knob" (the button itself, not "a ... switch"): one button.
+SINGULAR_PATTERN = re.compile(
+    r"(?<![\w])(?:a|an|one|single)(?: [a-z]+){0,2}? "
+    r"(?:push ?button|push-button|button|knob|dial|lever|paddle|rocker|toggle)(?! ?switch| ?plate| ?panel|s)(?![\w])"
+)
+
+# Switch type ------------------------------------------------------------------------------------
+TYPE_PATTERNS = compile_table(
+    {
+        "not_a_switch": [
+            r"not (?:a|an|any) (?:light ?|wall ?)?switch(?:es)?",
+            r"(?:isn't|is not|aren't|are not) (?:a |an )?(?:light ?|wall ?)?switch(?:es)?",
+            r"no (?:light ?|wall ?)?switch(?:es)? (?:visible|present|here|in)",
+            r"not a switch",
+            r"(?:is|looks like|appears to be|shows) (?:a|an)(?: [a-z]+)? (?:power )?(?:socket|outlet|thermostat|plug|smoke detector|picture frame|doorbell)",
+            r"nothing (?:that looks like|resembling) a (?:light )?switch",
+        ],
+        "push_button": [
+            r"push ?buttons?",
+            r"push-buttons?",
+            r"push(?:-| )?switch(?:es)?",
+            r"press(?:-| )?buttons?",
+            r"push(?:-| )type",
+            r"momentary(?: switch| button)?",
+            r"button switch(?:es)?",
+            r"push ?button switch(?:es)?",
+        ],
+        "rocker": [
+            r"rockers?",
+            r"rocking",
+            r"rocks",
+            r"paddles?",
+            r"decora",
+            r"see-?saw",
+        ],
+        "rotary": [
+            r"rotary",
+            r"rotat(?:ing|e|es|ion|able|ional)",
+            r"turn(?:ing|able)?[- ]?(?:knob|button|switch|dial)s?",
+            r"knobs?",
+            r"dials?",
+            r"twist(?:ing)?(?: knob| switch)?",
+            r"dimmer knob",
+        ],
+        "toggle": [
+            r"toggle(?:s)?(?! the| it| between| on| off| them)",
+            r"levers?",
+            r"flip(?:-| )?switch(?:es)?",
+            r"bat(?:-| )?handle",
+            r"flick switch",
+        ],
+    }
+)
+
+# Arrangement ------------------------------------------------------------------------------------
+ARRANGEMENT_PATTERNS = compile_table(
+    {
+        "side_by_side": [
+            r"side ?-?by ?-?side",
+            r"next to (?:each other|one another|the other|one other)",
+            r"beside (?:each other|one another|the other)",
+            r"(?:arranged|aligned|placed|positioned|sit|sitting|lined up|laid out|oriented|mounted|set)(?: [a-z]+)? horizontally",
+            r"horizontal(?:ly)? (?:row|arrangement|layout|pair|line|alignment|configuration)",
+            r"horizontally (?:arranged|aligned|placed|positioned|adjacent|side)",
+            r"in a (?:horizontal )?row",
+            r"(?:a|one)(?: [a-z]+)? on the left(?: side)?,? and (?:one|another|a|the other)(?: [a-z]+)? on the right",
+            r"left and right (?:buttons|paddles|rockers|keys|switches)",
+            r"(?:left|right) (?:one|button|paddle|rocker) and (?:the )?(?:left|right) (?:one|button|paddle|rocker)",
+        ],
+        "stacked": [
+            r"stacked(?: vertically)?",
+            r"(?:one )?above (?:the other|each other|one another)",
+            r"(?:one )?over (?:the other|each other|one another)",
+            r"on top of (?:each other|one another|the other)",
+            r"(?:arranged|aligned|placed|positioned|sit|sitting|lined up|laid out|oriented|mounted|set)(?: [a-z]+)? vertically",
+            r"vertical(?:ly)? (?:stack|stacked|arrangement|layout|column|pair|line|alignment|configuration|arranged|aligned)",
+            r"in a (?:vertical )?column",
+            r"(?:a|one)(?: [a-z]+)? (?:at|on) the top,? and (?:one|another|a|the other)(?: [a-z]+)? (?:at|on) the bottom",
+            r"upper and lower (?:buttons|paddles|rockers|keys|switches)",
+            r"(?:top|upper) (?:one|button|paddle|rocker) and (?:the )?(?:bottom|lower) (?:one|button|paddle|rocker)",
+        ],
+        "grid": [
+            r"grid",
+            r"2 ?(?:x|×|by) ?2",
+            r"two ?(?:x|×|by) ?two",
+            r"two rows of two",
+            r"2 rows of 2",
+            r"square (?:arrangement|layout|pattern|formation)",
+            r"matrix",
+        ],
+    }
+)
+
+# Symbols ----------------------------------------------------------------------------------------
+_PRESS = r"(?:push|press|tap|hit)(?:es|ed|ing)?"
+_SYMBOL = r"(?:symbols?|markings?|marks?|arrows?|icons?|labels?|indicators?|pictograms?|signs?|glyphs?|engravings?|printing)"
+SYMBOL_PATTERNS = compile_table(
+    {
+        "top_bottom": [
+            r"top ?/ ?bot(?:tom)?(?: push| press)?",
+            r"top ?(?:or|and|&) ?bot(?:tom)? (?:push|press|half|halves|part|parts|end|ends|side|sides)",
+            r"upper ?(?:or|and|&|/) ?lower (?:half|halves|part|parts|end|ends|side|sides)",
+            rf"{_PRESS}(?: on| at)?(?: the| its)? (?:top|upper)(?: half| part| end| side| edge)?,? (?:or|and|/)(?: on| at)?(?: the)? (?:bottom|lower)",
+            rf"(?:top|upper)(?: half| part| end| side| edge)? (?:or|and|/) (?:bottom|lower)(?: half| part| end| side| edge)? (?:to )?{_PRESS}",
+            r"arrows?(?: [a-z]+){0,3}? (?:up and down|up ?/ ?down|up or down|upwards? and downwards?|upward and downward)",
+            r"up ?(?:/|and|&|-) ?down(?:ward)? (?:arrows?|symbols?|markings?|triangles?|chevrons?)",
+            r"(?:upward|up) (?:and|&) (?:downward|down) (?:pointing )?(?:arrows?|triangles?|chevrons?)",
+            r"vertical (?:push|press|rocking|rocker action|toggle action)",
+            r"rocks? (?:up and down|vertically)",
+            r"(?:\u25b2|\u2191|\u25b3).{0,3}(?:\u25bc|\u2193|\u25bd)",
+            r"on ?/ ?off (?:marks|markings|labels|symbols) (?:at|on) (?:the )?top and bottom",
+            r"i ?/ ?o (?:marks|markings|symbols) (?:at|on) (?:the )?top and bottom",
+        ],
+        "left_right": [
+            r"left ?/ ?right(?: push| press)",
+            r"left ?/ ?right",
+            r"left ?(?:or|and|&) ?right (?:push|press|half|halves|part|parts|end|ends|side|sides)",
+            rf"{_PRESS}(?: on| at)?(?: the| its)? left(?: half| part| end| side| edge)?,? (?:or|and|/)(?: on| at)?(?: the)? right",
+            r"arrows?(?: [a-z]+){0,3}? (?:left and right|left ?/ ?right|left or right|sideways)",
+            r"left ?(?:/|and|&|-) ?right (?:arrows?|symbols?|markings?|triangles?|chevrons?)",
+            r"horizontal (?:push|press|rocking|rocker action|toggle action)",
+            r"rocks? (?:left and right|sideways|horizontally)",
+            r"(?:\u25c0|\u2190|\u25c1).{0,3}(?:\u25b6|\u2192|\u25b7)",
+        ],
+        "center": [
+            r"cent(?:er|re)[- ]?(?:push|press)(?:es|ed)?",
+            rf"{_PRESS}(?: it)?(?: in| at| on)?(?: the| its)? (?:very )?(?:cent(?:er|re)|middle)",
+            r"cent(?:er|re)d? (?:dot|mark|symbol|marking|point)",
+            r"(?:dot|mark|symbol|marking) in the (?:cent(?:er|re)|middle)",
+            r"central (?:push|press|dot|mark|symbol)",
+            r"middle (?:push|press)",
+        ],
+        "none": [
+            r"no symbols? present",
+            rf"no(?: [a-z]+){{0,2}}? {_SYMBOL}",
+            rf"without(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            rf"(?:don't|do not|cannot|can't|can not) see any(?: [a-z]+)? {_SYMBOL}",
+            rf"(?:isn't|aren't|is not|are not|there's no|there is no) (?:any )?(?:[a-z]+ )?{_SYMBOL}",
+            rf"{_SYMBOL}(?: present)?: none",
+            r"unmarked",
+            r"unlabel(?:l)?ed",
+            r"plain",
+            r"blank",
+            r"no visible (?:symbols?|markings?|arrows?)",
+            r"none visible",
+        ],
+    }
+)
+
+# State change -----------------------------------------------------------------------------------
+_ON_VERB = (
+    r"(?:turns|turned|switched|comes|came|went|goes|gone|flicks|flicked|is now|are now|"
+    r"was turned|were turned|has been turned|have been turned|has turned|has been switched|"
+    r"was switched|gets|got|has come|has gone|came back|is switched|is turned|been turned|"
+    r"been switched|clicks|clicked|flips|flipped)"
+)
+_IMG = r"(?:image|picture|photo|frame|shot)"
+CHANGE_PATTERNS = compile_table(
+    {
+        "no_change": [
+            r"no change",
+            r"no (?:visible |noticeable |discernible |apparent |significant |real )?(?:state )?change",
+            r"(?:does|did|has|have|do|doesn't|didn't|hasn't|haven't)(?: not)? (?:not )?change",
+            r"(?:doesn't|didn't|hasn't|haven't|does not|did not|has not|have not)(?: actually| really)? (?:turn|switch|come|go|light|change)(?:ed)?(?: on| off| up| its state| state)?",
+            r"(?:state )?(?:is |remains |stays )?unchanged",
+            r"remains? (?:on|off|lit|dark|unlit|the same|unchanged|in the same state|illuminated)",
+            r"stays? (?:on|off|lit|dark|unlit|the same|unchanged|in the same state|illuminated)",
+            r"(?:on|off|lit|dark|unlit|illuminated) in both (?:images|pictures|frames|photos|shots)",
+            r"same (?:state|in both)",
+            r"lamp state does not change",
+            r"no state change",
+            r"option (?:3|three)",
+            r"nothing changed",
+        ],
+        "off_to_on": [
+            r"off ?(?:to|->|-+>|→|then) ?on",
+            r"from off to on",
+            rf"{_ON_VERB} on",
+            r"lit up",
+            r"lights? up",
+            r"lighted up",
+            r"illuminat(?:es|ed)",
+            r"now (?:lit|on|illuminated|bright|glowing|shining)",
+            r"becomes? (?:lit|bright|brighter|illuminated)",
+            r"became (?:lit|bright|brighter|illuminated)",
+            r"lamp goes from off to on",
+            r"option (?:1|one)",
+            r"off to on",
+            rf"off in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:on|lit|illuminated) in the second",
+            rf"(?:dark|unlit) in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:lit|bright|illuminated) in the second",
+        ],
+        "on_to_off": [
+            r"on ?(?:to|->|-+>|→|then) ?off",
+            r"from on to off",
+            rf"{_ON_VERB} off",
+            r"went (?:dark|out)",
+            r"goes (?:dark|out)",
+            r"gone (?:dark|out)",
+            r"now (?:dark|off|unlit)",
+            r"no longer (?:lit|on|illuminated|glowing|shining|bright)",
+            r"became (?:dark|darker|unlit)",
+            r"becomes? (?:dark|darker|unlit)",
+            r"lamp goes from on to off",
+            r"option (?:2|two)",
+            rf"on in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:off|dark|unlit) in the second",
+            rf"(?:lit|bright|illuminated) in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:dark|unlit|off) in the second",
+        ],
+        "uncertain": [
+            r"uncertain",
+            r"unclear",
+            r"(?:cannot|can't|can not|unable to|impossible to|not possible to|hard to|difficult to) (?:reliably |really |clearly )?(?:tell|determine|say|decide|be sure|judge|know)",
+            r"not (?:sure|certain|clear|obvious)",
+            r"ambiguous",
+            r"inconclusive",
+            r"undetermined",
+            r"indeterminate",
+            r"unknown",
+        ],
+    }
+)
+
+# A negator right before a match (same clause, at most an article and one word between).
+NEGATION_BEFORE = re.compile(
+    r"(?:\bnot|n't|\bno|\bnever|\bwithout|\bnor|\bneither|\brather than|\binstead of|\bunlike)"
+    r"(?: (?:a|an|the|any|really|quite|actually|exactly|just|simply))?(?: [a-z-]+)? ?$"
+)

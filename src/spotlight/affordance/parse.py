@@ -1,0 +1,610 @@
+"""VLM answer text → typed answers, strictly: a value is read from the text or the parse fails.
+
+Accepted forms, tried in this order:
+
+1. **JSON**: a bare object, one inside a ```json code fence, or the first object embedded in
+   prose. Keys may be the schema names (``switch_type`` ...) or the authors' keys
+   (``"button type"``, ``"button position (wrt. other button!)"`` ...); values are normalised
+   like free text.
+2. **Key-value lines** (``button type: push button switch`` ...), two or more recognised keys.
+3. **The authors' comma format**: four comma-separated fields in their prompt's order,
+   ``push button switch, double, buttons side-by-side, top/bot push``.
+4. **Free natural language**: every phrase that names a value is collected (negated mentions such
+   as "not a toggle" are ignored); a field must end up with exactly one value.
+
+A field the text does not determine raises :class:`~spotlight.errors.VLMResponseError` carrying
+the raw text. The only values filled in without being stated are those that cannot change the
+motion mapping: one button implies ``single``; ``symbol_hint`` of a rotary knob, a toggle or
+"not a switch" defaults to ``none``; the remaining fields of ``not_a_switch`` are fixed.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import re
+from collections.abc import Iterator
+from typing import Any
+
+from pydantic import ValidationError
+
+from spotlight.affordance import _vocab as vocab
+from spotlight.affordance.answers import StateChange, SwitchAffordance
+from spotlight.errors import InvalidInputError, VLMResponseError
+
+__all__ = ["parse_affordance", "parse_state_change"]
+
+logger = logging.getLogger(__name__)
+
+_FENCE = re.compile(r"```[a-zA-Z0-9_-]*\s*(.*?)```", re.S)
+_MAX_JSON_STARTS = 64
+_EXCERPT = 300
+
+_FIELDS = ("switch_type", "button_count", "arrangement", "symbol_hint")
+_KEY_ALIASES: dict[str, str] = {}
+for _field, _names in {
+    "switch_type": [
+        "switch type",
+        "type",
+        "button type",
+        "kind",
+        "switch kind",
+        "switch",
+        "category",
+        "class",
+        "interaction type",
+        "switch category",
+    ],
+    "button_count": [
+        "button count",
+        "count",
+        "buttons",
+        "number of buttons",
+        "num buttons",
+        "n buttons",
+        "button number",
+        "gangs",
+        "gang",
+        "gang count",
+        "number of gangs",
+        "button quantity",
+    ],
+    "arrangement": [
+        "arrangement",
+        "button position",
+        "button position wrt other button",
+        "button position wrt. other button",
+        "position",
+        "layout",
+        "button arrangement",
+        "button layout",
+        "button stacking",
+        "stacking",
+        "orientation",
+        "button orientation",
+        "configuration",
+    ],
+    "symbol_hint": [
+        "symbol hint",
+        "symbols",
+        "symbol",
+        "interaction inference from symbols",
+        "symbol interaction",
+        "interaction from symbols",
+        "hint",
+        "symbol hints",
+        "press hint",
+        "markings",
+        "symbol inference",
+    ],
+}.items():
+    for _n in _names:
+        _KEY_ALIASES[_n] = _field
+_STATE_KEYS = {
+    "change",
+    "state change",
+    "state",
+    "verdict",
+    "answer",
+    "lamp state change",
+    "lamp change",
+    "result",
+    "lamp state",
+}
+
+_VALUE_ALIASES: dict[str, dict[str, Any]] = {
+    "switch_type": {
+        "push button": "push_button",
+        "push button switch": "push_button",
+        "push": "push_button",
+        "button": "push_button",
+        "pushbutton": "push_button",
+        "rocker": "rocker",
+        "rocker switch": "rocker",
+        "rotary": "rotary",
+        "rotating": "rotary",
+        "rotating switch": "rotary",
+        "rotate": "rotary",
+        "turn": "rotary",
+        "turn button": "rotary",
+        "turn knob": "rotary",
+        "knob": "rotary",
+        "dial": "rotary",
+        "toggle": "toggle",
+        "toggle switch": "toggle",
+        "lever": "toggle",
+        "not a switch": "not_a_switch",
+        "none": "not_a_switch",
+        "no switch": "not_a_switch",
+        "other": "not_a_switch",
+        "not switch": "not_a_switch",
+        "something else": "not_a_switch",
+    },
+    "arrangement": {
+        "single": "single",
+        "side by side": "side_by_side",
+        "buttons side by side": "side_by_side",
+        "horizontal": "side_by_side",
+        "horizontally": "side_by_side",
+        "row": "side_by_side",
+        "stacked": "stacked",
+        "buttons stacked vertically": "stacked",
+        "stacked vertically": "stacked",
+        "vertical": "stacked",
+        "vertically": "stacked",
+        "column": "stacked",
+        "grid": "grid",
+        "2x2": "grid",
+        "2 x 2": "grid",
+        "none": None,
+        "n/a": None,
+        "na": None,
+    },
+    "symbol_hint": {
+        "top/bot push": "top_bottom",
+        "top/bottom push": "top_bottom",
+        "top bottom": "top_bottom",
+        "top/bottom": "top_bottom",
+        "top/bot": "top_bottom",
+        "up/down": "top_bottom",
+        "vertical": "top_bottom",
+        "left/right push": "left_right",
+        "left right": "left_right",
+        "left/right": "left_right",
+        "horizontal": "left_right",
+        "center push": "center",
+        "centre push": "center",
+        "center": "center",
+        "centre": "center",
+        "middle": "center",
+        "no symbols present": "none",
+        "no symbols": "none",
+        "none": "none",
+        "no": "none",
+        "n/a": "none",
+        "na": "none",
+        "no symbol": "none",
+    },
+    "change": {
+        "off to on": "off_to_on",
+        "on to off": "on_to_off",
+        "no change": "no_change",
+        "none": "no_change",
+        "unchanged": "no_change",
+        "uncertain": "uncertain",
+        "unknown": "uncertain",
+        "turned on": "off_to_on",
+        "turned off": "on_to_off",
+        "on": "off_to_on",
+        "off": "on_to_off",
+        "1": "off_to_on",
+        "2": "on_to_off",
+        "3": "no_change",
+    },
+}
+
+
+def _fail(message: str, raw: str) -> VLMResponseError:
+    excerpt = raw if len(raw) <= _EXCERPT else raw[:_EXCERPT] + "…"
+    return VLMResponseError(f"{message}; answer was: {excerpt!r}", raw=raw)
+
+
+def _check_text(text: Any) -> str:
+    if not isinstance(text, str):
+        raise InvalidInputError(
+            f"text: expected the VLM answer as str, got {type(text).__name__}", argument="text"
+        )
+    return text
+
+
+# -- JSON ------------------------------------------------------------------------------------------
+def _json_candidates(text: str) -> Iterator[Any]:
+    decoder = json.JSONDecoder()
+    blocks = [m.group(1) for m in _FENCE.finditer(text)] + [text]
+    for block in blocks:
+        stripped = block.strip()
+        starts = [i for i, ch in enumerate(stripped) if ch == "{"][:_MAX_JSON_STARTS]
+        for i in starts:
+            try:
+                obj, _ = decoder.raw_decode(stripped, i)
+            except (ValueError, RecursionError):
+                continue
+            yield obj
+
+
+def _norm_key(key: str) -> str:
+    k = re.sub(r"\([^)]*\)", " ", key.lower())
+    k = re.sub(r"[_\-]+", " ", k)
+    k = re.sub(r"[^a-z0-9./ ]+", " ", k)
+    return re.sub(r"\s+", " ", k).strip(" .")
+
+
+def _find_dict(obj: Any, keys: set[str] | dict[str, str], depth: int = 0) -> dict[str, Any] | None:
+    """The first dict (depth-first, ≤ 3 levels) with at least one recognised key."""
+    if depth > 3:
+        return None
+    if isinstance(obj, dict):
+        if any(isinstance(k, str) and _norm_key(k) in keys for k in obj):
+            return obj
+        children: list[Any] = list(obj.values())
+    elif isinstance(obj, list):
+        children = obj[:8]
+    else:
+        return None
+    for child in children:
+        found = _find_dict(child, keys, depth + 1)
+        if found is not None:
+            return found
+    return None
+
+
+# -- value normalisation ----------------------------------------------------------------------------
+def _clean_value(value: str) -> str:
+    v = vocab.normalise(value).strip()
+    v = re.sub(r"[\s.;:!\"']+$", "", v)
+    v = re.sub(r"^[\s\"'(\[-]+", "", v)
+    return re.sub(r"\s+", " ", v.replace("-", " ")).strip()
+
+
+def _matches(text: str, table: dict[str, list[re.Pattern[str]]]) -> list[tuple[int, int, str]]:
+    """Non-negated ``(start, end, value)`` matches of ``table`` in normalised ``text``."""
+    out: list[tuple[int, int, str]] = []
+    for value, patterns in table.items():
+        for pat in patterns:
+            for m in pat.finditer(text):
+                if vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
+                    continue
+                out.append((m.start(), m.end(), value))
+    return out
+
+
+def _drop_contained(matches: list[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
+    """Drop matches strictly inside a longer match of another value ("not a switch" ⊃ "switch")."""
+    keep = []
+    for s, e, v in matches:
+        if any((s2 <= s and e <= e2) and (e2 - s2) > (e - s) and v2 != v for s2, e2, v2 in matches):
+            continue
+        keep.append((s, e, v))
+    return keep
+
+
+def _values(text: str, table: dict[str, list[re.Pattern[str]]]) -> set[str]:
+    return {v for _, _, v in _drop_contained(_matches(text, table))}
+
+
+def _resolve_type(found: set[str], raw: str) -> str | None:
+    if "rocker" in found and "push_button" in found:
+        found = found - {"push_button"}  # a rocker is pushed; "rocker" is the more specific word
+    if "not_a_switch" in found and len(found) > 1:
+        raise _fail(f"switch_type: contradictory ({', '.join(sorted(found))})", raw)
+    if len(found) > 1:
+        raise _fail(f"switch_type: ambiguous, the answer names {', '.join(sorted(found))}", raw)
+    return next(iter(found)) if found else None
+
+
+def _count_in(text: str) -> tuple[set[int], set[int]]:
+    """``(plural counts ≥ 2, singular counts == 1)`` mentioned in normalised ``text``."""
+    plural: set[int] = set()
+    singular: set[int] = set()
+    for m in vocab.COUNT_PATTERN.finditer(text):
+        if vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
+            continue
+        n = vocab.NUMBER_WORDS[m.group("num")]
+        (plural if n >= 2 else singular).add(n)
+    if not plural and vocab.SINGULAR_PATTERN.search(text):
+        singular.add(1)
+    return plural, singular
+
+
+def _resolve_count(text: str, raw: str) -> int | None:
+    plural, singular = _count_in(text)
+    if len(plural) > 1:
+        raise _fail(
+            f"button_count: ambiguous, the answer names {', '.join(map(str, sorted(plural)))}", raw
+        )
+    if plural:
+        return next(iter(plural))
+    return 1 if singular else None
+
+
+def _resolve_symbol(found: set[str], raw: str) -> str | None:
+    positive = found - {"none"}
+    if len(positive) > 1:
+        raise _fail(f"symbol_hint: ambiguous, the answer names {', '.join(sorted(positive))}", raw)
+    if positive:
+        return next(iter(positive))
+    return "none" if found else None
+
+
+def _resolve_arrangement(found: set[str], raw: str) -> str | None:
+    if len(found) > 1:
+        raise _fail(f"arrangement: ambiguous, the answer names {', '.join(sorted(found))}", raw)
+    return next(iter(found)) if found else None
+
+
+_UNSET = object()
+
+
+def _field_value(field: str, value: Any, raw: str) -> Any:
+    """Normalise one field's value from JSON / key-value / comma input; ``_UNSET`` if unknown."""
+    if field == "button_count":
+        if isinstance(value, bool):
+            return _UNSET
+        if isinstance(value, int):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if not isinstance(value, str):
+            return _UNSET
+        v = _clean_value(value)
+        if v in vocab.NUMBER_WORDS:
+            return vocab.NUMBER_WORDS[v]
+        if v in ("none", "n/a", "na", "0", "zero"):
+            return None
+        plural, singular = _count_in(vocab.normalise(value))
+        if len(plural) == 1:
+            return next(iter(plural))
+        if not plural and singular:
+            return 1
+        first = re.match(r"(?:a )?([a-z0-9]+)\b", v)
+        if first and first.group(1) in vocab.NUMBER_WORDS:
+            return vocab.NUMBER_WORDS[first.group(1)]
+        return _UNSET
+    if not isinstance(value, str):
+        return _UNSET
+    v = _clean_value(value)
+    aliases = _VALUE_ALIASES[field]
+    if v in aliases:
+        return aliases[v]
+    if (
+        v.replace(" ", "_")
+        in {
+            "switch_type": ("push_button", "rocker", "rotary", "toggle", "not_a_switch"),
+            "arrangement": ("single", "side_by_side", "stacked", "grid"),
+            "symbol_hint": ("top_bottom", "left_right", "center", "none"),
+        }[field]
+    ):
+        return v.replace(" ", "_")
+    text = vocab.normalise(value)
+    if field == "switch_type":
+        found = _resolve_type(_values(text, vocab.TYPE_PATTERNS), raw)
+    elif field == "arrangement":
+        found = _resolve_arrangement(_values(text, vocab.ARRANGEMENT_PATTERNS), raw)
+    else:
+        found = _resolve_symbol(_values(text, vocab.SYMBOL_PATTERNS), raw)
+    return _UNSET if found is None else found
+
+
+def _build(fields: dict[str, Any], raw: str, source: str) -> SwitchAffordance:
+    data = dict(fields)
+    st = data.get("switch_type", _UNSET)
+    if st is _UNSET or st is None:
+        raise _fail(f"switch_type: not determined by the {source}", raw)
+    if st == "not_a_switch":
+        return SwitchAffordance(
+            switch_type="not_a_switch", button_count=1, arrangement="single", symbol_hint="none"
+        )
+    count = data.get("button_count", _UNSET)
+    if count is _UNSET or count is None:
+        raise _fail(f"button_count: not determined by the {source}", raw)
+    if not isinstance(count, int) or not 1 <= count <= 4:
+        raise _fail(f"button_count: {count!r} is outside 1..4", raw)
+    arrangement = data.get("arrangement", _UNSET)
+    if count == 1:
+        arrangement = "single"
+    elif arrangement is _UNSET or arrangement is None or arrangement == "single":
+        what = "contradicts" if arrangement == "single" else "is not determined by"
+        raise _fail(f"arrangement: {count} buttons but the arrangement {what} the {source}", raw)
+    symbol = data.get("symbol_hint", _UNSET)
+    if symbol is _UNSET or symbol is None:
+        if st in ("rotary", "toggle"):
+            symbol = "none"
+        else:
+            raise _fail(f"symbol_hint: not determined by the {source}", raw)
+    try:
+        return SwitchAffordance(
+            switch_type=st, button_count=count, arrangement=arrangement, symbol_hint=symbol
+        )
+    except ValidationError as exc:
+        raise _fail(f"invalid affordance ({exc.errors()[0]['msg']})", raw) from exc
+
+
+def _from_mapping(obj: dict[str, Any], raw: str, source: str) -> SwitchAffordance:
+    fields: dict[str, Any] = {}
+    for key, value in obj.items():
+        if not isinstance(key, str):
+            continue
+        field = _KEY_ALIASES.get(_norm_key(key))
+        if field is None or field in fields:
+            continue
+        got = _field_value(field, value, raw)
+        if got is _UNSET:
+            raise _fail(f"{field}: cannot read the value {value!r}", raw)
+        fields[field] = got
+    return _build(fields, raw, source)
+
+
+_KV_LINE = re.compile(
+    r"^\s*(?:[-*•]\s*|\d+[.)]\s*)?([A-Za-z][A-Za-z _.()!-]{1,60}?)\s*[:=]\s*(.+?)\s*$"
+)
+
+
+def _key_value_lines(text: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for line in text.splitlines():
+        m = _KV_LINE.match(line)
+        if m and _norm_key(m.group(1)) in _KEY_ALIASES:
+            out.setdefault(m.group(1), m.group(2))
+    return out
+
+
+def _comma_format(text: str) -> list[str] | None:
+    body = text.strip().strip("`\"' \n")
+    if "\n" in body.strip():
+        lines = [ln for ln in body.splitlines() if ln.strip()]
+        if len(lines) != 1:
+            body = lines[-1]
+    parts = [p.strip() for p in body.rstrip(" .").split(",")]
+    if len(parts) == 4 and all(p and len(p.split()) <= 6 for p in parts):
+        return parts
+    return None
+
+
+def parse_affordance(text: str) -> SwitchAffordance:
+    """Parse a VLM's description of a switch into a :class:`SwitchAffordance`.
+
+    Args:
+        text: The raw answer: JSON (bare, fenced or embedded), ``key: value`` lines, the authors'
+            comma format, or free natural language.
+
+    Returns:
+        The typed affordance.
+
+    Raises:
+        VLMResponseError: If a field is missing, ambiguous or outside the vocabulary; ``raw``
+            holds the text.
+        InvalidInputError: If ``text`` is not a ``str``.
+
+    Example:
+        >>> parse_affordance("push button switch, double, buttons side-by-side, top/bot push").describe()
+        'push_button ×2 side_by_side, symbols top_bottom'
+    """
+    raw = _check_text(text)
+    if not raw.strip():
+        raise _fail("empty answer", raw)
+    for obj in _json_candidates(raw):
+        found = _find_dict(obj, _KEY_ALIASES)
+        if found is not None:
+            return _from_mapping(found, raw, "JSON answer")
+    kv = _key_value_lines(raw)
+    if len(kv) >= 2:
+        return _from_mapping(kv, raw, "key-value answer")
+    parts = _comma_format(raw)
+    if parts is not None:
+        fields = dict(zip(_FIELDS, parts, strict=True))
+        try:
+            return _from_mapping(fields, raw, "comma-separated answer")
+        except VLMResponseError:
+            logger.debug("four comma-separated parts but not the authors' format; reading as prose")
+    return _from_prose(raw)
+
+
+def _from_prose(raw: str) -> SwitchAffordance:
+    text = vocab.normalise(raw)
+    fields: dict[str, Any] = {
+        "switch_type": _resolve_type(_values(text, vocab.TYPE_PATTERNS), raw),
+        "button_count": _resolve_count(text, raw),
+        "arrangement": _resolve_arrangement(_values(text, vocab.ARRANGEMENT_PATTERNS), raw),
+        "symbol_hint": _resolve_symbol(_values(text, vocab.SYMBOL_PATTERNS), raw),
+    }
+    if fields["button_count"] is None and fields["switch_type"] in ("rocker", "push_button"):
+        # "double rocker" / "two-gang" are caught above; "a rocker switch" with no count is not enough.
+        pass
+    return _build(fields, raw, "answer")
+
+
+# -- state change ------------------------------------------------------------------------------------
+_VERDICT_LINE = re.compile(
+    r"^[\s>#-]*(?:final (?:answer|verdict|option)|verdict|answer|conclusion|result|most fitting option|option)\b.*$",
+    re.M,
+)
+_BARE_OPTION = re.compile(r"^[\s(\[]*([123])[\s.):\]]*$|^[\s(\[]*([123])[.):\]]\s", re.M)
+_SENTENCE = re.compile(r"[^.!?\n]+(?:[.!?]+|$)", re.M)
+_OPTION_CHANGE = {"1": "off_to_on", "2": "on_to_off", "3": "no_change"}
+
+
+def _change_values(segment: str) -> set[str]:
+    found = _values(segment, vocab.CHANGE_PATTERNS)
+    for m in _BARE_OPTION.finditer(segment):
+        found.add(_OPTION_CHANGE[m.group(1) or m.group(2)])
+    return found
+
+
+def _decide(found: set[str], raw: str, where: str) -> StateChange | None:
+    if not found:
+        return None
+    if "uncertain" in found:
+        return StateChange(change="uncertain")
+    if len(found) > 1:
+        raise _fail(f"state change: {where} names {', '.join(sorted(found))}", raw)
+    return StateChange(change=next(iter(found)))
+
+
+def parse_state_change(text: str) -> StateChange:
+    """Parse a VLM's before/after lamp comparison into exactly one :class:`StateChange`.
+
+    The verdict is read, in order of preference, from JSON (``{"change": ...}``), from the last
+    line that starts with "verdict"/"answer"/"option"/..., or from the last sentence that names a
+    state change (prompts ask the model to *finish* with its verdict). A bare option number
+    ``1``/``2``/``3`` follows the authors' numbering (off→on, on→off, no change). One answer
+    always gives one verdict (the authors' parser could append up to three).
+
+    Args:
+        text: The raw answer.
+
+    Returns:
+        The single verdict; ``uncertain`` when the deciding sentence says so.
+
+    Raises:
+        VLMResponseError: If no verdict is named or the deciding part names two.
+        InvalidInputError: If ``text`` is not a ``str``.
+
+    Example:
+        >>> parse_state_change("The bulb is now lit. Option 1: lamp goes from off to on").change
+        'off_to_on'
+    """
+    raw = _check_text(text)
+    if not raw.strip():
+        raise _fail("empty answer", raw)
+    for obj in _json_candidates(raw):
+        found = _find_dict(obj, _STATE_KEYS)
+        if found is None:
+            continue
+        for key, value in found.items():
+            if isinstance(key, str) and _norm_key(key) in _STATE_KEYS:
+                if isinstance(value, bool) or not isinstance(value, (str, int)):
+                    raise _fail(f"state change: cannot read {value!r}", raw)
+                v = _clean_value(str(value))
+                if v in _VALUE_ALIASES["change"]:
+                    return StateChange(change=_VALUE_ALIASES["change"][v])
+                decided = _decide(
+                    _change_values(vocab.normalise(str(value))), raw, "the JSON value"
+                )
+                if decided is None:
+                    raise _fail(f"state change: cannot read {value!r}", raw)
+                return decided
+    text_n = vocab.normalise(raw)
+    lines = _VERDICT_LINE.findall(text_n)
+    for line in reversed(lines):
+        decided = _decide(_change_values(line), raw, "the verdict line")
+        if decided is not None:
+            return decided
+    single = _clean_value(raw)
+    if single in _VALUE_ALIASES["change"] and single not in ("on", "off", "none"):
+        return StateChange(change=_VALUE_ALIASES["change"][single])
+    sentences = [m.group(0) for m in _SENTENCE.finditer(text_n) if m.group(0).strip()]
+    for sentence in reversed(sentences):
+        decided = _decide(_change_values(sentence), raw, "the final statement")
+        if decided is not None:
+            return decided
+    raise _fail("state change: the answer names no verdict", raw)

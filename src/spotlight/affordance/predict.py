@@ -1,0 +1,378 @@
+"""Prompt + client + parser, tied together; and a cheap photometric lamp pre-check.
+
+:func:`predict_affordance`, :func:`detect_state_change`, :func:`photometric_change`.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from spotlight._checks import check_in_range
+from spotlight._typing import ImageU8
+from spotlight.affordance._images import check_rgb
+from spotlight.affordance.answers import StateChange, SwitchAffordance
+from spotlight.affordance.parse import parse_affordance, parse_state_change
+from spotlight.affordance.prompts import (
+    REASK_SUFFIX,
+    PromptVariant,
+    affordance_prompt,
+    state_change_prompt,
+)
+from spotlight.affordance.vlm import VLMClient
+from spotlight.errors import InvalidInputError, VLMResponseError
+from spotlight.types import BBox
+
+__all__ = [
+    "AffordanceConfig",
+    "AffordanceQuery",
+    "PhotometricChange",
+    "StateChangeConfig",
+    "StateChangeQuery",
+    "crop_image",
+    "detect_state_change",
+    "photometric_change",
+    "predict_affordance",
+    "query_affordance",
+    "query_state_change",
+]
+
+logger = logging.getLogger(__name__)
+
+
+class AffordanceConfig(BaseModel):
+    """Keyword arguments of :func:`predict_affordance` / :func:`query_affordance` (same names)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    variant: PromptVariant = "default"
+    structured: bool = True
+    max_reasks: int = Field(default=1, ge=0, le=5)
+
+
+class StateChangeConfig(BaseModel):
+    """Keyword arguments of :func:`detect_state_change` / :func:`query_state_change` (same names)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    variant: PromptVariant = "default"
+    structured: bool = False
+    max_reasks: int = Field(default=1, ge=0, le=5)
+    precheck: bool = False
+    precheck_threshold: float = Field(default=0.03, ge=0.0, le=1.0)
+
+
+@dataclass(frozen=True)
+class AffordanceQuery:
+    """An affordance with its intermediates: the prompts sent and every raw answer."""
+
+    affordance: SwitchAffordance
+    answers: tuple[str, ...]
+    prompts: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class PhotometricChange:
+    """Result of :func:`photometric_change`.
+
+    Attributes:
+        delta: Exposure-compensated change of the region's mean luminance, as a fraction of full
+            scale (−1..1); positive = brighter after.
+        changed_fraction: Fraction of region pixels whose compensated luminance moved by more
+            than 10 % of full scale.
+        gain: Exposure ratio after/before estimated from the pixels outside the region (1 when
+            there are none).
+        changed: Whether ``|delta|`` or ``changed_fraction`` reached the threshold.
+    """
+
+    delta: float
+    changed_fraction: float
+    gain: float
+    changed: bool
+
+    @property
+    def direction(self) -> int:
+        """+1 brighter, −1 darker, 0 unchanged."""
+        if not self.changed:
+            return 0
+        return 1 if self.delta > 0 else -1
+
+
+@dataclass(frozen=True)
+class StateChangeQuery:
+    """A lamp verdict with its intermediates (``answers`` is empty when the pre-check skipped the VLM)."""
+
+    change: StateChange
+    answers: tuple[str, ...]
+    photometric: PhotometricChange | None
+
+    @property
+    def skipped_vlm(self) -> bool:
+        """Whether the photometric pre-check decided without asking the VLM."""
+        return not self.answers
+
+
+def _ask(
+    client: VLMClient,
+    prompt: str,
+    images: list[ImageU8],
+    schema: dict[str, Any] | None,
+    parse: Any,
+    max_reasks: int,
+) -> tuple[Any, tuple[str, ...], tuple[str, ...]]:
+    answers: list[str] = []
+    prompts: list[str] = []
+    current = prompt
+    for attempt in range(max_reasks + 1):
+        prompts.append(current)
+        try:
+            text = client.complete(current, images, schema=schema)
+            answers.append(text)
+            return parse(text), tuple(answers), tuple(prompts)
+        except VLMResponseError as exc:
+            if exc.raw is not None and (not answers or answers[-1] != exc.raw):
+                answers.append(exc.raw)
+            if attempt == max_reasks:
+                raise
+            reason = str(exc).split("; answer was")[0][:200]
+            logger.info("VLM answer unusable (%s); re-asking", reason)
+            current = prompt + REASK_SUFFIX.format(reason=reason)
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _check_reasks(max_reasks: Any) -> int:
+    if isinstance(max_reasks, bool) or not isinstance(max_reasks, int) or max_reasks < 0:
+        raise InvalidInputError(
+            f"max_reasks: expected an integer >= 0, got {max_reasks!r}", argument="max_reasks"
+        )
+    return max_reasks
+
+
+def query_affordance(
+    client: VLMClient,
+    crop: ImageU8,
+    *,
+    variant: PromptVariant = "default",
+    structured: bool = True,
+    max_reasks: int = 1,
+) -> AffordanceQuery:
+    """Like :func:`predict_affordance`, returning the raw answers and prompts too."""
+    img = check_rgb("crop", crop)
+    prompt = affordance_prompt(variant)
+    schema = SwitchAffordance.json_schema() if structured else None
+    aff, answers, prompts = _ask(
+        client, prompt, [img], schema, parse_affordance, _check_reasks(max_reasks)
+    )
+    return AffordanceQuery(aff, answers, prompts)
+
+
+def predict_affordance(
+    client: VLMClient,
+    crop: ImageU8,
+    *,
+    variant: PromptVariant = "default",
+    structured: bool = True,
+    max_reasks: int = 1,
+) -> SwitchAffordance:
+    """Ask ``client`` what the switch in ``crop`` affords.
+
+    Args:
+        client: Any :class:`~spotlight.affordance.vlm.VLMClient`.
+        crop: (H, W, 3) uint8 RGB close-up of the element (see :func:`crop_image`).
+        variant: ``"default"`` (JSON prompt) or ``"paper"`` (the authors' comma-format prompt).
+        structured: Request structured output with :meth:`SwitchAffordance.json_schema`.
+        max_reasks: After an unusable answer (:class:`~spotlight.errors.VLMResponseError` from the
+            client or the parser), ask again this many times with a note on what went wrong.
+
+    Returns:
+        The parsed affordance.
+
+    Raises:
+        InvalidInputError: If ``crop`` is not a uint8 RGB image.
+        VLMResponseError: If the last answer is still unusable.
+        VLMError: Transport failures (not re-asked; the client already retried).
+    """
+    return query_affordance(
+        client, crop, variant=variant, structured=structured, max_reasks=max_reasks
+    ).affordance
+
+
+def _luma(img: ImageU8) -> np.ndarray[Any, np.dtype[np.float64]]:
+    f = img.astype(np.float64) / 255.0
+    out: np.ndarray[Any, np.dtype[np.float64]] = f @ np.array([0.299, 0.587, 0.114])
+    return out
+
+
+def photometric_change(
+    before: ImageU8,
+    after: ImageU8,
+    region: BBox | None = None,
+    *,
+    threshold: float = 0.03,
+) -> PhotometricChange:
+    """Cheap lamp pre-check: did the region's brightness change more than exposure explains?
+
+    The exposure gain is the ratio of median luminance after/before *outside* the region (the
+    rest of the view); the region's luminance before is scaled by it and compared with after.
+
+    Args:
+        before: (H, W, 3) uint8 RGB image before operating the switch.
+        after: Same-size image after.
+        region: Lamp box in pixel coordinates (full image when None, then without exposure
+            compensation).
+        threshold: Minimum ``|delta|`` (fraction of full scale) or ``changed_fraction`` for
+            ``changed``.
+
+    Returns:
+        A :class:`PhotometricChange`.
+
+    Raises:
+        InvalidInputError: For non-RGB images, different sizes or a region outside the image.
+    """
+    b = check_rgb("before", before)
+    a = check_rgb("after", after)
+    if a.shape != b.shape:
+        raise InvalidInputError(
+            f"after: shape {a.shape} differs from before {b.shape}", argument="after"
+        )
+    thr = check_in_range("threshold", threshold, 0.0, 1.0)
+    yb, ya = _luma(b), _luma(a)
+    H, W = yb.shape
+    mask = np.zeros((H, W), dtype=bool)
+    if region is None:
+        mask[:] = True
+    else:
+        if not isinstance(region, BBox):
+            raise InvalidInputError(
+                f"region: expected a BBox or None, got {type(region).__name__}", argument="region"
+            )
+        r = region.clip(W, H)
+        x1, y1 = int(np.floor(r.x1)), int(np.floor(r.y1))
+        x2, y2 = max(x1 + 1, int(np.ceil(r.x2))), max(y1 + 1, int(np.ceil(r.y2)))
+        mask[y1:y2, x1:x2] = True
+    outside = ~mask
+    gain = 1.0
+    if outside.sum() >= 16:
+        mb, ma = float(np.median(yb[outside])), float(np.median(ya[outside]))
+        if mb > 1e-3:
+            gain = float(np.clip(ma / mb, 0.25, 4.0))
+    diff = ya[mask] - np.clip(yb[mask] * gain, 0.0, 1.0)
+    delta = float(diff.mean())
+    frac = float(np.mean(np.abs(diff) > 0.1))
+    changed = abs(delta) >= thr or frac >= max(thr, 1e-9)
+    return PhotometricChange(delta=delta, changed_fraction=frac, gain=gain, changed=bool(changed))
+
+
+def query_state_change(
+    client: VLMClient,
+    before: ImageU8,
+    after: ImageU8,
+    *,
+    region: BBox | None = None,
+    variant: PromptVariant = "default",
+    structured: bool = False,
+    max_reasks: int = 1,
+    precheck: bool = False,
+    precheck_threshold: float = 0.03,
+) -> StateChangeQuery:
+    """Like :func:`detect_state_change`, returning the raw answers and the pre-check too."""
+    b = check_rgb("before", before)
+    a = check_rgb("after", after)
+    photo = None
+    if precheck or region is not None:
+        photo = photometric_change(b, a, region, threshold=precheck_threshold)
+        if precheck and not photo.changed:
+            logger.debug("photometric pre-check: no change (delta %.4f); VLM skipped", photo.delta)
+            return StateChangeQuery(StateChange(change="no_change"), (), photo)
+    schema = StateChange.json_schema() if structured else None
+    change, answers, _ = _ask(
+        client,
+        state_change_prompt(variant),
+        [b, a],
+        schema,
+        parse_state_change,
+        _check_reasks(max_reasks),
+    )
+    return StateChangeQuery(change, answers, photo)
+
+
+def detect_state_change(
+    client: VLMClient,
+    before: ImageU8,
+    after: ImageU8,
+    *,
+    region: BBox | None = None,
+    variant: PromptVariant = "default",
+    structured: bool = False,
+    max_reasks: int = 1,
+    precheck: bool = False,
+    precheck_threshold: float = 0.03,
+) -> StateChange:
+    """Ask ``client`` whether a lamp changed between ``before`` and ``after`` (one image pair).
+
+    Args:
+        client: Any :class:`~spotlight.affordance.vlm.VLMClient`.
+        before: (H, W, 3) uint8 RGB view of the lamp before operating a switch.
+        after: The same view after.
+        region: Optional lamp box, used by the photometric pre-check.
+        variant: ``"default"`` (verdict-line prompt) or ``"paper"`` (the authors' prompt).
+        structured: Request structured output ``{"change": ...}``.
+        max_reasks: Re-asks after an unusable answer.
+        precheck: Run :func:`photometric_change` first and answer ``no_change`` without a VLM call
+            when the brightness did not change.
+        precheck_threshold: ``threshold`` of the pre-check.
+
+    Returns:
+        Exactly one :class:`StateChange`.
+
+    Raises:
+        InvalidInputError: For bad images.
+        VLMResponseError: If the last answer is unusable.
+    """
+    return query_state_change(
+        client,
+        before,
+        after,
+        region=region,
+        variant=variant,
+        structured=structured,
+        max_reasks=max_reasks,
+        precheck=precheck,
+        precheck_threshold=precheck_threshold,
+    ).change
+
+
+def crop_image(rgb: ImageU8, bbox: BBox, *, margin: float = 0.1) -> ImageU8:
+    """Cut ``bbox`` (grown by ``margin`` × its size on each side, clipped) out of ``rgb``.
+
+    Args:
+        rgb: (H, W, 3) uint8 RGB image.
+        bbox: Box in its pixel coordinates.
+        margin: Fraction of the box size added on every side (the authors used 0).
+
+    Returns:
+        (h, w, 3) uint8 RGB copy.
+
+    Raises:
+        InvalidInputError: For a bad image, box or margin.
+    """
+    img = check_rgb("rgb", rgb)
+    if not isinstance(bbox, BBox):
+        raise InvalidInputError(
+            f"bbox: expected a BBox, got {type(bbox).__name__}", argument="bbox"
+        )
+    m = check_in_range("margin", margin, 0.0, 10.0)
+    H, W = img.shape[:2]
+    b = BBox(
+        bbox.x1 - m * bbox.width,
+        bbox.y1 - m * bbox.height,
+        bbox.x2 + m * bbox.width,
+        bbox.y2 + m * bbox.height,
+    ).clip(W, H)
+    x1, y1 = int(np.floor(b.x1)), int(np.floor(b.y1))
+    x2, y2 = max(x1 + 1, int(np.ceil(b.x2))), max(y1 + 1, int(np.ceil(b.y2)))
+    return img[y1:y2, x1:x2].copy()
