@@ -377,7 +377,7 @@ def build_gripper_command(
     f = check_in_range("open_fraction", open_fraction, 0.0, 1.0)
     s = sdk()
     claw = s.gripper_command_pb2.ClawGripperCommand.Request(disable_force_on_contact=False)
-    claw.trajectory.points.add().point = f * CLAW_OPEN_ANGLE_RAD
+    claw.trajectory.points.add().point = f * CLAW_OPEN_ANGLE_RAD + 0.0  # no -0.0 when closed
     if max_velocity_rps is not None:
         claw.maximum_open_close_velocity.value = check_positive(
             "max_velocity_rps", max_velocity_rps

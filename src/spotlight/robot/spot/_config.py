@@ -35,14 +35,14 @@ _Vec3 = tuple[float, float, float]
 def invalid_input_from(exc: ValidationError, model: str) -> InvalidInputError:
     """Turn pydantic's ``ValidationError`` into an ``InvalidInputError`` naming the field(s)."""
     parts: list[str] = []
-    fields: list[str] = []
+    fields: list[str] = []  # top-level field names
     for err in exc.errors():
         cause = (err.get("ctx") or {}).get("error")
         loc = ".".join(str(p) for p in err["loc"])
         if not loc and isinstance(cause, InvalidInputError) and cause.argument:
             loc = cause.argument
         loc = loc or model
-        fields.append(loc)
+        fields.append(str(err["loc"][0]) if err["loc"] else loc)
         parts.append(f"{loc}: {err['msg']} (got {err.get('input')!r:.80})")
     return InvalidInputError(
         f"{model}: " + "; ".join(parts), argument=fields[0] if fields else None

@@ -134,7 +134,7 @@ def _rotated_about(T: Transform, axis: Vec3, origin: Vec3, angle_rad: float) -> 
 def classify_primitive(primitive: MotionPrimitive, at: ElementPose) -> PrimitiveKind:
     """Decide how a primitive is performed.
 
-    A translation is a push when it moves into the surface (``-axis`` against ``at.normal``);
+    A translation is a push when it moves into the surface (``-axis`` opposes ``at.normal``);
     a rotation about an axis within 30° of the normal is a knob turn, otherwise a toggle.
 
     Raises:
@@ -142,7 +142,7 @@ def classify_primitive(primitive: MotionPrimitive, at: ElementPose) -> Primitive
     """
     n = at.normal
     if primitive.type is MotionType.TRANSLATION:
-        if float(-primitive.axis @ n) <= 1e-6:
+        if float(primitive.axis @ n) <= 1e-6:  # moving along -axis must go into the surface
             raise UnsupportedPrimitiveError(
                 "primitive: a translation away from the surface (a pull) needs a grasp, which the "
                 "Spot adapter does not perform",

@@ -1,0 +1,241 @@
+"""SpotConfig validation and the pure primitive plans (no bosdyn needed)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from spotlight.errors import InvalidInputError
+from spotlight.geometry import Transform
+from spotlight.robot.spot import (
+    FORCE_CAP_N,
+    SDK_DEFAULT_MAX_FORCE_N,
+    PrimitiveKind,
+    SpotConfig,
+    StepKind,
+    UnsupportedPrimitiveError,
+    classify_primitive,
+    plan_primitive,
+    reach_violations,
+    tool_pose_facing,
+)
+from spotlight.types import ElementPose, MotionPrimitive, MotionType
+
+WALL = ElementPose(center=[1.0, 0.0, 1.0], normal=[-1.0, 0.0, 0.0])  # wall facing -x
+
+
+# -- config -----------------------------------------------------------------------------------
+def test_defaults_follow_the_authors() -> None:
+    c = SpotConfig()
+    assert c.stiffness == (200.0, 500.0, 500.0, 60.0, 60.0, 60.0)
+    assert c.damping == (2.5, 2.5, 2.5, 1.0, 1.0, 1.0)
+    assert c.push_force_n == 8.0
+    assert (c.push_approach_m, c.push_depth_m, c.push_retreat_m) == (0.05, 0.04, 0.10)
+    assert (c.turn_approach_m, c.turn_angle_deg, c.turn_retreat_m) == (0.045, 70.0, 0.15)
+    assert c.cameras["hand"].color == "hand_color_image"
+    assert c.cameras["hand"].depth == "hand_depth_in_hand_color_frame"
+    assert c.world_frame == "vision"
+    assert FORCE_CAP_N <= SDK_DEFAULT_MAX_FORCE_N / 2
+    assert c.max_force_n <= FORCE_CAP_N
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"stiffness": (200, 500, -1, 60, 60, 60)}, "stiffness"),
+        ({"damping": (2.5, 2.5, 2.5, 1, 1, -0.1)}, "damping"),
+        ({"stiffness": (200, 500, float("nan"), 60, 60, 60)}, "stiffness"),
+        ({"damping": (1, 2, 3)}, "damping"),
+        ({"max_force_n": 60.0}, "max_force_n"),
+        ({"max_force_n": 0.0}, "max_force_n"),
+        ({"max_torque_nm": 15.0}, "max_torque_nm"),
+        ({"push_force_n": 25.0}, "push_force_n"),  # above max_force_n (20)
+        ({"push_force_n": -1.0}, "push_force_n"),
+        ({"world_frame": "body"}, "world_frame"),
+        ({"push_duration_s": 0.0}, "push_duration_s"),
+        ({"feedback_period_s": -1.0}, "feedback_period_s"),
+        ({"min_reach_m": 0.9}, "min_reach_m"),
+        ({"cameras": {}}, "cameras"),
+        ({"cameras": {"hand": {"color": "", "depth": "d"}}}, "cameras.hand"),
+        ({"not_a_field": 1}, "not_a_field"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else None,
+)
+def test_bad_values_raise_invalid_input_naming_the_field(kwargs: dict, field: str) -> None:
+    with pytest.raises(InvalidInputError) as info:
+        SpotConfig(**kwargs)
+    assert info.value.argument == field.split(".")[0]
+    assert field in str(info.value)
+
+
+def test_config_is_frozen_and_loads_from_file(tmp_path) -> None:
+    c = SpotConfig()
+    with pytest.raises(Exception, match="frozen"):
+        c.push_force_n = 1.0  # type: ignore[misc]
+    p = tmp_path / "spot.json"
+    p.write_text(json.dumps({"push_force_n": 5.0, "world_frame": "odom"}))
+    loaded = SpotConfig.from_file(p)
+    assert (loaded.push_force_n, loaded.world_frame) == (5.0, "odom")
+    y = tmp_path / "spot.yaml"
+    y.write_text("stiffness: [1, 2, 3, 4, 5, -6]\n")
+    with pytest.raises(InvalidInputError, match="stiffness"):
+        SpotConfig.from_file(y)
+    with pytest.raises(InvalidInputError, match="path"):
+        SpotConfig.from_file(tmp_path / "missing.json")
+
+
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=6, max_size=6))
+def test_stiffness_accepted_iff_non_negative_finite(values: list[float]) -> None:
+    if all(math.isfinite(v) and v >= 0 for v in values):
+        assert SpotConfig(stiffness=tuple(values)).stiffness == tuple(values)
+    else:
+        with pytest.raises(InvalidInputError) as info:
+            SpotConfig(stiffness=tuple(values))
+        assert info.value.argument == "stiffness"
+
+
+# -- imports ----------------------------------------------------------------------------------
+def test_importing_the_adapter_does_not_import_bosdyn() -> None:
+    code = (
+        "import sys, spotlight.robot, spotlight.robot.spot as s; s.SpotConfig(); "
+        "s.plan_primitive; print(sorted(m for m in sys.modules if m.startswith('bosdyn')))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert out.stdout.strip() == "[]"
+
+
+def test_missing_bosdyn_names_the_extra() -> None:
+    code = (
+        "import sys; sys.modules['bosdyn'] = None; sys.modules['bosdyn.client'] = None\n"
+        "from spotlight.errors import MissingDependencyError\n"
+        "import spotlight.robot.spot as s\n"
+        "try:\n    s.build_stow_command()\nexcept MissingDependencyError as e:\n    print(e)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert "spotlight[spot]" in out.stdout
+
+
+# -- plans ------------------------------------------------------------------------------------
+def _x_axes(T: Transform) -> np.ndarray:
+    return T.rotation[:, 0]
+
+
+def test_push_plan_matches_the_authors_sequence() -> None:
+    p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center, label="top push")
+    plan = plan_primitive(p, WALL)
+    assert plan.kind is PrimitiveKind.PUSH
+    kinds = [(s.kind, s.name) for s in plan.steps]
+    assert kinds == [
+        (StepKind.GRIPPER, "open"),
+        (StepKind.MOVE, "approach"),
+        (StepKind.IMPEDANCE, "press"),
+        (StepKind.MOVE, "retreat"),
+    ]
+    open_, approach, press, retreat = plan.steps
+    assert open_.open_fraction == 1.0
+    np.testing.assert_allclose(approach.poses[0].translation, [0.95, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(press.poses[0].translation, [1.04, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(retreat.poses[0].translation, [0.90, 0.0, 1.0], atol=1e-12)
+    assert press.wrench == (8.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert press.times_s == (6.0,)
+    for step in (approach, press, retreat):
+        np.testing.assert_allclose(_x_axes(step.poses[0]), [1.0, 0.0, 0.0], atol=1e-12)
+        np.testing.assert_allclose(step.poses[0].rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
+    assert press.contact
+    assert not approach.contact
+    assert plan.label == "top push"
+
+
+def test_push_at_an_offset_origin_and_z_offset() -> None:
+    # A rocker/toggle half or a multi-gang button: the primitive origin is the contact point.
+    origin = WALL.center + np.array([0.0, 0.0, 0.015])
+    p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, origin, label="toggle top")
+    plan = plan_primitive(p, WALL, SpotConfig(contact_offset_z_m=0.045))
+    press = plan.steps[2]
+    np.testing.assert_allclose(press.poses[0].translation, [1.04, 0.0, 1.06], atol=1e-12)
+
+
+def test_turn_plan_rolls_about_the_axis_through_the_knob() -> None:
+    p = MotionPrimitive(MotionType.ROTATION, WALL.normal, WALL.center, label="turn")
+    plan = plan_primitive(p, WALL)
+    assert plan.kind is PrimitiveKind.TURN
+    assert plan.reopen_gripper
+    names = [s.name for s in plan.steps]
+    assert names == ["approach", "close", "turn", "open", "retreat"]
+    approach, close, turn, open_, retreat = plan.steps
+    assert close.open_fraction == 0.0
+    assert open_.open_fraction == 1.0
+    np.testing.assert_allclose(approach.poses[0].translation, [0.955, 0.0, 1.0], atol=1e-12)
+    grip, turned = turn.poses
+    np.testing.assert_allclose(grip.translation, WALL.center, atol=1e-12)
+    np.testing.assert_allclose(turned.translation, WALL.center, atol=1e-12)
+    # Relative rotation grip → turned is 70° about the tool x axis (= -normal = -axis).
+    R_rel = grip.rotation.T @ turned.rotation
+    angle = math.degrees(math.acos((np.trace(R_rel) - 1) / 2))
+    assert angle == pytest.approx(70.0)
+    np.testing.assert_allclose(R_rel[:, 0], [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(retreat.poses[0].translation, [0.85, 0.0, 1.0], atol=1e-12)
+    assert turn.times_s[-1] == 6.0
+
+
+def test_toggle_plan_sweeps_about_the_in_plane_axis() -> None:
+    lateral = np.array([0.0, 1.0, 0.0])
+    p = MotionPrimitive(MotionType.ROTATION, lateral, WALL.center, label="toggle")
+    cfg = SpotConfig()
+    plan = plan_primitive(p, WALL, cfg)
+    assert classify_primitive(p, WALL) is PrimitiveKind.TOGGLE
+    sweep = next(s for s in plan.steps if s.kind is StepKind.IMPEDANCE)
+    r = cfg.toggle_lever_m
+    total = math.radians(cfg.toggle_lead_deg + cfg.toggle_angle_deg)
+    for T in sweep.poses:  # every sweep pose stays on the lever-tip circle around the pivot
+        assert np.linalg.norm(T.translation - WALL.center) == pytest.approx(r)
+        assert T.translation[1] == pytest.approx(0.0)
+    first = plan.steps[2].poses[0].translation - WALL.center
+    last = sweep.poses[-1].translation - WALL.center
+    angle = math.acos(np.clip(first @ last / (r * r), -1, 1))
+    assert angle == pytest.approx(total)
+    assert sweep.times_s[-1] == cfg.toggle_duration_s
+    assert list(sweep.times_s) == sorted(sweep.times_s)
+
+
+def test_pull_is_unsupported_and_types_are_checked() -> None:
+    pull = MotionPrimitive(MotionType.TRANSLATION, -WALL.normal, WALL.center)
+    with pytest.raises(UnsupportedPrimitiveError, match="pull"):
+        plan_primitive(pull, WALL)
+    with pytest.raises(InvalidInputError, match="primitive"):
+        plan_primitive("push", WALL)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="at"):
+        plan_primitive(pull, (0, 0, 1))  # type: ignore[arg-type]
+
+
+@given(
+    st.tuples(*(st.floats(-1, 1) for _ in range(3))).filter(lambda v: np.linalg.norm(v) > 1e-2),
+    st.tuples(*(st.floats(-1, 1) for _ in range(3))).filter(lambda v: np.linalg.norm(v) > 1e-2),
+)
+def test_tool_pose_is_right_handed_with_x_along_the_request(x: tuple, up: tuple) -> None:
+    T = tool_pose_facing(np.zeros(3), np.array(x), np.array(up))
+    xa = np.array(x) / np.linalg.norm(x)
+    np.testing.assert_allclose(T.rotation[:, 0], xa, atol=1e-9)
+    assert np.linalg.det(T.rotation) == pytest.approx(1.0)
+
+
+def test_reach_violations() -> None:
+    body = Transform.from_rt(np.eye(3), [0.0, 0.0, 0.5])
+    near = Transform.from_rt(np.eye(3), [0.9, 0.0, 0.7])  # 0.61 m from the shoulder
+    far = Transform.from_rt(np.eye(3), [2.0, 0.0, 0.7])
+    kw = {"shoulder_in_body": (0.292, 0.0, 0.188), "min_reach_m": 0.15, "max_reach_m": 0.85}
+    assert reach_violations([near], body, **kw) == []
+    msgs = reach_violations([near, far], body, **kw)
+    assert len(msgs) == 1
+    assert msgs[0].startswith("target 1")
