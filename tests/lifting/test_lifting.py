@@ -1,0 +1,200 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy.cluster.hierarchy import fclusterdata
+
+from spotlight.errors import InvalidInputError
+from spotlight.geometry import CameraIntrinsics, look_at
+from spotlight.lifting import (
+    LiftedDetections,
+    cluster_detections,
+    cluster_single_linkage,
+    lift_and_cluster,
+    lift_boxes,
+    lift_detections,
+)
+from spotlight.types import BBox, Detection, RGBDFrame
+
+K = CameraIntrinsics.from_fov(160, 120, hfov_deg=60)
+WALL_X = 2.0
+
+
+def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
+    pairs = set(zip(a.tolist(), b.tolist(), strict=True))
+    return len(pairs) == len(set(a.tolist())) == len(set(b.tolist()))
+
+
+def _wall_frame(eye: tuple[float, float, float]) -> RGBDFrame:
+    """A camera at ``eye`` looking along +x at the wall x = WALL_X (exact depth)."""
+    e = np.asarray(eye, dtype=np.float64)
+    T = look_at(e, e + np.array([1.0, 0.0, 0.0]))
+    v, u = np.mgrid[0:120, 0:160].astype(np.float64)
+    rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1)
+    dir_world = rays @ T.rotation.T
+    depth = (WALL_X - e[0]) / dir_world[..., 0]  # z-depth since rays have z = 1
+    return RGBDFrame(np.zeros((120, 160, 3), np.uint8), depth.astype(np.float32), K, T)
+
+
+def _box_at(frame: RGBDFrame, p_world: np.ndarray, half: float = 4.0) -> BBox:
+    uv = K.project(frame.T_world_camera.inverse().apply(p_world[None]))[0]
+    return BBox(uv[0] - half, uv[1] - half, uv[0] + half, uv[1] + half)
+
+
+@pytest.mark.parametrize("seed", range(6), ids=lambda s: f"seed{s}")
+def test_single_linkage_equals_scipy(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 300))
+    pts = rng.uniform(0, rng.uniform(0.2, 3), (n, 3))
+    t = float(rng.uniform(0.02, 0.4))
+    ours = cluster_single_linkage(pts, distance=t)
+    ref = fclusterdata(pts, t=t, criterion="distance")
+    assert _same_partition(ours, ref)
+    assert ours[0] == 0
+    assert set(ours.tolist()) == set(range(ours.max() + 1))
+
+
+def test_single_linkage_dense_clusters_and_chains(rng: np.random.Generator) -> None:
+    # dense blobs (big cells, KD-tree path) plus a chain that links two of them
+    a = rng.normal([0, 0, 0], 0.01, (3000, 3))
+    b = rng.normal([1, 0, 0], 0.01, (3000, 3))
+    c = rng.normal([0, 2, 0], 0.01, (3000, 3))
+    chain = np.c_[np.linspace(0.05, 0.95, 10), np.zeros(10), np.zeros(10)]
+    pts = np.concatenate([a, b, c, chain])
+    labels = cluster_single_linkage(pts, distance=0.15)
+    assert labels.max() == 1
+    assert len(set(labels[:6000].tolist())) == 1
+    assert labels[6000] != labels[0]
+    sub = rng.choice(len(pts), 1500, replace=False)
+    assert _same_partition(
+        cluster_single_linkage(pts[sub]), fclusterdata(pts[sub], t=0.15, criterion="distance")
+    )
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    pts=arrays(np.float64, st.tuples(st.integers(1, 60), st.just(3)), elements=st.floats(-1, 1)),
+    t=st.floats(0.01, 1.0),
+)
+def test_single_linkage_property(pts: np.ndarray, t: float) -> None:
+    ours = cluster_single_linkage(pts, distance=t)
+    if len(pts) == 1:
+        assert ours.tolist() == [0]
+        return
+    assert _same_partition(ours, fclusterdata(pts, t=t, criterion="distance"))
+
+
+def test_single_linkage_bad_input() -> None:
+    with pytest.raises(InvalidInputError, match="points"):
+        cluster_single_linkage(np.array([[0.0, np.nan, 0.0]]))
+    with pytest.raises(InvalidInputError, match="distance"):
+        cluster_single_linkage(np.zeros((3, 3)), distance=0)
+    assert cluster_single_linkage(np.zeros((0, 3))).shape == (0,)
+
+
+def test_lift_puts_centres_on_the_wall() -> None:
+    targets = [np.array([WALL_X, 0.3, 1.2]), np.array([WALL_X, -0.2, 0.9])]
+    frames = [_wall_frame((0.8, 0.0, 1.0)), _wall_frame((1.0, 0.1, 1.1))]
+    dets = [[Detection(_box_at(f, p), 0.9) for p in targets] for f in frames]
+    lifted = lift_detections(frames, dets)
+    assert len(lifted) == 4
+    assert lifted.n_no_depth == 0
+    for row in range(4):
+        p = lifted.points_world[row]
+        want = targets[lifted.detection_index[row]]
+        assert np.linalg.norm(p - want) < 0.01
+    np.testing.assert_array_equal(lifted.frame_index, [0, 0, 1, 1])
+
+
+def test_lift_drops_and_counts_missing_depth() -> None:
+    f = _wall_frame((0.8, 0.0, 1.0))
+    depth = f.depth.copy()
+    depth[50:70, 70:90] = np.nan
+    holed = RGBDFrame(f.rgb, depth, K, f.T_world_camera)
+    dets = [[Detection(BBox(76, 56, 84, 64), 0.9), Detection(BBox(10, 10, 20, 20), 0.3)]]
+    lifted = lift_detections([holed], dets)
+    assert len(lifted) == 1
+    assert lifted.n_no_depth == 1
+    assert lifted.detection_index.tolist() == [1]
+    assert np.isfinite(lifted.points_world).all()
+    filtered = lift_detections([holed], dets, min_score=0.5)
+    assert (len(filtered), filtered.n_filtered, filtered.n_no_depth) == (0, 1, 1)
+
+
+def test_lift_and_cluster_keeps_best_detection_and_dedups_classes(rng: np.random.Generator) -> None:
+    targets = [
+        np.array([WALL_X, 0.3, 1.2]),
+        np.array([WALL_X, -0.25, 0.9]),
+        np.array([WALL_X, 0.0, 0.8]),
+    ]
+    frames, dets = [], []
+    for i in range(12):
+        f = _wall_frame((0.6 + 0.05 * i, rng.uniform(-0.1, 0.1), 1.0))
+        per = []
+        for j, p in enumerate(targets):
+            box = _box_at(f, p)
+            jitter = rng.uniform(-1.5, 1.5, 2)
+            box = BBox(
+                box.x1 + jitter[0], box.y1 + jitter[1], box.x2 + jitter[0], box.y2 + jitter[1]
+            )
+            # the third element is labelled class 1 in odd frames: a cross-class duplicate
+            cls = 1 if (j == 2 and i % 2) else 0
+            per.append(Detection(box, float(rng.uniform(0.3, 0.8)), class_id=cls))
+        frames.append(f)
+        dets.append(per)
+    dets[5][0] = Detection(dets[5][0].bbox, 0.99)
+    cands = lift_and_cluster(frames, dets, estimate_poses=True)
+    assert len(cands) == 3
+    assert cands[0].score == pytest.approx(0.99)
+    assert (cands[0].frame_index, cands[0].detection_index) == (5, 0)
+    assert cands[0].detection is dets[5][0]
+    assert sorted(c.n_members for c in cands) == [12, 12, 12]
+    for c in cands:
+        d = min(np.linalg.norm(c.center - t) for t in targets)
+        assert d < 0.01
+        assert c.pose is not None
+        assert c.pose.normal @ np.array([-1.0, 0.0, 0.0]) > 0.99
+    # without de-duplication the cross-class element splits in two
+    lifted = lift_detections(frames, dets)
+    assert len(cluster_detections(lifted, merge_distance=0.0)) == 4
+    assert len(cluster_detections(lifted, class_aware=False)) == 3
+    assert len(cluster_detections(lifted, min_cluster_size=13)) == 0
+
+
+def test_lift_boxes_array_form_matches() -> None:
+    f = _wall_frame((0.8, 0.0, 1.0))
+    xyxy = np.array([[70, 50, 80, 60], [10, 10, 20, 20], [100, 80, 110, 90]], float)
+    a = lift_boxes([f, f], [1, 0, 1], xyxy, [0.5, 0.6, 0.7])
+    assert a.detection_index.tolist() == [0, 0, 1]
+    assert a.frame_index.tolist() == [1, 0, 1]
+    dets = [
+        [Detection(BBox(*xyxy[1]), 0.6)],
+        [Detection(BBox(*xyxy[0]), 0.5), Detection(BBox(*xyxy[2]), 0.7)],
+    ]
+    b = lift_detections([f, f], dets)
+    order = np.lexsort((b.detection_index, b.frame_index))
+    order_a = np.lexsort((a.detection_index, a.frame_index))
+    np.testing.assert_allclose(a.points_world[order_a], b.points_world[order])
+
+
+def test_bad_inputs() -> None:
+    f = _wall_frame((0.8, 0.0, 1.0))
+    with pytest.raises(InvalidInputError, match="detections"):
+        lift_detections([f], [])
+    with pytest.raises(InvalidInputError, match="detections"):
+        lift_detections([f], [[BBox(0, 0, 1, 1)]])  # type: ignore[list-item]
+    with pytest.raises(InvalidInputError, match="frames"):
+        lift_detections(["f"], [[]])  # type: ignore[list-item]
+    with pytest.raises(InvalidInputError, match="frame_index"):
+        lift_boxes([f], [1], [[0, 0, 5, 5]], [0.5])
+    with pytest.raises(InvalidInputError, match="window"):
+        lift_boxes([f], [0], [[0, 0, 5, 5]], [0.5], window=-1)
+    with pytest.raises(InvalidInputError, match="lifted"):
+        cluster_detections("x")  # type: ignore[arg-type]
+    empty = lift_detections([f], [[]])
+    assert isinstance(empty, LiftedDetections)
+    assert len(empty) == 0
+    assert cluster_detections(empty) == []
