@@ -1,0 +1,159 @@
+"""Batches for training and validation: cached decoded images, augmentation, collation."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from spotlight._typing import FloatArray, ImageU8
+from spotlight.detect.train._augment import (
+    hflip,
+    letterbox,
+    mosaic4,
+    random_affine,
+    random_hsv,
+    resize_long_side,
+)
+from spotlight.detect.train._dataset import Sample
+from spotlight.errors import InvalidInputError
+
+__all__ = ["AugmentParams", "BatchSource", "collate", "read_rgb"]
+
+
+def read_rgb(path: object) -> ImageU8:
+    """Read an image file as (H, W, 3) uint8 RGB.
+
+    Raises:
+        InvalidInputError: If the file cannot be decoded.
+    """
+    import cv2
+
+    data = np.fromfile(str(path), dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    if img is None:
+        raise InvalidInputError(f"image: cannot read {path}", argument="image")
+    out = np.asarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB), dtype=np.uint8)
+    return out
+
+
+class AugmentParams:
+    """Augmentation gains (YOLOv8 defaults); all zero/False disables augmentation."""
+
+    def __init__(
+        self,
+        *,
+        hsv_h: float = 0.015,
+        hsv_s: float = 0.7,
+        hsv_v: float = 0.4,
+        degrees: float = 0.0,
+        translate: float = 0.1,
+        scale: float = 0.5,
+        shear: float = 0.0,
+        fliplr: float = 0.5,
+        mosaic: float = 1.0,
+    ) -> None:
+        self.hsv_h, self.hsv_s, self.hsv_v = hsv_h, hsv_s, hsv_v
+        self.degrees, self.translate, self.scale, self.shear = degrees, translate, scale, shear
+        self.fliplr, self.mosaic = fliplr, mosaic
+
+
+class BatchSource:
+    """Images of a dataset resized to ``imgsz`` on the long side (cached on first use).
+
+    Args:
+        samples: The dataset samples.
+        imgsz: Network input side (multiple of 32).
+        cache: Keep decoded, resized images in memory.
+    """
+
+    def __init__(self, samples: Sequence[Sample], imgsz: int, *, cache: bool = True) -> None:
+        self.samples = list(samples)
+        self.imgsz = imgsz
+        self.cache = cache
+        self._cache: dict[int, tuple[ImageU8, FloatArray]] = {}
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def load(self, i: int) -> tuple[ImageU8, FloatArray, np.ndarray]:
+        """Image i resized (long side = imgsz), its boxes in the resized pixels, its classes."""
+        s = self.samples[i]
+        hit = self._cache.get(i)
+        if hit is None:
+            img, _ = resize_long_side(read_rgb(s.image), self.imgsz)
+            sy = img.shape[0] / s.height
+            sx = img.shape[1] / s.width
+            boxes = s.boxes * np.array([sx, sy, sx, sy])
+            hit = (img, boxes)
+            if self.cache:
+                self._cache[i] = hit
+        return hit[0], hit[1], s.classes
+
+    def train_item(
+        self, i: int, rng: np.random.Generator, aug: AugmentParams, *, use_mosaic: bool
+    ) -> tuple[ImageU8, FloatArray, np.ndarray]:
+        """One augmented ``imgsz`` square with its boxes and classes."""
+        S = self.imgsz
+        if use_mosaic and rng.random() < aug.mosaic:
+            idx = [i, *rng.integers(0, len(self), 3).tolist()]
+            parts = [self.load(j) for j in idx]
+            canvas, b, c = mosaic4(
+                [p[0] for p in parts], [p[1] for p in parts], [p[2] for p in parts], S, rng
+            )
+            img, b, c = random_affine(
+                canvas,
+                b,
+                c,
+                rng,
+                border=(-S // 2, -S // 2),
+                degrees=aug.degrees,
+                translate=aug.translate,
+                scale=aug.scale,
+                shear=aug.shear,
+            )
+        else:
+            im0, b0, c0 = self.load(i)
+            lb = letterbox(im0, b0, S, scaleup=False)
+            img, b, c = random_affine(
+                lb.image,
+                lb.boxes,
+                c0,
+                rng,
+                degrees=aug.degrees,
+                translate=aug.translate,
+                scale=aug.scale,
+                shear=aug.shear,
+            )
+        img = random_hsv(img, rng, hgain=aug.hsv_h, sgain=aug.hsv_s, vgain=aug.hsv_v)
+        if rng.random() < aug.fliplr:
+            img, b = hflip(img, b)
+        return img, b, c
+
+    def val_item(self, i: int) -> tuple[ImageU8, float, tuple[float, float]]:
+        """Letterboxed ``imgsz`` square, with the total ratio and pad back to the original image."""
+        im0, _, _ = self.load(i)
+        s = self.samples[i]
+        lb = letterbox(im0, np.zeros((0, 4)), self.imgsz, scaleup=False)
+        ratio = lb.ratio * im0.shape[1] / s.width
+        return lb.image, ratio, lb.pad
+
+
+def collate(
+    items: Sequence[tuple[ImageU8, FloatArray, np.ndarray]],
+) -> tuple[Tensor, Tensor]:
+    """Stack images to (B, 3, S, S) float in [0, 1] and targets to (T, 6) ``b, cls, x1, y1, x2, y2``."""
+    imgs = np.stack([it[0] for it in items])
+    x = torch.from_numpy(imgs).permute(0, 3, 1, 2).float().div_(255.0)
+    rows = []
+    for bi, (_, b, c) in enumerate(items):
+        if b.shape[0]:
+            rows.append(
+                np.concatenate(
+                    [np.full((b.shape[0], 1), bi), c.reshape(-1, 1).astype(np.float64), b], 1
+                )
+            )
+    t = torch.from_numpy(np.concatenate(rows)).float() if rows else torch.zeros(0, 6)
+    return x.contiguous(), t

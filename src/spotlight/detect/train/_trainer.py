@@ -1,0 +1,581 @@
+"""The training loop: YOLOv8 recipe (warm-up, cosine/linear LR, EMA, clipping), checkpoints, resume."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+from torch import nn
+
+from spotlight._progress import progress_iter
+from spotlight.detect._model import YoloV8
+from spotlight.detect.metrics import DetectionMetrics
+from spotlight.detect.train._data import AugmentParams, BatchSource, collate
+from spotlight.detect.train._dataset import DetectionDataset, load_yolo_dataset
+from spotlight.detect.train._loss import DetectionLoss
+from spotlight.detect.train._validate import validate_model
+from spotlight.errors import InvalidInputError, SpotlightError
+
+__all__ = ["TrainConfig", "TrainResult", "TrainingError", "train"]
+
+logger = logging.getLogger(__name__)
+
+
+class TrainingError(SpotlightError):
+    """Training could not go on (e.g. the loss became NaN); the message names the step."""
+
+
+class TrainConfig(BaseModel):
+    """The keyword arguments of :func:`train` (same names, same defaults), as a validated model."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    epochs: int = Field(100, ge=1)
+    imgsz: int = Field(320, ge=32)
+    batch: int = Field(16, ge=1)
+    lr: float | None = Field(None, gt=0)
+    lrf: float = Field(0.01, gt=0, le=1)
+    optimizer: Literal["auto", "SGD", "AdamW"] = "auto"
+    momentum: float = Field(0.937, ge=0, lt=1)
+    weight_decay: float = Field(5e-4, ge=0)
+    warmup_epochs: float = Field(3.0, ge=0)
+    warmup_bias_lr: float = Field(0.1, ge=0)
+    schedule: Literal["cosine", "linear"] = "linear"
+    nbs: int = Field(64, ge=1)
+    ema: bool = True
+    ema_decay: float = Field(0.9999, gt=0, lt=1)
+    ema_tau: float = Field(2000.0, gt=0)
+    grad_clip: float | None = Field(10.0, gt=0)
+    box: float = Field(7.5, ge=0)
+    cls: float = Field(0.5, ge=0)
+    dfl: float = Field(1.5, ge=0)
+    hsv_h: float = Field(0.015, ge=0, le=1)
+    hsv_s: float = Field(0.7, ge=0, le=1)
+    hsv_v: float = Field(0.4, ge=0, le=1)
+    degrees: float = Field(0.0, ge=0, le=180)
+    translate: float = Field(0.1, ge=0, le=0.9)
+    scale: float = Field(0.5, ge=0, lt=1)
+    shear: float = Field(0.0, ge=0, le=45)
+    fliplr: float = Field(0.5, ge=0, le=1)
+    mosaic: float = Field(1.0, ge=0, le=1)
+    close_mosaic: int = Field(10, ge=0)
+    val_every: int = Field(1, ge=0)
+    seed: int = 0
+    single_cls: bool = False
+    cache: bool = True
+    num_threads: int | None = Field(None, ge=1)
+    time_limit_s: float | None = Field(None, gt=0)
+    max_val_images: int | None = Field(None, ge=1)
+
+
+@dataclass
+class TrainResult:
+    """What a run produced.
+
+    Attributes:
+        out_dir: The run folder.
+        best: Path of ``best.safetensors`` (highest fitness on val; ``last`` when there is no val).
+        last: Path of ``last.safetensors`` (EMA weights after the last completed epoch).
+        epochs_done: Completed epochs.
+        metrics: Validation metrics of the last validated epoch (or None).
+        best_fitness: ``0.1·mAP50 + 0.9·mAP50-95`` of ``best``.
+        history: One dict per epoch (losses, lr, metrics, seconds).
+        seconds: Wall time of this call.
+        stopped_early: True when ``time_limit_s`` ended the run before ``epochs``.
+    """
+
+    out_dir: Path
+    best: Path
+    last: Path
+    epochs_done: int
+    metrics: DetectionMetrics | None
+    best_fitness: float
+    history: list[dict[str, Any]] = field(default_factory=list)
+    seconds: float = 0.0
+    stopped_early: bool = False
+
+
+class _EMA:
+    """Exponential moving average of weights with YOLOv8's ramp ``d·(1 − e^(−updates/τ))``."""
+
+    def __init__(self, model: YoloV8, decay: float, tau: float, updates: int = 0) -> None:
+        import copy
+
+        self.module = copy.deepcopy(model).eval()
+        for p in self.module.parameters():
+            p.requires_grad_(False)
+        self.decay, self.tau, self.updates = decay, tau, updates
+
+    @torch.no_grad()
+    def update(self, model: nn.Module) -> None:
+        self.updates += 1
+        d = self.decay * (1 - math.exp(-self.updates / self.tau))
+        msd = model.state_dict()
+        for k, v in self.module.state_dict().items():
+            if v.dtype.is_floating_point:
+                v.mul_(d).add_(msd[k].detach(), alpha=1 - d)
+            else:
+                v.copy_(msd[k])
+
+
+def _resolve_data(
+    data: str | os.PathLike[str] | Mapping[str, Any], single_cls: bool
+) -> tuple[DetectionDataset, DetectionDataset | None]:
+    if isinstance(data, Mapping) and isinstance(data.get("train"), DetectionDataset):
+        tr = data["train"]
+        va = data.get("val")
+        return tr, va if isinstance(va, DetectionDataset) else None
+    tr = load_yolo_dataset(data, "train", single_cls=single_cls)
+    va = None
+    cfg: Mapping[str, Any]
+    if isinstance(data, Mapping):
+        cfg = data
+    else:
+        import yaml
+
+        cfg = yaml.safe_load(Path(data).read_text(encoding="utf-8"))
+    if cfg.get("val"):
+        va = load_yolo_dataset(data, "val", single_cls=single_cls)
+    return tr, va
+
+
+def _model_from(model_or_checkpoint: Any, nc: int, names: list[str]) -> tuple[YoloV8, str]:
+    """An initialised network with ``nc`` classes and a description of where it came from."""
+    from spotlight.detect._model import SCALES, build_model
+
+    if isinstance(model_or_checkpoint, str) and model_or_checkpoint in SCALES:
+        return build_model(model_or_checkpoint, nc), f"scratch:{model_or_checkpoint}"
+    if isinstance(model_or_checkpoint, YoloV8):
+        src: YoloV8 = model_or_checkpoint
+        origin = "module"
+    elif hasattr(model_or_checkpoint, "model") and isinstance(model_or_checkpoint.model, YoloV8):
+        src = model_or_checkpoint.model
+        origin = "detector"
+    elif isinstance(model_or_checkpoint, (str, os.PathLike)):
+        from spotlight.detect._checkpoint import load_checkpoint
+
+        src = load_checkpoint(Path(model_or_checkpoint)).model
+        origin = f"checkpoint:{model_or_checkpoint}"
+    else:
+        raise InvalidInputError(
+            "model_or_checkpoint: expected a scale letter ('n', 's', …), a YoloV8 module, a "
+            f"detector or a checkpoint path, got {type(model_or_checkpoint).__name__}",
+            argument="model_or_checkpoint",
+        )
+    if getattr(src, "fused", False):
+        raise InvalidInputError(
+            "model_or_checkpoint: the model is fused (BatchNorm folded); train an unfused one",
+            argument="model_or_checkpoint",
+        )
+    import copy
+
+    if src.nc == nc:
+        model = copy.deepcopy(src)
+    else:  # new head: transfer every tensor whose shape matches
+        cfg = src.config
+        from dataclasses import replace
+
+        model = YoloV8(replace(cfg, nc=nc))
+        model.initialize_weights()
+        own = model.state_dict()
+        moved = {k: v for k, v in src.state_dict().items() if k in own and own[k].shape == v.shape}
+        model.load_state_dict(moved, strict=False)
+        logger.info("transferred %d/%d tensors (nc %d -> %d)", len(moved), len(own), src.nc, nc)
+    for p in model.parameters():
+        p.requires_grad_(True)
+    return model.train(), origin
+
+
+def _param_groups(
+    model: nn.Module,
+) -> tuple[list[nn.Parameter], list[nn.Parameter], list[nn.Parameter]]:
+    """(weights with decay, BN/norm weights, biases)."""
+    g_w, g_bn, g_b = [], [], []
+    norm_types = tuple(v for k, v in nn.__dict__.items() if "Norm" in k and isinstance(v, type))
+    for mod in model.modules():
+        for name, p in mod.named_parameters(recurse=False):
+            if not p.requires_grad:
+                continue
+            if name == "bias":
+                g_b.append(p)
+            elif isinstance(mod, norm_types):
+                g_bn.append(p)
+            else:
+                g_w.append(p)
+    return g_w, g_bn, g_b
+
+
+def _lr_factor(cfg: TrainConfig, epoch: float) -> float:
+    e, E, lrf = epoch, cfg.epochs, cfg.lrf
+    if cfg.schedule == "cosine":
+        return ((1 - math.cos(e * math.pi / E)) / 2) * (lrf - 1) + 1
+    return max(1 - e / E, 0.0) * (1.0 - lrf) + lrf
+
+
+def _fitness(m: DetectionMetrics | None) -> float:
+    return 0.0 if m is None else 0.1 * m.map50 + 0.9 * m.map50_95
+
+
+def _save(model: YoloV8, names: list[str], path: Path, imgsz: int, info: dict[str, Any]) -> Path:
+    from spotlight.detect._checkpoint import save_safetensors
+
+    p = save_safetensors(path, model, names, imgsz=imgsz)
+    side = p.with_suffix(".json")
+    meta = json.loads(side.read_text(encoding="utf-8")) if side.is_file() else {}
+    meta["training"] = info
+    side.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    return p
+
+
+def train(
+    model_or_checkpoint: Any,
+    data: str | os.PathLike[str] | Mapping[str, Any],
+    *,
+    out_dir: str | os.PathLike[str] = "runs/train",
+    resume: bool = False,
+    progress: bool = True,
+    epochs: int = 100,
+    imgsz: int = 320,
+    batch: int = 16,
+    lr: float | None = None,
+    lrf: float = 0.01,
+    optimizer: Literal["auto", "SGD", "AdamW"] = "auto",
+    momentum: float = 0.937,
+    weight_decay: float = 5e-4,
+    warmup_epochs: float = 3.0,
+    warmup_bias_lr: float = 0.1,
+    schedule: Literal["cosine", "linear"] = "linear",
+    nbs: int = 64,
+    ema: bool = True,
+    ema_decay: float = 0.9999,
+    ema_tau: float = 2000.0,
+    grad_clip: float | None = 10.0,
+    box: float = 7.5,
+    cls: float = 0.5,
+    dfl: float = 1.5,
+    hsv_h: float = 0.015,
+    hsv_s: float = 0.7,
+    hsv_v: float = 0.4,
+    degrees: float = 0.0,
+    translate: float = 0.1,
+    scale: float = 0.5,
+    shear: float = 0.0,
+    fliplr: float = 0.5,
+    mosaic: float = 1.0,
+    close_mosaic: int = 10,
+    val_every: int = 1,
+    seed: int = 0,
+    single_cls: bool = False,
+    cache: bool = True,
+    num_threads: int | None = None,
+    time_limit_s: float | None = None,
+    max_val_images: int | None = None,
+) -> TrainResult:
+    """Train (or fine-tune) a YOLOv8 detector with the YOLOv8 recipe.
+
+    Args:
+        model_or_checkpoint: A scale letter (``"n"``, ``"s"``, … → from scratch), a ``YoloV8``
+            module (e.g. ``build_model("n", nc=1, width=0.125)``), a detector with a ``.model``,
+            or a checkpoint path (ultralytics ``.pt`` or the library's ``.safetensors``) to
+            fine-tune. If its class count differs from the data's, a new head is made and every
+            other tensor is transferred.
+        data: A YOLO ``data.yaml`` path or mapping (``train`` and optional ``val`` splits), or
+            ``{"train": DetectionDataset, "val": DetectionDataset}``.
+        out_dir: Run folder: ``last.safetensors``/``best.safetensors`` (+ ``.json``),
+            ``state.pt`` (for resuming) and ``history.json``.
+        resume: Continue from ``out_dir/state.pt`` (same arguments; missing file → start anew).
+        progress: Show progress bars (batches of each epoch; the description carries the
+            previous epoch's loss components).
+        epochs: Epochs to train.
+        imgsz: Square input side in pixels (multiple of 32).
+        batch: Images per step.
+        lr: Initial learning rate; ``None`` = 0.01 for SGD, ``0.002·5/(4+nc)`` for AdamW.
+        lrf: Final LR as a fraction of ``lr``.
+        optimizer: ``"SGD"``, ``"AdamW"`` or ``"auto"`` (AdamW below 10 000 iterations, as
+            ultralytics does).
+        momentum: SGD momentum / Adam β1.
+        weight_decay: L2 decay of conv/linear weights (scaled by ``batch·accumulate/nbs``).
+        warmup_epochs: Linear warm-up length (at least 100 iterations).
+        warmup_bias_lr: Starting LR of the biases during warm-up.
+        schedule: ``"linear"`` or ``"cosine"`` decay from ``lr`` to ``lr·lrf``.
+        nbs: Nominal batch size: gradients are accumulated over ``round(nbs/batch)`` steps.
+        ema: Keep an exponential moving average of the weights (saved and validated).
+        ema_decay: EMA decay.
+        ema_tau: EMA ramp time constant in updates.
+        grad_clip: Max gradient norm (None: no clipping).
+        box: CIoU loss gain.
+        cls: BCE loss gain.
+        dfl: DFL gain.
+        hsv_h: Hue gain.
+        hsv_s: Saturation gain.
+        hsv_v: Value gain.
+        degrees: Rotation range (±degrees).
+        translate: Translation range (± fraction).
+        scale: Scale range (1 ± scale).
+        shear: Shear range (±degrees).
+        fliplr: Probability of a left-right flip.
+        mosaic: Probability of a 4-image mosaic.
+        close_mosaic: Turn mosaic off for the last this-many epochs.
+        val_every: Validate every this-many epochs (0: never; the last epoch is always validated
+            when there is a val split).
+        seed: Seeds torch and the augmentation (epoch ``e`` uses ``default_rng([seed, e])``, so a
+            resumed run sees the same data).
+        single_cls: Collapse all classes into one.
+        cache: Keep decoded images in memory.
+        num_threads: ``torch.set_num_threads`` for this run (None: unchanged).
+        time_limit_s: Stop after the first epoch that ends past this many seconds.
+        max_val_images: Validate on at most this many val images (the first ones).
+
+    Returns:
+        :class:`TrainResult`.
+
+    Raises:
+        InvalidInputError: For bad arguments, a ``data`` that points nowhere (with the resolved
+            path) or no usable training image (before training starts).
+        TrainingError: If the loss becomes NaN/inf; the message names the epoch and step, and the
+            last good checkpoint (``last.safetensors`` of the previous epoch) is left in place.
+    """
+    kwargs = {k: v for k, v in locals().items() if k in TrainConfig.model_fields}
+    try:
+        cfg = TrainConfig(**kwargs)
+    except Exception as exc:  # pydantic.ValidationError
+        from pydantic import ValidationError
+
+        if isinstance(exc, ValidationError):
+            first = exc.errors()[0]
+            name = str(first["loc"][0]) if first.get("loc") else "config"
+            raise InvalidInputError(f"{name}: {first['msg']}", argument=name) from exc
+        raise
+    if cfg.imgsz % 32:
+        raise InvalidInputError(
+            f"imgsz: must be a multiple of 32, got {cfg.imgsz}", argument="imgsz"
+        )
+    t_start = time.monotonic()
+    train_ds, val_ds = _resolve_data(data, cfg.single_cls)
+    if len(train_ds) == 0 or train_ds.n_boxes == 0:
+        raise InvalidInputError(
+            f"data: no usable training images with boxes ({train_ds.report.summary()})",
+            argument="data",
+        )
+    names = list(train_ds.names)
+    nc = len(names)
+    if cfg.num_threads is not None:
+        torch.set_num_threads(cfg.num_threads)
+    torch.manual_seed(cfg.seed)
+    model, origin = _model_from(model_or_checkpoint, nc, names)
+    head = model.head
+    crit = DetectionLoss(
+        nc,
+        model.stride.tolist(),
+        reg_max=int(head.reg_max),
+        box=cfg.box,
+        cls=cfg.cls,
+        dfl=cfg.dfl,
+    )
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    src = BatchSource(train_ds.samples, cfg.imgsz, cache=cfg.cache)
+    val_src = None
+    if val_ds is not None and len(val_ds):
+        vs = val_ds.samples[: cfg.max_val_images] if cfg.max_val_images else val_ds.samples
+        val_src = BatchSource(vs, cfg.imgsz, cache=cfg.cache)
+    nb = math.ceil(len(src) / cfg.batch)
+    accumulate = max(round(cfg.nbs / cfg.batch), 1)
+    wd = cfg.weight_decay * cfg.batch * accumulate / cfg.nbs
+    iterations = math.ceil(len(src) / max(cfg.batch, cfg.nbs)) * cfg.epochs
+    opt_name = cfg.optimizer
+    lr0 = cfg.lr
+    if opt_name == "auto":
+        opt_name = "SGD" if iterations > 10_000 else "AdamW"
+    if lr0 is None:
+        lr0 = 0.01 if opt_name == "SGD" else round(0.002 * 5 / (4 + nc), 6)
+    g_w, g_bn, g_b = _param_groups(model)
+    if opt_name == "SGD":
+        opt: torch.optim.Optimizer = torch.optim.SGD(
+            g_b, lr=lr0, momentum=cfg.momentum, nesterov=True
+        )
+    else:
+        opt = torch.optim.AdamW(g_b, lr=lr0, betas=(cfg.momentum, 0.999), weight_decay=0.0)
+    opt.add_param_group({"params": g_w, "weight_decay": wd})
+    opt.add_param_group({"params": g_bn, "weight_decay": 0.0})
+    for g in opt.param_groups:
+        g["initial_lr"] = lr0
+    ema_m = _EMA(model, cfg.ema_decay, cfg.ema_tau) if cfg.ema else None
+
+    start_epoch, best_fit, history = 0, -1.0, []
+    state_path = out / "state.pt"
+    if resume and state_path.is_file():
+        st = torch.load(state_path, map_location="cpu", weights_only=True)
+        if st.get("config") != cfg.model_dump_json():
+            logger.warning("resume: arguments differ from the interrupted run; using the new ones")
+        model.load_state_dict(st["model"])
+        opt.load_state_dict(st["optimizer"])
+        if ema_m is not None and st.get("ema") is not None:
+            ema_m.module.load_state_dict(st["ema"])
+            ema_m.updates = int(st["ema_updates"])
+        start_epoch = int(st["epoch"]) + 1
+        best_fit = float(st["best_fitness"])
+        history = json.loads(str(st["history"]))
+        logger.info("resumed from %s at epoch %d", state_path, start_epoch)
+    elif resume:
+        logger.info("resume: no %s, starting from scratch", state_path)
+
+    aug = AugmentParams(
+        hsv_h=cfg.hsv_h,
+        hsv_s=cfg.hsv_s,
+        hsv_v=cfg.hsv_v,
+        degrees=cfg.degrees,
+        translate=cfg.translate,
+        scale=cfg.scale,
+        shear=cfg.shear,
+        fliplr=cfg.fliplr,
+        mosaic=cfg.mosaic,
+    )
+    n_warm = max(round(cfg.warmup_epochs * nb), 100) if cfg.warmup_epochs > 0 else -1
+    info = {
+        "origin": origin,
+        "config": cfg.model_dump(),
+        "optimizer": opt_name,
+        "lr0": lr0,
+        "n_train": len(src),
+        "n_val": len(val_src) if val_src else 0,
+        "data": str(data) if not isinstance(data, Mapping) else "<mapping>",
+    }
+    last_p, best_p = out / "last.safetensors", out / "best.safetensors"
+    metrics: DetectionMetrics | None = None
+    prev = "-"
+    stopped_early = False
+    epoch = start_epoch - 1
+    last_opt_step = -1
+    for epoch in range(start_epoch, cfg.epochs):
+        t_ep = time.monotonic()
+        model.train()
+        rng = np.random.default_rng([cfg.seed, epoch])
+        use_mosaic = epoch < cfg.epochs - cfg.close_mosaic
+        perm = rng.permutation(len(src))
+        sums = np.zeros(3)
+        opt.zero_grad(set_to_none=True)
+        desc = f"epoch {epoch + 1}/{cfg.epochs} (prev {prev})"
+        for bi in progress_iter(range(nb), desc=desc, progress=progress):
+            ni = bi + nb * epoch
+            if ni <= n_warm:
+                xi = [0.0, float(n_warm)]
+                accumulate = max(1, int(np.interp(ni, xi, [1, cfg.nbs / cfg.batch]).round()))
+                for j, g in enumerate(opt.param_groups):
+                    start_lr = cfg.warmup_bias_lr if j == 0 else 0.0
+                    g["lr"] = float(
+                        np.interp(ni, xi, [start_lr, g["initial_lr"] * _lr_factor(cfg, epoch)])
+                    )
+                    if "momentum" in g:
+                        g["momentum"] = float(np.interp(ni, xi, [0.8, cfg.momentum]))
+            else:
+                for g in opt.param_groups:
+                    g["lr"] = g["initial_lr"] * _lr_factor(cfg, epoch)
+            idx = perm[bi * cfg.batch : (bi + 1) * cfg.batch]
+            items = [src.train_item(int(i), rng, aug, use_mosaic=use_mosaic) for i in idx]
+            x, targets = collate(items)
+            loss, parts = crit(model(x), targets)
+            if not torch.isfinite(loss):
+                raise TrainingError(
+                    f"loss is {float(loss)} at epoch {epoch + 1}, step {bi + 1} (global step {ni + 1}); "
+                    f"training stopped; the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}"
+                )
+            loss.backward()  # type: ignore[no-untyped-call]
+            sums += np.array(parts)
+            if ni - last_opt_step >= accumulate or bi == nb - 1:
+                if cfg.grad_clip is not None:
+                    torch.nn.utils.clip_grad_norm_(model.parameters(), max_norm=cfg.grad_clip)
+                opt.step()
+                opt.zero_grad(set_to_none=True)
+                if ema_m is not None:
+                    ema_m.update(model)
+                last_opt_step = ni
+        mean = sums / nb
+        prev = f"box {mean[0]:.3f} cls {mean[1]:.3f} dfl {mean[2]:.3f}"
+        final = model if ema_m is None else ema_m.module
+        bad = [
+            n
+            for n, p in final.state_dict().items()
+            if p.dtype.is_floating_point and not torch.isfinite(p).all()
+        ]
+        if bad:
+            raise TrainingError(
+                f"non-finite weights ({bad[0]}) after epoch {epoch + 1}; training stopped; "
+                f"the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}"
+            )
+        last_epoch = epoch == cfg.epochs - 1
+        over_time = cfg.time_limit_s is not None and time.monotonic() - t_start > cfg.time_limit_s
+        do_val = val_src is not None and (
+            (cfg.val_every and (epoch + 1) % cfg.val_every == 0) or last_epoch or over_time
+        )
+        if do_val and val_src is not None:
+            metrics = validate_model(final, val_src, names, batch=cfg.batch, progress=False)
+        fit = _fitness(metrics) if do_val else best_fit
+        rec: dict[str, Any] = {
+            "epoch": epoch + 1,
+            "box": float(mean[0]),
+            "cls": float(mean[1]),
+            "dfl": float(mean[2]),
+            "lr": float(opt.param_groups[1]["lr"]),
+            "seconds": time.monotonic() - t_ep,
+        }
+        if do_val and metrics is not None:
+            rec.update(
+                map50=metrics.map50,
+                map50_95=metrics.map50_95,
+                precision=metrics.precision,
+                recall=metrics.recall,
+            )
+        history.append(rec)
+        logger.info("epoch %d/%d: %s", epoch + 1, cfg.epochs, json.dumps(rec))
+        ep_info = {**info, "epoch": epoch + 1, "metrics": rec}
+        _save(final, names, last_p, cfg.imgsz, ep_info)
+        if (do_val and fit >= best_fit) or val_src is None:
+            best_fit = max(fit, best_fit)
+            _save(final, names, best_p, cfg.imgsz, ep_info)
+        tmp = state_path.with_suffix(".tmp")
+        torch.save(
+            {
+                "model": model.state_dict(),
+                "optimizer": opt.state_dict(),
+                "ema": ema_m.module.state_dict() if ema_m is not None else None,
+                "ema_updates": ema_m.updates if ema_m is not None else 0,
+                "epoch": epoch,
+                "best_fitness": best_fit,
+                "history": json.dumps(history),
+                "config": cfg.model_dump_json(),
+            },
+            tmp,
+        )
+        tmp.replace(state_path)
+        (out / "history.json").write_text(json.dumps(history, indent=1), encoding="utf-8")
+        if over_time and not last_epoch:
+            logger.warning("time limit %.0f s reached after epoch %d", cfg.time_limit_s, epoch + 1)
+            stopped_early = True
+            break
+    if not last_p.is_file():
+        raise InvalidInputError(
+            f"epochs: nothing to do (start epoch {start_epoch} >= epochs {cfg.epochs})",
+            argument="epochs",
+        )
+    return TrainResult(
+        out_dir=out,
+        best=best_p if best_p.is_file() else last_p,
+        last=last_p,
+        epochs_done=epoch + 1,
+        metrics=metrics,
+        best_fitness=best_fit,
+        history=history,
+        seconds=time.monotonic() - t_start,
+        stopped_early=stopped_early,
+    )
