@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("bosdyn.client")
 
@@ -200,3 +202,28 @@ def test_greyscale_raw_becomes_rgb() -> None:
     assert rgb.shape == (2, 3, 3)
     np.testing.assert_array_equal(rgb[..., 0], rgb[..., 2])
     assert rgb[1, 2, 1] == 5
+
+
+@given(
+    data=st.binary(max_size=64),
+    fmt=st.sampled_from(["FORMAT_JPEG", "FORMAT_RAW", "FORMAT_RLE", "FORMAT_UNKNOWN"]),
+    pixel=st.sampled_from(list(image_pb2.Image.PixelFormat.keys())),
+    rows=st.integers(0, 4),
+    cols=st.integers(0, 4),
+)
+@settings(max_examples=60, deadline=None)
+def test_arbitrary_payloads_decode_or_raise_robot_error(data, fmt, pixel, rows, cols) -> None:
+    img = image_pb2.Image(
+        rows=rows,
+        cols=cols,
+        data=data,
+        format=image_pb2.Image.Format.Value(fmt),
+        pixel_format=image_pb2.Image.PixelFormat.Value(pixel),
+    )
+    try:
+        rgb = decode_color(img)
+    except RobotError:
+        return
+    assert rgb.dtype == np.uint8
+    assert rgb.ndim == 3
+    assert rgb.shape[2] == 3

@@ -68,7 +68,7 @@ class SpotClients:
     @classmethod
     def from_robot(cls, robot: Any) -> SpotClients:
         """Get the three clients from an authenticated, time-synced ``bosdyn.client.Robot``."""
-        s = require_sdk()
+        s = _client_modules()
         try:
             return cls(
                 command=robot.ensure_client(
@@ -88,7 +88,7 @@ class _ClientModules:
     robot_state: Any
 
 
-def require_sdk() -> _ClientModules:
+def _client_modules() -> _ClientModules:
     """The bosdyn client modules (raises ``MissingDependencyError`` naming the ``spot`` extra)."""
     from spotlight._deps import require
 
