@@ -239,3 +239,17 @@ def test_reach_violations() -> None:
     msgs = reach_violations([near, far], body, **kw)
     assert len(msgs) == 1
     assert msgs[0].startswith("target 1")
+
+
+@pytest.mark.parametrize(
+    "module",
+    ["", "._builders", "._config", "._feedback", "._images", "._plan", "._robot", "._sdk"],
+    ids=lambda m: m or "spot",
+)
+def test_all_is_sorted_and_resolves(module: str) -> None:
+    import importlib
+
+    mod = importlib.import_module("spotlight.robot.spot" + module)
+    assert list(mod.__all__) == sorted(mod.__all__)
+    for name in mod.__all__:
+        assert hasattr(mod, name), name
