@@ -1,0 +1,169 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from spotlight.errors import InvalidInputError, RobotError
+from spotlight.explore import discover_wiring, wiring_scores
+from spotlight.robot import Robot
+
+from ._toy import ToyRobot, ToyVLM, ToyWorld
+
+LAMPS = ["l0", "l1", "l2", "l3"]
+
+
+def _world() -> ToyWorld:
+    # s0: two buttons on two lamps; s1 two-way with s0's first lamp; s2 one press -> two lamps; s3 nothing
+    return ToyWorld(
+        {"s0": [{"l0"}, {"l1"}], "s1": [{"l0"}], "s2": [{"l2", "l3"}], "s3": [set()]}, LAMPS
+    )
+
+
+def test_robot_protocol() -> None:
+    _: Robot = ToyRobot(_world())
+
+
+@pytest.mark.parametrize("strategy", ["single", "verify"])
+def test_exact_with_perfect_vlm(strategy: str) -> None:
+    world = _world()
+    g = world.graph()
+    report = discover_wiring(ToyRobot(world), g, ToyVLM(), strategy=strategy, progress=False)  # type: ignore[arg-type]
+    assert report.edges == world.wiring
+    assert g.wiring() == world.wiring
+    assert report.scores(world.wiring)["f1"] == 1.0
+    assert report.vlm_calls > 0
+    assert report.robot_actions > 0
+    rel = g.relation("s2", "l3", "controls")
+    assert rel is not None
+    assert rel.evidence[0].verdict == "off_to_on"
+    assert [n.id for n in g.switches_controlling("l0")] == ["s0", "s1"]
+    # l0 toggled by s0 and s1 under single: off->on->off
+    assert report.lamp_states["l2"] == g.node("l2").state
+
+
+def test_single_uses_fewer_calls_than_verify() -> None:
+    r1 = discover_wiring(
+        ToyRobot(w := _world()), w.graph(), ToyVLM(), strategy="single", progress=False
+    )  # type: ignore[arg-type]
+    r2 = discover_wiring(
+        ToyRobot(w := _world()), w.graph(), ToyVLM(), strategy="verify", progress=False
+    )  # type: ignore[arg-type]
+    # single: one verdict per (primitive, lamp), except lamps already known to hang on the switch
+    # (s0's second button is not asked about l0 again)
+    assert r1.vlm_calls == 5 * 4 - 1
+    assert r2.vlm_calls > r1.vlm_calls
+
+
+def test_verify_beats_single_with_noisy_vlm() -> None:
+    single, verify = [], []
+    for seed in range(6):
+        w = _world()
+        single.append(
+            discover_wiring(
+                ToyRobot(w), w.graph(), ToyVLM(0.2, seed), strategy="single", progress=False
+            ).scores(w.wiring)
+        )  # type: ignore[arg-type]
+        w = _world()
+        verify.append(
+            discover_wiring(
+                ToyRobot(w), w.graph(), ToyVLM(0.2, seed), strategy="verify", progress=False
+            ).scores(w.wiring)
+        )  # type: ignore[arg-type]
+    f1_single = sum(s["f1"] for s in single) / len(single)
+    f1_verify = sum(s["f1"] for s in verify) / len(verify)
+    assert f1_verify > f1_single
+    assert f1_verify >= 0.95
+
+
+def test_failed_operation_is_retried_then_recorded() -> None:
+    w = _world()
+    robot = ToyRobot(w, fail=[0])
+    report = discover_wiring(robot, w.graph(), ToyVLM(), strategy="single", progress=False)  # type: ignore[arg-type]
+    assert report.edges == w.wiring
+    assert report.interactions[0].attempts == 2
+    assert report.failed == ()
+    w = _world()
+    robot = ToyRobot(w, fail=[0, 1])  # both attempts fail: skipped
+    report = discover_wiring(
+        robot, w.graph(), ToyVLM(), strategy="single", progress=False, max_attempts=2
+    )  # type: ignore[arg-type]
+    assert len(report.failed) == 1
+    assert report.failed[0].switch_id == "s0"
+    assert report.failed[0].status.value == "contact_lost"
+    assert report.edges == w.wiring - {("s0", "l0")}  # the skipped button's lamp is not learned
+
+
+def test_crash_then_resume_from_journal(tmp_path: Path) -> None:
+    journal = tmp_path / "explore.jsonl"
+    w = _world()
+    g = w.graph()
+    robot = ToyRobot(w, crash_at=3)
+    with pytest.raises(RobotError):
+        discover_wiring(robot, g, ToyVLM(), strategy="single", journal=journal, progress=False)  # type: ignore[arg-type]
+    events = [json.loads(line) for line in journal.read_text().splitlines()]
+    done_before = [e for e in events if e["type"] == "interaction"]
+    assert len(done_before) == 3
+    assert any(e["type"] == "verdict" for e in events)
+    robot2 = ToyRobot(w)  # same physical world, a working robot
+    report = discover_wiring(
+        robot2, g, ToyVLM(), strategy="single", journal=journal, progress=False
+    )  # type: ignore[arg-type]
+    assert report.edges == w.wiring
+    assert robot2.executed == 5 - 3  # nothing repeated
+    assert sum(r.resumed for r in report.interactions) == 3
+    # the counts include the first run's work
+    first_calls = [e for e in events if "counts" in e][-1]["counts"][2]
+    assert report.vlm_calls >= first_calls
+
+
+def test_journal_for_another_plan_is_refused(tmp_path: Path) -> None:
+    journal = tmp_path / "j.jsonl"
+    w = _world()
+    discover_wiring(
+        ToyRobot(w), w.graph(), ToyVLM(), strategy="single", journal=journal, progress=False
+    )  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="journal"):
+        discover_wiring(
+            ToyRobot(w), w.graph(), ToyVLM(), strategy="verify", journal=journal, progress=False
+        )  # type: ignore[arg-type]
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"type": "something"}\n')
+    with pytest.raises(InvalidInputError, match="journal"):
+        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), journal=bad, progress=False)  # type: ignore[arg-type]
+
+
+def test_restore_lamps() -> None:
+    w = _world()
+    initial = dict(w.state)
+    report = discover_wiring(
+        ToyRobot(w), w.graph(), ToyVLM(), strategy="verify", restore_lamps=True, progress=False
+    )  # type: ignore[arg-type]
+    assert report.restored
+    assert w.state == initial
+    assert dict(report.lamp_states) == {k: ("on" if v else "off") for k, v in initial.items()}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"strategy": "guess"}, "strategy"),
+        ({"margin": 0}, "margin"),
+        ({"lamp_ids": ["s0"]}, "lamp_ids"),
+        ({"switch_ids": ["l0"]}, "switch_ids"),
+        ({"max_attempts": 0}, "max_attempts"),
+    ],
+    ids=["strategy", "margin", "lamp-ids", "switch-ids", "attempts"],
+)
+def test_bad_arguments(kwargs: dict[str, object], match: str) -> None:
+    w = _world()
+    with pytest.raises(InvalidInputError, match=match):
+        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), progress=False, **kwargs)  # type: ignore[arg-type]
+
+
+def test_scores() -> None:
+    s = wiring_scores({("a", "x"), ("b", "y")}, {("a", "x"), ("c", "z")})
+    assert s["precision"] == 0.5
+    assert s["recall"] == 0.5
+    assert wiring_scores(set(), set())["f1"] == 1.0
