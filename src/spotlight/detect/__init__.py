@@ -1,26 +1,67 @@
 """Light-switch (and general) object detection: YOLOv8 in plain PyTorch.
 
 Loads ultralytics ``.pt`` checkpoints without ultralytics and without running pickled code, and the
-library's own ``.safetensors`` + JSON metadata format.
+library's own ``.safetensors`` + JSON metadata format; ultralytics-equivalent letterbox, decoding and
+(pure torch) NMS; optional reference post-filters; ONNX export and an onnxruntime backend.
+
+Example:
+    >>> import spotlight as sl  # doctest: +SKIP
+    >>> det = sl.detect.YoloDetector.from_checkpoint("weights.pt")  # doctest: +SKIP
+    >>> dets = det.detect(rgb, conf=0.25, iou=0.7, imgsz=640)  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
+# Training / evaluation names (train, evaluate, metrics) are exported below by their module owner.
+from spotlight.detect import metrics
 from spotlight.detect._checkpoint import (
     LoadedCheckpoint,
+    RestrictedUnpickler,
     load_checkpoint,
     read_torch_pickle,
     save_safetensors,
 )
-from spotlight.detect._model import SCALES, ModelConfig, YoloV8, build_model
+from spotlight.detect._detector import YoloDetector
+from spotlight.detect._model import SCALES, ModelConfig, YoloV8, build_model, make_anchors
+from spotlight.detect._nms import NmsResult, box_iou, nms, non_max_suppression, xywh2xyxy
+from spotlight.detect._onnx import OnnxDetector, export_onnx
+from spotlight.detect._postfilter import (
+    filter_area,
+    filter_detections,
+    filter_nested,
+    filter_squareness,
+)
+from spotlight.detect._preprocess import LetterboxInfo, letterbox, scale_boxes, to_input_tensor
+from spotlight.detect.train import evaluate, train
 
 __all__ = [
     "SCALES",
+    "LetterboxInfo",
     "LoadedCheckpoint",
     "ModelConfig",
+    "NmsResult",
+    "OnnxDetector",
+    "RestrictedUnpickler",
+    "YoloDetector",
     "YoloV8",
+    "box_iou",
     "build_model",
+    "evaluate",
+    "export_onnx",
+    "filter_area",
+    "filter_detections",
+    "filter_nested",
+    "filter_squareness",
+    "letterbox",
     "load_checkpoint",
+    "make_anchors",
+    "metrics",
+    "nms",
+    "non_max_suppression",
     "read_torch_pickle",
     "save_safetensors",
+    "scale_boxes",
+    "to_input_tensor",
+    "train",
+    "xywh2xyxy",
 ]

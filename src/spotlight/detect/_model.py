@@ -342,13 +342,15 @@ class Detect(nn.Module):
         self._strides = torch.empty(0)
 
     def _anchors_for(self, feats: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
-        shapes = [(int(f.shape[2]), int(f.shape[3])) for f in feats]
-        key = (tuple(shapes), feats[0].dtype, feats[0].device, tuple(self.stride.tolist()))
         if torch.jit.is_tracing() or torch.onnx.is_in_onnx_export():  # type: ignore[no-untyped-call,attr-defined]
+            # keep the sizes symbolic so that a dynamic-shape export computes anchors in the graph
+            traced = [(f.shape[2], f.shape[3]) for f in feats]
             anchors, strides = make_anchors(
-                shapes, self.stride.tolist(), dtype=feats[0].dtype, device=feats[0].device
+                traced, self.stride.tolist(), dtype=feats[0].dtype, device=feats[0].device
             )
             return anchors.transpose(0, 1), strides.transpose(0, 1)
+        shapes = [(int(f.shape[2]), int(f.shape[3])) for f in feats]
+        key = (tuple(shapes), feats[0].dtype, feats[0].device, tuple(self.stride.tolist()))
         if key != self._anchor_key:
             anchors, strides = make_anchors(
                 shapes, self.stride.tolist(), dtype=feats[0].dtype, device=feats[0].device
@@ -614,6 +616,12 @@ class YoloV8(nn.Module):
                 m.fuse()
         self.fused = True
         return self.eval()
+
+    def set_channels_last(self, enabled: bool = True) -> YoloV8:
+        """Switch the weights to channels-last (``True``) or contiguous memory format; returns ``self``."""
+        fmt = torch.channels_last if enabled else torch.contiguous_format
+        self.to(memory_format=fmt)  # type: ignore[call-overload]
+        return self
 
     def initialize_weights(self) -> None:
         """Ultralytics' init for training from scratch: BN eps/momentum and the head bias prior."""

@@ -1,0 +1,191 @@
+"""ONNX export and an onnxruntime backend (extra ``onnx``) with the same ``detect`` API."""
+
+from __future__ import annotations
+
+import copy
+import json
+import logging
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from spotlight._deps import require
+from spotlight.detect._detector import DetectorBase
+from spotlight.detect._model import YoloV8
+from spotlight.errors import CheckpointError, InvalidInputError
+
+__all__ = ["OnnxDetector", "export_onnx"]
+
+logger = logging.getLogger(__name__)
+
+_META_NAMES = "names"
+_META_STRIDE = "stride"
+_META_FORMAT = "spotlight_format"
+
+
+def export_onnx(
+    model: YoloV8,
+    names: list[str],
+    path: str | Path,
+    *,
+    imgsz: tuple[int, int] = (640, 640),
+    dynamic: bool = True,
+    opset: int = 17,
+) -> Path:
+    """Export ``model`` (eval mode, a fused copy) to ONNX with names/stride in its metadata.
+
+    Args:
+        model: The network.
+        names: Class names stored in the metadata (``names`` as JSON).
+        path: Output path.
+        imgsz: ``(h, w)`` of the example input (the fixed input size when not ``dynamic``).
+        dynamic: Dynamic batch/height/width axes.
+        opset: ONNX opset version.
+
+    Returns:
+        The written path.
+    """
+    onnx = require("onnx", extra="onnx")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    m = copy.deepcopy(model).float().cpu().eval()
+    m.set_channels_last(False)
+    if not m.fused:
+        m.fuse()
+    x = torch.zeros(1, 3, *imgsz)
+    axes = (
+        {"images": {0: "batch", 2: "height", 3: "width"}, "output0": {0: "batch", 2: "anchors"}}
+        if dynamic
+        else None
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation/tracer notes
+        torch.onnx.export(
+            m,
+            (x,),
+            str(p),
+            input_names=["images"],
+            output_names=["output0"],
+            opset_version=opset,
+            dynamic_axes=axes,
+            do_constant_folding=True,
+            dynamo=False,
+        )
+    proto = onnx.load(str(p))
+    meta = {
+        _META_FORMAT: "spotlight-yolov8-onnx/1",
+        _META_NAMES: json.dumps(list(names)),
+        _META_STRIDE: json.dumps(m.stride.tolist()),
+        "imgsz": json.dumps(list(imgsz)),
+        "dynamic": json.dumps(bool(dynamic)),
+        "model": json.dumps(m.config.to_dict()),
+    }
+    for k, v in meta.items():
+        entry = proto.metadata_props.add()
+        entry.key, entry.value = k, v
+    onnx.save(proto, str(p))
+    return p
+
+
+class OnnxDetector(DetectorBase):
+    """The same ``detect`` / ``detect_batch`` API, running the network on onnxruntime (CPU).
+
+    Args:
+        path: An ``.onnx`` file written by ``YoloDetector.export_onnx`` (or any YOLOv8 ONNX with
+            input ``(B, 3, H, W)`` and output ``(B, 4 + nc, N)``; then pass ``names``).
+        names: Class names; default from the file's metadata.
+        threads: ``intra_op_num_threads`` (``None``: onnxruntime's default).
+        providers: onnxruntime execution providers (default CPU).
+
+    Raises:
+        CheckpointError: If the file cannot be loaded by onnxruntime or its shapes are not YOLOv8's.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        names: list[str] | None = None,
+        *,
+        threads: int | None = None,
+        providers: list[str] | None = None,
+    ) -> None:
+        ort = require("onnxruntime", extra="onnx")
+        p = Path(path)
+        if not p.is_file():
+            raise CheckpointError(f"ONNX model not found: {p}")
+        opts = ort.SessionOptions()
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        if threads is not None:
+            if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+                raise InvalidInputError(
+                    f"threads: expected a positive int, got {threads!r}", argument="threads"
+                )
+            opts.intra_op_num_threads = threads
+            opts.inter_op_num_threads = 1
+        try:
+            self.session = ort.InferenceSession(
+                str(p), sess_options=opts, providers=providers or ["CPUExecutionProvider"]
+            )
+        except Exception as exc:  # onnxruntime raises its own untyped errors
+            raise CheckpointError(f"{p}: onnxruntime cannot load it ({exc})") from exc
+        meta: dict[str, str] = dict(self.session.get_modelmeta().custom_metadata_map)
+        inp = self.session.get_inputs()[0]
+        out = self.session.get_outputs()[0]
+        self._input_name = inp.name
+        shape = list(inp.shape)
+        if len(shape) != 4:
+            raise CheckpointError(f"{p}: input has shape {shape}, expected (B, 3, H, W)")
+        self._fixed: tuple[int, int] | None = (
+            (int(shape[2]), int(shape[3]))
+            if isinstance(shape[2], int) and isinstance(shape[3], int)
+            else None
+        )
+        try:
+            stride = json.loads(meta.get(_META_STRIDE, "[8, 16, 32]"))
+            meta_names = json.loads(meta[_META_NAMES]) if _META_NAMES in meta else None
+        except json.JSONDecodeError as exc:
+            raise CheckpointError(f"{p}: bad spotlight metadata in the ONNX file") from exc
+        out_rows = out.shape[1] if len(out.shape) == 3 else None
+        if names is None:
+            if meta_names is None:
+                if not isinstance(out_rows, int):
+                    raise CheckpointError(f"{p}: no class names in the metadata; pass names=")
+                meta_names = [f"class{k}" for k in range(out_rows - 4)]
+            names = [str(n) for n in meta_names]
+        if isinstance(out_rows, int) and out_rows != 4 + len(names):
+            raise CheckpointError(f"{p}: output has {out_rows} rows, expected 4 + {len(names)}")
+        self._names = list(names)
+        self._stride = int(max(stride))
+        self.path = p
+
+    def __repr__(self) -> str:
+        return f"OnnxDetector({self.path.name}, nc={self.nc}, fixed_input={self._fixed})"
+
+    def _fixed_input(self) -> tuple[int, int] | None:
+        return self._fixed
+
+    def forward_raw(self, x: Tensor | np.ndarray[Any, Any]) -> Tensor:
+        """(B, 3, H, W) float in [0, 1] → (B, 4 + nc, N), like ``YoloDetector.forward_raw``."""
+        arr = x.detach().cpu().numpy() if isinstance(x, Tensor) else np.asarray(x)
+        if arr.ndim != 4 or arr.shape[1] != 3 or not np.issubdtype(arr.dtype, np.floating):
+            raise InvalidInputError(
+                f"x: expected a float (B, 3, H, W) batch, got {arr.shape} {arr.dtype}", argument="x"
+            )
+        if self._fixed is not None and tuple(arr.shape[2:]) != self._fixed:
+            raise InvalidInputError(
+                f"x: this ONNX model takes {self._fixed[0]}x{self._fixed[1]} inputs, got "
+                f"{arr.shape[2]}x{arr.shape[3]}",
+                argument="x",
+            )
+        return self._run(np.ascontiguousarray(arr, dtype=np.float32))
+
+    def _run(self, arr: np.ndarray[Any, Any]) -> Tensor:
+        (out,) = self.session.run(None, {self._input_name: arr})
+        return torch.from_numpy(np.asarray(out))
+
+    def _infer(self, x: Tensor) -> Tensor:
+        return self._run(np.ascontiguousarray(x.numpy(), dtype=np.float32))
