@@ -1,0 +1,62 @@
+"""Simulated world, RGB-D renderer, robot and VLM: everything runs without hardware.
+
+Example:
+    >>> import numpy as np
+    >>> from spotlight import sim
+    >>> world = sim.make_world("test_rig")
+    >>> T = sim.look_at_element(world, "s1_push_single", distance=0.6)
+    >>> out = sim.render(world, T, sim.default_intrinsics(), rng=np.random.default_rng(0))
+    >>> [t.element_id for t in out.truth][:1]
+    ['s1_push_single']
+"""
+
+from __future__ import annotations
+
+from spotlight.sim._catalog import SWITCH_MODELS, ModelAffordance, make_switch, model_affordance
+from spotlight.sim._models import (
+    Button,
+    Decor,
+    Drawer,
+    HandleElement,
+    Lamp,
+    Material,
+    StaticBox,
+    SwingDoor,
+    SwitchElement,
+    World,
+)
+from spotlight.sim._render import (
+    ElementTruth,
+    RenderedFrame,
+    SensorModel,
+    default_intrinsics,
+    render,
+)
+from spotlight.sim._views import look_at_element, random_camera_pose
+from spotlight.sim._worlds import WORLD_NAMES, make_world
+
+__all__ = [
+    "SWITCH_MODELS",
+    "WORLD_NAMES",
+    "Button",
+    "Decor",
+    "Drawer",
+    "ElementTruth",
+    "HandleElement",
+    "Lamp",
+    "Material",
+    "ModelAffordance",
+    "RenderedFrame",
+    "SensorModel",
+    "StaticBox",
+    "SwingDoor",
+    "SwitchElement",
+    "World",
+    "default_intrinsics",
+    "look_at_element",
+    "make_switch",
+    "make_world",
+    "model_affordance",
+    "random_camera_pose",
+    "render",
+]

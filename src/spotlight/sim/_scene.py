@@ -1,0 +1,535 @@
+"""Turn a :class:`~spotlight.sim.World` into triangles with per-face materials for ray casting."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from spotlight.geometry import orthonormal_basis, rotation_about_axis
+from spotlight.sim._models import (
+    RGB,
+    Decor,
+    Drawer,
+    HandleElement,
+    Lamp,
+    Material,
+    SwingDoor,
+    SwitchElement,
+    World,
+)
+from spotlight.sim._textures import (
+    MATERIAL_KINDS,
+    TEXELS_PER_M,
+    button_texture,
+    decor_texture,
+    knob_texture,
+    material_tile,
+    plate_texture,
+)
+
+__all__ = ["LABEL_DISTRACTOR", "LABEL_HANDLE", "LABEL_NONE", "LABEL_SWITCH", "Scene", "build_scene"]
+
+LABEL_NONE, LABEL_SWITCH, LABEL_HANDLE, LABEL_DISTRACTOR = 0, 1, 2, 3
+_UP = np.array([0.0, 0.0, 1.0])
+_ATLAS_W = 2048
+
+_plate_tex = lru_cache(maxsize=1024)(plate_texture)
+_button_tex = lru_cache(maxsize=1024)(button_texture)
+_knob_tex = lru_cache(maxsize=256)(knob_texture)
+_decor_tex = lru_cache(maxsize=512)(decor_texture)
+
+
+@dataclass
+class Scene:
+    """Triangles of a world plus the per-face shading attributes (all numpy, world frame)."""
+
+    raycaster: Any  # open3d.t.geometry.RaycastingScene
+    tri_face: np.ndarray  # (T,) int32 face of each triangle
+    origin: np.ndarray  # (F, 3) float32 face texture origin (top-left corner)
+    u: np.ndarray  # (F, 3) float32 unit, texture column direction
+    v: np.ndarray  # (F, 3) float32 unit, texture row direction (down)
+    normal: np.ndarray  # (F, 3) float32 outward unit normal
+    extent: np.ndarray  # (F, 2) float32 face size along u and v, metres
+    albedo: np.ndarray  # (F, 3) float32
+    emissive: np.ndarray  # (F, 3) float32
+    tex_rect: np.ndarray  # (F, 4) int32 atlas (x0, y0, w, h); w = 0 for procedural faces
+    proc_kind: np.ndarray  # (F,) int16 material kind index
+    proc_strength: np.ndarray  # (F,) float32
+    proc_scale: np.ndarray  # (F,) float32 texels per metre
+    owner: np.ndarray  # (F,) int32 index into world.elements, -1 for none
+    label: np.ndarray  # (F,) int8 LABEL_*
+    atlas: np.ndarray  # (Ha, 2048, 3) float32
+    tiles: np.ndarray  # (K, 256, 256) float32
+    tri_attr: np.ndarray  # (T + 2, 12) float32 per-triangle shading table (rows T, T+1: miss, back)
+    lamp_pos: np.ndarray  # (L, 3) float64 positions of lamps that are on
+    lamp_rgb: np.ndarray  # (L, 3) float32 light colour × intensity
+    ambient: float
+    key_dir: np.ndarray  # (3,) float32 unit direction towards the key light
+    key_strength: float
+
+
+class _Builder:
+    def __init__(self) -> None:
+        self.verts: list[np.ndarray] = []
+        self.face_rows: list[tuple[Any, ...]] = []
+        self.textures: list[np.ndarray] = []
+        self.tex_ids: dict[int, int] = {}
+
+    def texture(self, img: np.ndarray) -> int:
+        key = id(img)
+        if key not in self.tex_ids:
+            self.tex_ids[key] = len(self.textures)
+            self.textures.append(img)
+        return self.tex_ids[key]
+
+    def face(
+        self,
+        center: np.ndarray,
+        n: np.ndarray,
+        u: np.ndarray,
+        v: np.ndarray,
+        hu: float,
+        hv: float,
+        mat: Material | RGB,
+        *,
+        tex: int = -1,
+        emissive: RGB = (0.0, 0.0, 0.0),
+        owner: int = -1,
+        label: int = LABEL_NONE,
+    ) -> None:
+        tl = center - u * hu - v * hv
+        tr = center + u * hu - v * hv
+        br = center + u * hu + v * hv
+        bl = center - u * hu + v * hv
+        self.verts.append(np.stack([tl, bl, br, tl, br, tr]))
+        if isinstance(mat, Material):
+            color, kind, strength, scale = (
+                mat.color,
+                mat.texture,
+                mat.texture_strength,
+                mat.texture_scale,
+            )
+        else:
+            color, kind, strength, scale = mat, "plain", 0.0, 1.0
+        self.face_rows.append(
+            (
+                tl,
+                u,
+                v,
+                n,
+                (2 * hu, 2 * hv),
+                color,
+                emissive,
+                tex,
+                MATERIAL_KINDS.index(kind),
+                strength,
+                TEXELS_PER_M[kind] * scale,
+                owner,
+                label,
+            )
+        )
+
+    def box(
+        self,
+        center: Any,
+        R: np.ndarray,
+        size: Any,
+        mat: Material | RGB,
+        *,
+        front_tex: int = -1,
+        front_mat: Material | RGB | None = None,
+        emissive: RGB = (0.0, 0.0, 0.0),
+        owner: int = -1,
+        label: int = LABEL_NONE,
+        skip_back: bool = False,
+    ) -> None:
+        """Add a box; its local +z face (R[:, 2]) is the 'front' that may carry a texture."""
+        c = np.asarray(center, np.float64)
+        s = np.asarray(size, np.float64) / 2
+        for i in range(3):
+            for sign in (1.0, -1.0):
+                if skip_back and i == 2 and sign < 0:
+                    continue
+                n = sign * R[:, i]
+                if abs(n[2]) < 0.9:
+                    v = -(_UP - n * n[2])
+                    v /= np.linalg.norm(v)
+                else:
+                    j = 0 if i != 0 else 1
+                    v = R[:, j].copy()
+                u = np.cross(n, v)
+                hu = float(abs(s @ (R.T @ u)))
+                hv = float(abs(s @ (R.T @ v)))
+                front = i == 2 and sign > 0
+                self.face(
+                    c + n * s[i],
+                    n,
+                    u,
+                    v,
+                    hu,
+                    hv,
+                    (front_mat if (front and front_mat is not None) else mat),
+                    tex=front_tex if front else -1,
+                    emissive=emissive,
+                    owner=owner,
+                    label=label,
+                )
+
+    def cylinder(
+        self,
+        base: Any,
+        axis: Any,
+        radius: float,
+        height: float,
+        mat: Material | RGB,
+        *,
+        cap_tex: int = -1,
+        n_seg: int = 24,
+        emissive: RGB = (0.0, 0.0, 0.0),
+        owner: int = -1,
+        label: int = LABEL_NONE,
+        knurl: bool = False,
+    ) -> None:
+        """Add a closed cylinder from ``base`` along unit ``axis``; the top cap may be textured."""
+        a = np.asarray(axis, np.float64)
+        a /= np.linalg.norm(a)
+        b = np.asarray(base, np.float64)
+        lat, ver, _ = orthonormal_basis(a)
+        top = b + a * height
+        for k in range(n_seg):
+            t0, t1 = 2 * np.pi * k / n_seg, 2 * np.pi * (k + 1) / n_seg
+            tm = (t0 + t1) / 2
+            nrm = np.cos(tm) * lat + np.sin(tm) * ver
+            half_w = radius * np.sin(np.pi / n_seg)
+            ctr = b + a * height / 2 + nrm * radius * np.cos(np.pi / n_seg)
+            u = np.cross(nrm, -a)  # tangent; v = -axis
+            col = mat
+            if knurl and k % 2 and not isinstance(mat, Material):
+                col = (mat[0] * 0.8, mat[1] * 0.8, mat[2] * 0.8)
+            self.face(
+                ctr,
+                nrm,
+                u,
+                -a,
+                half_w,
+                height / 2,
+                col,
+                emissive=emissive,
+                owner=owner,
+                label=label,
+            )
+        # caps as polygons fanned from the centre, each triangle a sliver of one textured face
+        for cap_c, n, tex in ((top, a, cap_tex), (b, -a, -1)):
+            if abs(n[2]) < 0.9:
+                v = -(_UP - n * n[2])
+                v /= np.linalg.norm(v)
+            else:
+                v = lat.copy()
+            u = np.cross(n, v)
+            tris = []
+            for k in range(n_seg):
+                t0, t1 = 2 * np.pi * k / n_seg, 2 * np.pi * (k + 1) / n_seg
+                p0 = cap_c + radius * (np.cos(t0) * lat + np.sin(t0) * ver)
+                p1 = cap_c + radius * (np.cos(t1) * lat + np.sin(t1) * ver)
+                tri = np.stack([cap_c, p0, p1])
+                if np.cross(p0 - cap_c, p1 - cap_c) @ n < 0:
+                    tri = tri[[0, 2, 1]]
+                tris.append(tri)
+            # one face record covering the whole cap: add a dummy quad then replace its triangles
+            self.face(
+                cap_c,
+                n,
+                u,
+                v,
+                radius,
+                radius,
+                mat,
+                tex=tex,
+                emissive=emissive,
+                owner=owner,
+                label=label,
+            )
+            self.verts[-1] = np.concatenate(tris)
+
+    def build(self, world: World) -> Scene:
+        o3d = _open3d()
+        # triangles: each face record has a (k*3, 3) vertex block
+        counts = np.array([len(v) // 3 for v in self.verts])
+        V = np.concatenate(self.verts).astype(np.float32)
+        T = np.arange(len(V), dtype=np.uint32).reshape(-1, 3)
+        tri_face = np.repeat(np.arange(len(self.verts), dtype=np.int32), counts)
+        rc = o3d.t.geometry.RaycastingScene()
+        rc.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(T))
+        cols = list(zip(*self.face_rows, strict=True))
+        atlas, rects = _pack(self.textures)
+        tex_idx = np.array(cols[7], np.int32)
+        tex_rect = np.zeros((len(tex_idx), 4), np.int32)
+        has = tex_idx >= 0
+        tex_rect[has] = rects[tex_idx[has]]
+        lamps_on = [lp for lp in world.lamps if lp.state]
+        F = len(tex_idx)
+        face_attr = np.zeros((F, 12), np.float32)
+        face_attr[:, 0:3] = np.array(cols[5], np.float32)
+        face_attr[:, 3:6] = np.array(cols[6], np.float32)
+        face_attr[:, 6] = np.array(cols[8], np.float32)
+        face_attr[:, 7] = np.array(cols[9], np.float32)
+        face_attr[:, 8] = np.array(cols[10], np.float32)
+        face_attr[:, 9] = np.array(cols[11], np.float32)
+        face_attr[:, 10] = np.array(cols[12], np.float32)
+        face_attr[:, 11] = np.where(has, np.arange(F), -1)
+        miss = np.zeros((2, 12), np.float32)
+        miss[0, 3:6] = np.asarray(world.sky_color, np.float32)
+        miss[:, 9] = -1
+        miss[:, 11] = -1
+        tri_attr = np.concatenate([face_attr[tri_face], miss])
+        return Scene(
+            tri_attr=tri_attr,
+            raycaster=rc,
+            tri_face=tri_face,
+            origin=np.array(cols[0], np.float32),
+            u=np.array(cols[1], np.float32),
+            v=np.array(cols[2], np.float32),
+            normal=np.array(cols[3], np.float32),
+            extent=np.array(cols[4], np.float32),
+            albedo=np.array(cols[5], np.float32),
+            emissive=np.array(cols[6], np.float32),
+            tex_rect=tex_rect,
+            proc_kind=np.array(cols[8], np.int16),
+            proc_strength=np.array(cols[9], np.float32),
+            proc_scale=np.array(cols[10], np.float32),
+            owner=np.array(cols[11], np.int32),
+            label=np.array(cols[12], np.int8),
+            atlas=atlas,
+            tiles=np.stack([material_tile(k) for k in MATERIAL_KINDS]),
+            lamp_pos=np.array([lp.position for lp in lamps_on], np.float64).reshape(-1, 3),
+            lamp_rgb=np.array(
+                [np.asarray(lp.light_color) * lp.intensity for lp in lamps_on], np.float32
+            ).reshape(-1, 3),
+            ambient=world.ambient,
+            key_dir=(np.asarray(world.key_light) / np.linalg.norm(world.key_light)).astype(
+                np.float32
+            ),
+            key_strength=world.key_strength,
+        )
+
+
+def _open3d() -> Any:
+    from spotlight._deps import require
+
+    return require("open3d", extra="core")
+
+
+def _pack(textures: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Shelf-pack textures into one (Ha, 2048, 3) atlas; returns it and (N, 4) rects."""
+    rects = np.zeros((max(1, len(textures)), 4), np.int32)
+    order = sorted(range(len(textures)), key=lambda i: -textures[i].shape[0])
+    x = y = shelf_h = 0
+    for i in order:
+        h, w = textures[i].shape[:2]
+        w = min(w, _ATLAS_W)
+        if x + w > _ATLAS_W:
+            x, y, shelf_h = 0, y + shelf_h, 0
+        rects[i] = (x, y, w, h)
+        x += w
+        shelf_h = max(shelf_h, h)
+    atlas = np.zeros((max(1, y + shelf_h), _ATLAS_W, 3), np.float32)
+    for i in order:
+        x0, y0, w, h = rects[i]
+        atlas[y0 : y0 + h, x0 : x0 + w] = textures[i][:, :w]
+    return atlas, rects
+
+
+def _scaled(color: RGB, f: float) -> RGB:
+    return (float(color[0]) * f, float(color[1]) * f, float(color[2]) * f)
+
+
+def _frame(normal: Any) -> np.ndarray:
+    lat, ver, n = orthonormal_basis(normal)
+    return np.stack([lat, ver, n], axis=1)
+
+
+def _add_switch(b: _Builder, sw: SwitchElement, owner: int) -> None:
+    R = _frame(sw.normal)
+    lat, ver, n = R[:, 0], R[:, 1], R[:, 2]
+    c = np.asarray(sw.center)
+    holes = []
+    for bt in sw.buttons:
+        d = np.asarray(bt.center) - c
+        holes.append((float(d @ lat), float(-(d @ ver)), bt.size[0], bt.size[1]))
+    knob = any(bt.action == "turn" for bt in sw.buttons)
+    lever = any(bt.action == "lever" for bt in sw.buttons)
+    if lever:
+        holes = [(x, y, w * 1.8, h * 1.3) for x, y, w, h in holes]
+    ptex = b.texture(_plate_tex(sw.plate_size, sw.plate_color, tuple(holes), round_holes=knob))
+    side = _scaled(sw.plate_color, 0.85)
+    b.box(
+        c - n * sw.plate_depth / 2,
+        R,
+        (*sw.plate_size, sw.plate_depth),
+        side,
+        front_tex=ptex,
+        front_mat=sw.plate_color,
+        owner=owner,
+        label=LABEL_SWITCH,
+    )
+    bside = _scaled(sw.button_color, 0.8)
+    for bt in sw.buttons:
+        bc = np.asarray(bt.center)
+        if bt.action == "turn":
+            tex = b.texture(_knob_tex(bt.size[0], sw.button_color, state=bt.state))
+            b.cylinder(
+                bc - n * bt.protrusion,
+                n,
+                bt.size[0] / 2,
+                bt.protrusion,
+                bside,
+                cap_tex=tex,
+                owner=owner,
+                label=LABEL_SWITCH,
+                knurl=True,
+            )
+        elif bt.action == "lever":
+            boss = (bt.size[0] * 1.6, bt.size[1] * 1.1, 0.005)
+            b.box(bc + n * 0.0025, R, boss, bside, owner=owner, label=LABEL_SWITCH)
+            tilt = np.deg2rad(25.0 if bt.state else -25.0)
+            direction = rotation_about_axis(lat, -tilt) @ n  # +tilt lifts the tip upwards
+            second = np.cross(direction, lat)
+            RL = np.stack([lat, second, direction], 1)
+            L = bt.protrusion
+            b.box(
+                bc + direction * L / 2,
+                RL,
+                (0.007, 0.007, L),
+                sw.button_color,
+                owner=owner,
+                label=LABEL_SWITCH,
+            )
+        else:
+            tex = b.texture(
+                _button_tex(
+                    bt.size,
+                    sw.button_color,
+                    bt.symbol,
+                    state=bt.state,
+                    rocker=bt.action == "rocker",
+                )
+            )
+            b.box(
+                bc - n * bt.protrusion / 2,
+                R,
+                (*bt.size, bt.protrusion),
+                bside,
+                front_tex=tex,
+                front_mat=sw.button_color,
+                owner=owner,
+                label=LABEL_SWITCH,
+            )
+
+
+def _add_handle(b: _Builder, h: HandleElement, owner: int) -> None:
+    ax = np.asarray(h.axis) / np.linalg.norm(h.axis)
+    n = np.asarray(h.normal) / np.linalg.norm(h.normal)
+    third = np.cross(n, ax)
+    R = np.stack([ax, third, n], 1)
+    c = np.asarray(h.center)
+    t = 2 * h.bar_radius
+    b.box(c, R, (h.length, t, t), h.color, owner=owner, label=LABEL_HANDLE)
+    for s in (-1, 1):
+        post = c + ax * s * (h.length / 2 - t) - n * (h.standoff / 2)
+        b.box(post, R, (t * 0.8, t * 0.8, h.standoff), h.color, owner=owner, label=LABEL_HANDLE)
+
+
+def _add_door(b: _Builder, d: SwingDoor) -> None:
+    c, size, R = d.leaf_box()
+    along, nrm = R[:, 0], R[:, 1]
+    R2 = np.stack([along, np.cross(nrm, along), nrm], 1)
+    b.box(
+        c,
+        R2,
+        (size[0], size[2], size[1]),
+        Material(color=d.color, texture="wood", texture_strength=0.05),
+    )
+
+
+def _add_drawer(b: _Builder, d: Drawer) -> None:
+    R = _frame(d.axis)
+    ax = R[:, 2]
+    fc = d.front_center()
+    mat = Material(color=d.color, texture="wood", texture_strength=0.08)
+    b.box(fc - ax * d.front_thickness / 2, R, (*d.front_size, d.front_thickness), mat)
+    body_c = fc - ax * (d.front_thickness + d.body_depth / 2)
+    b.box(
+        body_c,
+        R,
+        (d.front_size[0] - 0.04, d.front_size[1] - 0.04, d.body_depth),
+        Material(color=(0.8, 0.75, 0.68), texture="wood"),
+    )
+
+
+def _add_lamp(b: _Builder, lp: Lamp) -> None:
+    p = np.asarray(lp.position)
+    glow = _scaled(lp.light_color, 3.0 * lp.intensity) if lp.state else (0.0, 0.0, 0.0)
+    shade = Material(color=lp.shade_color, texture="fabric", texture_strength=0.05)
+    base = p - np.array([0, 0, lp.shade_height / 2])
+    b.cylinder(base, (0, 0, 1), lp.shade_radius, lp.shade_height, shade, emissive=glow, n_seg=20)
+    R = np.eye(3)
+    if lp.kind == "ceiling":
+        b.box(
+            p + np.array([0, 0, lp.shade_height / 2 + 0.3]),
+            R,
+            (0.012, 0.012, 0.6),
+            (0.15, 0.15, 0.15),
+        )
+    else:
+        b.box(base - np.array([0, 0, base[2] / 2]), R, (0.025, 0.025, base[2]), (0.2, 0.2, 0.22))
+        b.cylinder((p[0], p[1], 0.0), (0, 0, 1), 0.14, 0.03, (0.2, 0.2, 0.22), n_seg=16)
+
+
+def _add_decor(b: _Builder, dc: Decor, seed: int) -> None:
+    R = _frame(dc.normal)
+    n = R[:, 2]
+    tex = b.texture(_decor_tex(dc.kind, dc.size, dc.color, seed))
+    side = _scaled(dc.color, 0.8)
+    b.box(
+        np.asarray(dc.center) - n * dc.depth / 2,
+        R,
+        (*dc.size, dc.depth),
+        side,
+        front_tex=tex,
+        front_mat=dc.color,
+        label=LABEL_DISTRACTOR,
+    )
+
+
+def build_scene(world: World) -> Scene:
+    """Triangulate ``world`` (cached on the world until its state changes)."""
+    key = ("scene", world.state_key())
+    cached = world._cache.get("scene")
+    if cached is not None and cached[0] == key:
+        hit: Scene = cached[1]
+        return hit
+    b = _Builder()
+    for box in world.boxes:
+        c, s = np.cos(box.yaw), np.sin(box.yaw)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        # local z must be up for the "front" convention not to matter: plain boxes only
+        b.box(box.center, R, box.size, box.material)
+    for k, e in enumerate(world.elements):
+        if isinstance(e, SwitchElement):
+            _add_switch(b, e, k)
+        else:
+            _add_handle(b, e, k)
+    for d in world.doors:
+        _add_door(b, d)
+    for dr in world.drawers:
+        _add_drawer(b, dr)
+    for lp in world.lamps:
+        _add_lamp(b, lp)
+    for i, dc in enumerate(world.decor):
+        _add_decor(b, dc, world.seed * 100 + i)
+    scene = b.build(world)
+    world._cache["scene"] = (key, scene)
+    return scene
