@@ -253,3 +253,54 @@ def test_all_is_sorted_and_resolves(module: str) -> None:
     assert list(mod.__all__) == sorted(mod.__all__)
     for name in mod.__all__:
         assert hasattr(mod, name), name
+
+
+@pytest.mark.parametrize(
+    ("answer", "kinds"),
+    [
+        (
+            {
+                "switch_type": "push_button",
+                "button_count": 1,
+                "arrangement": "single",
+                "symbol_hint": "none",
+            },
+            ["push"],
+        ),
+        (
+            {
+                "switch_type": "rocker",
+                "button_count": 1,
+                "arrangement": "single",
+                "symbol_hint": "top_bottom",
+            },
+            ["push", "push"],
+        ),
+        (
+            {
+                "switch_type": "rotary",
+                "button_count": 1,
+                "arrangement": "single",
+                "symbol_hint": "none",
+            },
+            ["turn"],
+        ),
+        (
+            {
+                "switch_type": "toggle",
+                "button_count": 1,
+                "arrangement": "single",
+                "symbol_hint": "none",
+            },
+            ["toggle"],
+        ),
+    ],
+    ids=["push", "rocker", "rotary", "toggle"],
+)
+def test_affordance_primitives_map_to_spot_motions(answer: dict, kinds: list[str]) -> None:
+    affordance = pytest.importorskip("spotlight.affordance")
+    prims = affordance.motion_primitives(affordance.SwitchAffordance(**answer), WALL)
+    assert [classify_primitive(p, WALL).value for p in prims] == kinds
+    for p in prims:
+        plan = plan_primitive(p, WALL)
+        assert plan.steps
