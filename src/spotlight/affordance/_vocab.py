@@ -81,6 +81,11 @@ SINGULAR_PATTERN = re.compile(
     r"(?:push ?button|push-button|button|knob|dial|lever|paddle|rocker|toggle)(?! ?switch| ?plate| ?panel|s)(?![\w])"
 )
 
+BARE_SINGLE = re.compile(
+    r"(?<![\w-])single(?![\w-])(?! (?:row|line|column|plate|frame|gang plate|image|photo|picture))"
+)
+BARE_DOUBLE = re.compile(r"(?<![\w-])double(?![\w-])(?! (?:check|click|sided|plate|frame))")
+
 # Switch type ------------------------------------------------------------------------------------
 TYPE_PATTERNS = compile_table(
     {

@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import tempfile
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -98,6 +99,7 @@ class CachedVLMClient:
         self.model: str = name if isinstance(name, str) else type(client).__name__
         self.hits = 0
         self.misses = 0
+        self._lock = threading.Lock()
 
     def __repr__(self) -> str:
         return f"CachedVLMClient({self._client!r}, {str(self._dir)!r}, mode={self._mode!r})"
@@ -171,7 +173,8 @@ class CachedVLMClient:
         if self._mode != "record":
             hit = self.lookup(prompt, images, schema=schema)
             if hit is not None:
-                self.hits += 1
+                with self._lock:
+                    self.hits += 1
                 return hit
             if self._mode == "replay" or self._client is None:
                 raise VLMError(
@@ -179,6 +182,7 @@ class CachedVLMClient:
                     f"(model {self.model!r}, prompt {prompt[:60]!r}…); record it first with mode='read_write'"
                 )
         answer = self._client.complete(prompt, images, schema=schema)  # type: ignore[union-attr]
-        self.misses += 1
+        with self._lock:
+            self.misses += 1
         self.store(prompt, images, answer, schema=schema)
         return answer

@@ -311,7 +311,9 @@ def _count_in(text: str) -> tuple[set[int], set[int]]:
             continue
         n = vocab.NUMBER_WORDS[m.group("num")]
         (plural if n >= 2 else singular).add(n)
-    if not plural and vocab.SINGULAR_PATTERN.search(text):
+    if vocab.BARE_DOUBLE.search(text):
+        plural.add(2)
+    if not plural and (vocab.SINGULAR_PATTERN.search(text) or vocab.BARE_SINGLE.search(text)):
         singular.add(1)
     return plural, singular
 
@@ -452,7 +454,7 @@ _KV_LINE = re.compile(
 def _key_value_lines(text: str) -> dict[str, str]:
     out: dict[str, str] = {}
     for line in text.splitlines():
-        m = _KV_LINE.match(line)
+        m = _KV_LINE.match(line.replace("*", "").replace("`", "").replace("__", ""))
         if m and _norm_key(m.group(1)) in _KEY_ALIASES:
             out.setdefault(m.group(1), m.group(2))
     return out
@@ -504,8 +506,12 @@ def parse_affordance(text: str) -> SwitchAffordance:
         fields = dict(zip(_FIELDS, parts, strict=True))
         try:
             return _from_mapping(fields, raw, "comma-separated answer")
-        except VLMResponseError:
+        except VLMResponseError as comma_error:
             logger.debug("four comma-separated parts but not the authors' format; reading as prose")
+            try:
+                return _from_prose(raw)
+            except VLMResponseError:
+                raise comma_error from None
     return _from_prose(raw)
 
 

@@ -1,0 +1,295 @@
+"""Record/replay cache, predict_affordance / detect_state_change, photometric pre-check."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import threading
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from spotlight.affordance import (
+    AffordanceConfig,
+    CachedVLMClient,
+    OpenAICompatibleClient,
+    StateChange,
+    StateChangeConfig,
+    SwitchAffordance,
+    VLMClient,
+    cache_key,
+    crop_image,
+    detect_state_change,
+    photometric_change,
+    predict_affordance,
+    prompts,
+    query_affordance,
+    query_state_change,
+)
+from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
+from spotlight.types import BBox
+
+from .conftest import Reply, StubServer, completion
+
+
+class Scripted:
+    """A tiny in-process VLMClient with scripted answers (records what it was asked)."""
+
+    model = "scripted"
+
+    def __init__(self, *answers: str | Exception) -> None:
+        self.answers = list(answers)
+        self.calls: list[tuple[str, int, Mapping[str, Any] | None]] = []
+        self.lock = threading.Lock()
+
+    def complete(
+        self, prompt: str, images: Sequence[np.ndarray], *, schema: Mapping[str, Any] | None = None
+    ) -> str:
+        with self.lock:
+            self.calls.append((prompt, len(images), schema))
+            a = self.answers.pop(0) if len(self.answers) > 1 else self.answers[0]
+        if isinstance(a, Exception):
+            raise a
+        return a
+
+
+def test_scripted_is_a_vlm_client() -> None:
+    _: VLMClient = Scripted("x")
+
+
+GOOD = '{"switch_type": "push_button", "button_count": 2, "arrangement": "stacked", "symbol_hint": "none"}'
+
+
+def test_predict_affordance_paths(image: np.ndarray) -> None:
+    c = Scripted(GOOD)
+    a = predict_affordance(c, image)
+    assert a == SwitchAffordance(
+        switch_type="push_button", button_count=2, arrangement="stacked", symbol_hint="none"
+    )
+    prompt, n, schema = c.calls[0]
+    assert prompt == prompts.AFFORDANCE_PROMPT
+    assert n == 1
+    assert schema == SwitchAffordance.json_schema()
+    c2 = Scripted("push button switch, single, none, top/bot push")
+    assert (
+        predict_affordance(c2, image, variant="paper", structured=False).symbol_hint == "top_bottom"
+    )
+    assert c2.calls[0][0] == prompts.PAPER_AFFORDANCE_PROMPT
+    assert c2.calls[0][2] is None
+
+
+def test_reask_once_then_raise(image: np.ndarray) -> None:
+    c = Scripted("I don't know", GOOD)
+    q = query_affordance(c, image)
+    assert q.affordance.button_count == 2
+    assert q.answers == ("I don't know", GOOD)
+    assert len(q.prompts) == 2
+    assert "previous answer could not be used" in q.prompts[1]
+    c3 = Scripted("no idea", "still no idea", GOOD)
+    with pytest.raises(VLMResponseError) as info:
+        predict_affordance(c3, image)
+    assert info.value.raw == "still no idea"
+    assert len(c3.calls) == 2
+    c4 = Scripted(VLMResponseError("cut off", raw="push butt"), GOOD)
+    assert predict_affordance(c4, image).arrangement == "stacked"
+    c5 = Scripted("nope")
+    with pytest.raises(VLMResponseError):
+        predict_affordance(c5, image, max_reasks=0)
+    assert len(c5.calls) == 1
+
+
+def test_transport_errors_not_reasked(image: np.ndarray) -> None:
+    c = Scripted(VLMError("down", status_code=503))
+    with pytest.raises(VLMError):
+        predict_affordance(c, image)
+    assert len(c.calls) == 1
+
+
+def test_bad_crop(image: np.ndarray) -> None:
+    with pytest.raises(InvalidInputError, match="crop"):
+        predict_affordance(Scripted(GOOD), image.astype(np.float32))
+    with pytest.raises(InvalidInputError, match="max_reasks"):
+        predict_affordance(Scripted(GOOD), image, max_reasks=-1)
+
+
+def test_config_matches_signatures() -> None:
+    for fn, cfg in (
+        (predict_affordance, AffordanceConfig),
+        (query_affordance, AffordanceConfig),
+        (detect_state_change, StateChangeConfig),
+        (query_state_change, StateChangeConfig),
+    ):
+        kw = {
+            n: p.default
+            for n, p in inspect.signature(fn).parameters.items()
+            if p.kind is p.KEYWORD_ONLY and n != "region"
+        }
+        assert kw == {n: f.default for n, f in cfg.model_fields.items()}, fn.__name__
+
+
+def lamp_pair(
+    rng: np.random.Generator, *, lamp_on_after: bool, exposure: float
+) -> tuple[np.ndarray, np.ndarray, BBox]:
+    base = rng.integers(60, 120, size=(120, 160, 3)).astype(np.float64)
+    before = base.copy()
+    after = base * exposure
+    if lamp_on_after:
+        after[30:70, 60:100] = 250
+    noise = rng.normal(0, 2, size=base.shape)
+    return (
+        np.clip(before, 0, 255).astype(np.uint8),
+        np.clip(after + noise, 0, 255).astype(np.uint8),
+        BBox(55, 25, 105, 75),
+    )
+
+
+@pytest.mark.parametrize("exposure", [0.7, 1.0, 1.4])
+def test_photometric_change(rng: np.random.Generator, exposure: float) -> None:
+    b, a, box = lamp_pair(rng, lamp_on_after=False, exposure=exposure)
+    r = photometric_change(b, a, box)
+    assert not r.changed
+    assert r.direction == 0
+    assert r.gain == pytest.approx(exposure, rel=0.05)
+    b, a, box = lamp_pair(rng, lamp_on_after=True, exposure=exposure)
+    r = photometric_change(b, a, box)
+    assert r.changed
+    assert r.direction == 1
+    assert r.delta > 0.2
+    r2 = photometric_change(a, b, box)
+    assert r2.changed
+    assert r2.direction == -1
+
+
+def test_photometric_bad_input(image: np.ndarray) -> None:
+    with pytest.raises(InvalidInputError, match="after"):
+        photometric_change(image, image[:10])
+    with pytest.raises(InvalidInputError, match="region"):
+        photometric_change(image, image, (0, 0, 5, 5))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="bbox"):
+        photometric_change(image, image, BBox(1000, 1000, 1010, 1010))
+
+
+def test_detect_state_change_with_and_without_precheck(rng: np.random.Generator) -> None:
+    b, a, box = lamp_pair(rng, lamp_on_after=False, exposure=1.3)
+    c = Scripted("The lamp turned on. VERDICT: off_to_on")
+    q = query_state_change(c, b, a, region=box, precheck=True)
+    assert q.change == StateChange(change="no_change")
+    assert q.skipped_vlm
+    assert not c.calls
+    assert detect_state_change(c, b, a).change == "off_to_on"
+    prompt, n, schema = c.calls[0]
+    assert n == 2
+    assert prompt == prompts.STATE_CHANGE_PROMPT
+    assert schema is None
+    b, a, box = lamp_pair(rng, lamp_on_after=True, exposure=1.0)
+    q = query_state_change(c, b, a, region=box, precheck=True)
+    assert not q.skipped_vlm
+    assert q.change.change == "off_to_on"
+    assert q.photometric is not None
+    c2 = Scripted('{"change": "on_to_off"}')
+    assert detect_state_change(c2, b, a, structured=True, variant="paper").change == "on_to_off"
+    assert c2.calls[0][2] == StateChange.json_schema()
+    assert c2.calls[0][0] == prompts.PAPER_STATE_CHANGE_PROMPT
+
+
+def test_crop_image(image: np.ndarray) -> None:
+    out = crop_image(image, BBox(10, 10, 30, 20), margin=0.0)
+    assert out.shape == (10, 20, 3)
+    np.testing.assert_array_equal(out, image[10:20, 10:30])
+    assert crop_image(image, BBox(10, 10, 30, 20), margin=0.5).shape == (20, 40, 3)
+    assert crop_image(image, BBox(-50, -50, 5, 5)).shape[:2] == (11, 11)
+
+
+# --- cache ------------------------------------------------------------------------------------------
+def test_cache_hit_miss_and_replay(tmp_path: Path, image: np.ndarray) -> None:
+    inner = Scripted("first", "second")
+    c = CachedVLMClient(inner, tmp_path)
+    assert c.complete("p", [image]) == "first"
+    assert c.complete("p", [image]) == "first"  # from disk
+    assert (c.hits, c.misses) == (1, 1)
+    assert len(inner.calls) == 1
+    assert (
+        c.complete("p", [image], schema={"type": "object"}) == "second"
+    )  # schema is part of the key
+    other = image.copy()
+    other[0, 0, 0] ^= 1
+    assert c.lookup("p", [other]) is None  # one bit of one pixel changes the key
+    replay = CachedVLMClient(None, tmp_path, mode="replay", model="scripted")
+    assert replay.complete("p", [image]) == "first"
+    with pytest.raises(VLMError, match="no recorded answer"):
+        replay.complete("unseen", [image])
+    files = list(tmp_path.rglob("*.json"))
+    assert len(files) == 2
+    rec = json.loads(files[0].read_text())
+    assert rec["model"] == "scripted"
+    assert rec["n_images"] == 1
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_cache_record_mode_overwrites(tmp_path: Path, image: np.ndarray) -> None:
+    CachedVLMClient(Scripted("old"), tmp_path).complete("p", [image])
+    rec = CachedVLMClient(Scripted("new"), tmp_path, mode="record")
+    assert rec.complete("p", [image]) == "new"
+    assert (
+        CachedVLMClient(None, tmp_path, mode="replay", model="scripted").complete("p", [image])
+        == "new"
+    )
+
+
+def test_cache_key_depends_on_model_prompt_images(image: np.ndarray) -> None:
+    k = cache_key("m", "p", [image])
+    assert k != cache_key("m2", "p", [image])
+    assert k != cache_key("m", "p2", [image])
+    assert k != cache_key("m", "p", [image, image])
+    assert k != cache_key("m", "p", [image[:, :-1]])
+    assert k == cache_key("m", "p", [image.copy()])
+
+
+def test_cache_concurrent_writers(tmp_path: Path, image: np.ndarray) -> None:
+    c = CachedVLMClient(Scripted("same"), tmp_path)
+    with ThreadPoolExecutor(8) as pool:
+        outs = list(pool.map(lambda i: c.complete(f"p{i % 3}", [image]), range(48)))
+    assert set(outs) == {"same"}
+    assert len(list(tmp_path.rglob("*.json"))) == 3
+    for f in tmp_path.rglob("*.json"):
+        assert json.loads(f.read_text())["answer"] == "same"
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_cache_ignores_corrupt_record(
+    tmp_path: Path, image: np.ndarray, caplog: pytest.LogCaptureFixture
+) -> None:
+    c = CachedVLMClient(Scripted("fresh"), tmp_path)
+    path = (
+        tmp_path
+        / cache_key("scripted", "p", [image])[:2]
+        / f"{cache_key('scripted', 'p', [image])}.json"
+    )
+    path.parent.mkdir(parents=True)
+    path.write_text("{truncated")
+    assert c.complete("p", [image]) == "fresh"
+    assert "unreadable cache record" in caplog.text
+    assert json.loads(path.read_text())["answer"] == "fresh"
+
+
+def test_cache_bad_args(tmp_path: Path) -> None:
+    with pytest.raises(InvalidInputError, match="mode"):
+        CachedVLMClient(Scripted("x"), tmp_path, mode="sometimes")  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="client"):
+        CachedVLMClient(None, tmp_path)
+
+
+def test_cache_over_http_costs_nothing_on_rerun(
+    stub: StubServer, tmp_path: Path, image: np.ndarray
+) -> None:
+    stub.reply(Reply(body=completion(GOOD)))
+    with OpenAICompatibleClient(base_url=stub.url, model="m", api_key="k") as http:
+        cached = CachedVLMClient(http, tmp_path)
+        a1 = predict_affordance(cached, image)
+        a2 = predict_affordance(cached, image)
+    assert a1 == a2
+    assert len(stub.seen) == 1
