@@ -32,6 +32,7 @@ from spotlight.scene_graph._records import (
     SceneNode,
     kind_from_label,
 )
+from spotlight.scene_graph._register import SupportsDetect, register_switches
 
 __all__ = [
     "FORMAT",
@@ -49,10 +50,12 @@ __all__ = [
     "RelationKind",
     "SceneGraph",
     "SceneNode",
+    "SupportsDetect",
     "add_spatial_relations",
     "atomic_write_text",
     "graph_from_instances",
     "kind_from_label",
     "read_instance_predictions",
     "read_label_mapping",
+    "register_switches",
 ]
