@@ -1,0 +1,110 @@
+"""Small pure functions the Pipeline composes: target selection, crops, stand-off poses."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from spotlight._checks import as_array, check_positive
+from spotlight._typing import ImageU8, Vec3
+from spotlight.errors import InvalidInputError
+from spotlight.geometry import Transform, look_at
+from spotlight.robot import InteractionOutcome, Robot, SE2Pose
+from spotlight.types import BBox, ElementPose, MotionPrimitive
+
+__all__ = [
+    "crop_image",
+    "execute_all",
+    "gaze_pose",
+    "nearest_index",
+    "stand_off_pose",
+    "target_point",
+]
+
+
+def target_point(target: Any) -> Vec3:
+    """World point of a target given as an ``ElementPose``, an object with ``.pose``, or a (3,) point.
+
+    Raises:
+        InvalidInputError: If ``target`` is none of these.
+    """
+    if isinstance(target, ElementPose):
+        return target.center
+    pose = getattr(target, "pose", None)
+    if isinstance(pose, ElementPose):
+        return pose.center
+    return as_array("target", target, (3,))
+
+
+def nearest_index(points: Sequence[Vec3], point: Vec3, *, radius: float) -> int | None:
+    """Index of the point nearest ``point`` within ``radius`` metres, or ``None`` if there is none."""
+    if not points:
+        return None
+    d = np.linalg.norm(np.asarray(points, dtype=np.float64) - point, axis=1)
+    i = int(np.argmin(d))
+    return i if d[i] <= radius else None
+
+
+def crop_image(image: ImageU8, bbox: BBox, *, margin: float = 0.25, min_size: int = 16) -> ImageU8:
+    """Crop ``bbox`` grown by ``margin`` × its size on each side, clipped to the image.
+
+    Args:
+        image: (H, W, 3) uint8 RGB.
+        bbox: Box in full-image pixels.
+        margin: Fraction of the box size added on every side.
+        min_size: Minimum crop side in pixels (the crop grows about the centre to reach it).
+
+    Returns:
+        (h, w, 3) uint8 copy.
+    """
+    H, W = image.shape[:2]
+    m = check_positive("margin", margin, allow_zero=True)
+    half_w = max(bbox.width * (0.5 + m), min_size / 2)
+    half_h = max(bbox.height * (0.5 + m), min_size / 2)
+    cx, cy = bbox.center
+    x1, x2 = max(0, math.floor(cx - half_w)), min(W, math.ceil(cx + half_w) + 1)
+    y1, y2 = max(0, math.floor(cy - half_h)), min(H, math.ceil(cy + half_h) + 1)
+    if x2 <= x1 or y2 <= y1:
+        raise InvalidInputError(f"bbox: {bbox} does not overlap the {W}×{H} image", argument="bbox")
+    return np.ascontiguousarray(image[y1:y2, x1:x2])
+
+
+def stand_off_pose(pose: ElementPose, *, distance: float) -> SE2Pose:
+    """Base pose ``distance`` metres in front of an element along its normal, facing it.
+
+    Raises:
+        InvalidInputError: If the normal is (nearly) vertical, so "in front" has no direction.
+    """
+    d = check_positive("distance", distance)
+    n_xy = pose.normal[:2]
+    norm = float(np.linalg.norm(n_xy))
+    if norm < 1e-3:
+        raise InvalidInputError(
+            "pose: normal is vertical; no stand-off direction on the floor", argument="pose"
+        )
+    n_xy = n_xy / norm
+    x, y = pose.center[:2] + d * n_xy
+    return SE2Pose(float(x), float(y), math.atan2(-n_xy[1], -n_xy[0]))
+
+
+def gaze_pose(base: SE2Pose, target: Any, *, height: float, forward: float) -> Transform:
+    """``T_world_camera`` of a hand camera held ``forward`` m ahead of the base at ``height`` m, looking at ``target``."""
+    c, s = math.cos(base.yaw), math.sin(base.yaw)
+    eye = np.array([base.x + forward * c, base.y + forward * s, check_positive("height", height)])
+    return look_at(eye, as_array("target", target, (3,)))
+
+
+def execute_all(
+    robot: Robot, primitives: Sequence[MotionPrimitive], at: ElementPose, *, timeout_s: float
+) -> list[InteractionOutcome]:
+    """Execute primitives in order and stop at the first failure; one outcome per attempt."""
+    outcomes = []
+    for primitive in primitives:
+        outcome = robot.execute(primitive, at=at, timeout_s=timeout_s)
+        outcomes.append(outcome)
+        if not outcome.ok:
+            break
+    return outcomes

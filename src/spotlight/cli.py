@@ -1,0 +1,248 @@
+"""The ``spotlight`` command: ``demo``, ``eval``, ``detect``, ``refine``, ``train``, ``val``, ``export``.
+
+User errors (bad arguments, missing files, invalid configs) exit with status 2 and a one-line
+message; everything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from spotlight._version import __version__
+from spotlight.errors import SpotlightError
+
+__all__ = ["main"]
+
+logger = logging.getLogger("spotlight")
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def _init_logging(verbose: int) -> None:
+    level = logging.WARNING - 10 * min(verbose, 2)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger("spotlight")
+    root.addHandler(handler)
+    root.setLevel(level)
+
+
+def _read_rgb(path: Path) -> Any:
+    import cv2
+
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise SpotlightError(f"cannot read image {path}")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def _load_detector(weights: str | None) -> Any:
+    from spotlight.detect import YoloDetector
+
+    return YoloDetector.default() if weights is None else YoloDetector.from_checkpoint(weights)
+
+
+# -- commands ------------------------------------------------------------------------------------
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from spotlight.eval import run_demo
+
+    summary = run_demo(Path(args.out), seed=args.seed, progress=not args.quiet)
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from spotlight.eval import EXPERIMENTS, format_table, run_experiment, save_figure
+
+    names = args.experiments or list(EXPERIMENTS)
+    results = [
+        run_experiment(
+            n, trials=args.trials, seed=args.seed, workers=args.workers, progress=not args.quiet
+        )
+        for n in names
+    ]
+    print(format_table(results))
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "experiments.json").write_text(json.dumps([r.summary() for r in results], indent=2))
+        save_figure(results, out / "pipeline_evaluation.png")
+        print(f"wrote {out / 'experiments.json'} and {out / 'pipeline_evaluation.png'}")
+    return 0
+
+
+def _cmd_detect(args: argparse.Namespace) -> int:
+    import cv2
+
+    det = _load_detector(args.weights)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    records = {}
+    for path in map(Path, args.images):
+        rgb = _read_rgb(path)
+        dets = det.detect(rgb, conf=args.conf, iou=args.iou, imgsz=args.imgsz)
+        records[str(path)] = [
+            {
+                "xyxy": d.bbox.xyxy().round(2).tolist(),
+                "score": round(d.score, 4),
+                "class_id": d.class_id,
+                "label": d.label,
+            }
+            for d in dets
+        ]
+        drawn = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+        for d in dets:
+            x1, y1, x2, y2 = (round(float(v)) for v in d.bbox.xyxy())
+            cv2.rectangle(drawn, (x1, y1), (x2, y2), (0, 0, 255), 2)
+            cv2.putText(
+                drawn,
+                f"{d.label} {d.score:.2f}",
+                (x1, max(12, y1 - 4)),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (0, 0, 255),
+                1,
+            )
+        cv2.imwrite(str(out / f"{path.stem}_det.png"), drawn)
+        print(f"{path}: {len(dets)} detections")
+    (out / "detections.json").write_text(json.dumps(records, indent=2))
+    return 0
+
+
+def _cmd_refine(args: argparse.Namespace) -> int:
+    from spotlight.bbox_refine import refine_bbox
+    from spotlight.types import BBox
+
+    rgb = _read_rgb(Path(args.image))
+    box = refine_bbox(rgb, BBox(*args.box), method=args.method)
+    print(json.dumps({"input": list(args.box), "refined": box.xyxy().round(2).tolist()}))
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from spotlight.detect import train
+
+    result = train(
+        args.model,
+        args.data,
+        epochs=args.epochs,
+        imgsz=args.imgsz,
+        batch=args.batch,
+        out_dir=args.out,
+        seed=args.seed,
+    )
+    print(result)
+    return 0
+
+
+def _cmd_val(args: argparse.Namespace) -> int:
+    from spotlight.detect import evaluate
+
+    metrics = evaluate(_load_detector(args.weights), args.data, imgsz=args.imgsz, split=args.split)
+    print(metrics)
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    det = _load_detector(args.weights)
+    path = det.export_onnx(args.out, imgsz=args.imgsz)
+    print(f"wrote {path}")
+    return 0
+
+
+# -- parser --------------------------------------------------------------------------------------
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="spotlight",
+        description="Find, understand and operate light switches, doors and drawers.",
+    )
+    p.add_argument("--version", action="version", version=f"spotlight {__version__}")
+    p.add_argument(
+        "-v", "--verbose", action="count", default=0, help="more log output (-v info, -vv debug)"
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="run the whole job in the simulated apartment")
+    demo.add_argument(
+        "--out", default="spotlight-demo", help="output folder (default: %(default)s)"
+    )
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--quiet", action="store_true", help="no progress output")
+    demo.set_defaults(handler=_cmd_demo)
+
+    ev = sub.add_parser("eval", help="the paper's experiments (Table II) in simulation")
+    ev.add_argument("experiments", nargs="*", help="CF CA FA CF-NBB CF-2R CF-1R (default: all)")
+    ev.add_argument("--trials", type=int, default=10, help="attempts per switch (paper: 10)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--out", default=None, help="folder for experiments.json and the bar chart")
+    ev.add_argument("--quiet", action="store_true")
+    ev.set_defaults(handler=_cmd_eval)
+
+    det = sub.add_parser("detect", help="detect switches in images; draws boxes and writes JSON")
+    det.add_argument("images", nargs="+")
+    det.add_argument(
+        "--weights",
+        default=None,
+        help="ultralytics .pt or spotlight .safetensors (default: packaged model)",
+    )
+    det.add_argument("--out", default="detections")
+    det.add_argument("--conf", type=float, default=0.25)
+    det.add_argument("--iou", type=float, default=0.7)
+    det.add_argument("--imgsz", type=int, default=640)
+    det.set_defaults(handler=_cmd_detect)
+
+    ref = sub.add_parser("refine", help="refine one box onto the casing edges")
+    ref.add_argument("image")
+    ref.add_argument("--box", type=float, nargs=4, required=True, metavar=("X1", "Y1", "X2", "Y2"))
+    ref.add_argument("--method", choices=["default", "paper"], default="default")
+    ref.set_defaults(handler=_cmd_refine)
+
+    tr = sub.add_parser("train", help="train or fine-tune a detector on a YOLO data.yaml")
+    tr.add_argument("data", help="path of data.yaml")
+    tr.add_argument("--model", default="n", help="scale (n/s/m/l/x) or a checkpoint to fine-tune")
+    tr.add_argument("--epochs", type=int, default=50)
+    tr.add_argument("--imgsz", type=int, default=320)
+    tr.add_argument("--batch", type=int, default=16)
+    tr.add_argument("--out", default="runs/train")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.set_defaults(handler=_cmd_train)
+
+    val = sub.add_parser("val", help="mAP50, mAP50-95, precision and recall on a dataset split")
+    val.add_argument("data", help="path of data.yaml")
+    val.add_argument("--weights", default=None)
+    val.add_argument("--imgsz", type=int, default=640)
+    val.add_argument("--split", default="val")
+    val.set_defaults(handler=_cmd_val)
+
+    ex = sub.add_parser("export", help="export a detector to ONNX")
+    ex.add_argument("out", help="path of the .onnx file")
+    ex.add_argument("--weights", default=None)
+    ex.add_argument("--imgsz", type=int, default=640)
+    ex.set_defaults(handler=_cmd_export)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``spotlight`` command; returns the exit status."""
+    args = _parser().parse_args(argv)
+    _init_logging(args.verbose)
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except (SpotlightError, FileNotFoundError) as exc:
+        print(f"spotlight {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"spotlight {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

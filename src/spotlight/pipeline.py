@@ -1,0 +1,412 @@
+"""The Pipeline: the thin composition of detection, box refinement, pose, affordance and action.
+
+It owns no algorithm: every step calls a pure function of another module and keeps the
+intermediates in a frozen result, so a failed attempt can be inspected and drawn
+(``spotlight.viz``).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from spotlight import affordance, bbox_refine, pose
+from spotlight._steps import (
+    crop_image,
+    execute_all,
+    gaze_pose,
+    nearest_index,
+    stand_off_pose,
+    target_point,
+)
+from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
+from spotlight.geometry import HAND_CAMERA
+from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
+
+if TYPE_CHECKING:
+    from spotlight.affordance import SwitchAffordance, VLMClient
+    from spotlight.detect import YoloDetector
+
+__all__ = [
+    "AffordResult",
+    "Candidate",
+    "DetectConfig",
+    "InteractionResult",
+    "LocateResult",
+    "Pipeline",
+    "PipelineConfig",
+    "RefineResult",
+    "Stage",
+    "ViewResult",
+]
+
+logger = logging.getLogger(__name__)
+
+
+class DetectConfig(BaseModel):
+    """Keyword arguments of ``YoloDetector.detect``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    conf: float = Field(0.25, ge=0.0, le=1.0)
+    iou: float = Field(0.7, ge=0.0, le=1.0)
+    imgsz: int = Field(640, ge=32, le=4096)
+    max_det: int = Field(50, ge=1)
+
+
+class PipelineConfig(BaseModel):
+    """Everything the Pipeline decides; the paper's values are the defaults where it has one.
+
+    Load with :meth:`from_file` (JSON) or build in code; nested configs mirror the keyword
+    arguments of the functions they feed.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    camera: str = HAND_CAMERA
+    detect: DetectConfig = DetectConfig()
+    refine_boxes: bool = True
+    refine: bbox_refine.RefineConfig = bbox_refine.RefineConfig()
+    pose: pose.PoseConfig = pose.PoseConfig()
+    viewpoints: int = Field(4, ge=1, le=32, description="close-up refinement views (paper: 4)")
+    view_distance: float = Field(
+        0.3, gt=0.0, le=2.0, description="camera-to-element distance of the close-up views, m"
+    )
+    view_radius: float = Field(
+        0.05,
+        gt=0.0,
+        description="a view is accepted within this distance of the coarse pose, m (paper: 5 cm)",
+    )
+    max_tries: int = Field(
+        5, ge=1, le=20, description="repeat the views while none was accepted (paper: 5)"
+    )
+    averaging: Literal["mean", "robust"] = "robust"
+    stand_off: float = Field(
+        0.9, gt=0.0, le=5.0, description="base distance in front of the element for close-ups, m"
+    )
+    target_radius: float = Field(
+        0.2, gt=0.0, description="a candidate matches the target within this radius, m"
+    )
+    crop_margin: float = Field(
+        0.25, ge=0.0, le=3.0, description="crop for the VLM: box grown by this fraction per side"
+    )
+    press_offset: float = Field(
+        0.015, gt=0.0, le=0.1, description="offset of eccentric presses from a button centre, m"
+    )
+    timeout_s: float = Field(15.0, gt=0.0, description="timeout of each robot motion, s")
+    approach_distance: float = Field(
+        1.5, gt=0.0, le=5.0, description="base distance from the element for the coarse look, m"
+    )
+    camera_height: float = Field(
+        1.1, gt=0.0, le=3.0, description="hand-camera height for the coarse look, m"
+    )
+    camera_forward: float = Field(
+        0.45,
+        ge=0.0,
+        le=1.5,
+        description="hand camera ahead of the base centre for the coarse look, m",
+    )
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> PipelineConfig:
+        """Read a JSON config file.
+
+        Raises:
+            InvalidInputError: If the file is missing or a field is invalid (the message names it).
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise InvalidInputError(f"path: no config file at {p.resolve()}", argument="path")
+        try:
+            return cls.model_validate_json(p.read_text())
+        except ValidationError as exc:
+            raise InvalidInputError(f"{p}: {exc}", argument="path") from exc
+
+
+class Stage(str, enum.Enum):
+    """Where an attempt failed, in the paper's taxonomy plus the interaction itself."""
+
+    DETECTION = "detection"
+    REFINEMENT = "refinement"
+    AFFORDANCE = "affordance"
+    INTERACTION = "interaction"
+
+
+@dataclass(frozen=True, slots=True)
+class Candidate:
+    """A detected element: its detection, the (refined) box, and its pose from that frame."""
+
+    detection: Detection
+    bbox: BBox
+    pose: ElementPose
+
+
+@dataclass(frozen=True, slots=True)
+class LocateResult:
+    """The coarse view: its frame, raw detections and the candidates that got a pose."""
+
+    frame: RGBDFrame
+    detections: list[Detection]
+    candidates: list[Candidate]
+
+
+@dataclass(frozen=True, slots=True)
+class ViewResult:
+    """One close-up view: where the camera went, what it saw, and whether it was accepted."""
+
+    outcome: InteractionOutcome
+    frame: RGBDFrame | None
+    candidate: Candidate | None
+    accepted: bool
+
+
+@dataclass(frozen=True, slots=True)
+class RefineResult:
+    """All close-up views and their average; ``pose`` is ``None`` when no view was accepted."""
+
+    views: list[ViewResult]
+    pose: ElementPose | None
+    best: ViewResult | None
+
+
+@dataclass(frozen=True, slots=True)
+class AffordResult:
+    """The VLM's answer for the best close-up crop and the primitives it maps to."""
+
+    crop: Any
+    affordance: SwitchAffordance
+    primitives: list[MotionPrimitive]
+
+
+@dataclass(frozen=True, slots=True)
+class InteractionResult:
+    """Everything one ``operate`` call did. ``failed_stage`` is ``None`` on success."""
+
+    target: Any
+    locate: LocateResult | None = None
+    candidate: Candidate | None = None
+    refine: RefineResult | None = None
+    afford: AffordResult | None = None
+    outcomes: list[InteractionOutcome] = field(default_factory=list)
+    failed_stage: Stage | None = None
+    reason: str = ""
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """Whether every stage ran and every primitive was executed successfully."""
+        return (
+            self.failed_stage is None and bool(self.outcomes) and all(o.ok for o in self.outcomes)
+        )
+
+
+class _StageFailedError(Exception):
+    def __init__(self, stage: Stage, reason: str) -> None:
+        super().__init__(reason)
+        self.stage, self.reason = stage, reason
+
+
+@dataclass(frozen=True)
+class Pipeline:
+    """Compose the modules to find, understand and operate a functional element.
+
+    Args:
+        config: A :class:`PipelineConfig`.
+        detector: A ``YoloDetector`` (or anything with its ``detect``).
+        vlm: A :class:`~spotlight.affordance.VLMClient`.
+    """
+
+    config: PipelineConfig
+    detector: YoloDetector
+    vlm: VLMClient
+
+    @classmethod
+    def default(cls, *, vlm: VLMClient, config: PipelineConfig | None = None) -> Pipeline:
+        """The packaged default detector, the improved refinement and robust averaging."""
+        from spotlight.detect import YoloDetector
+
+        return cls(config or PipelineConfig(), YoloDetector.default(), vlm)
+
+    def observe(self, frame: RGBDFrame) -> tuple[list[Detection], list[Candidate]]:
+        """Detect in one frame, refine each box (if configured) and estimate its pose."""
+        detections = self.detector.detect(frame.rgb, **self.config.detect.model_dump())
+        candidates = []
+        for det in detections:
+            box = self._refined(frame, det.bbox)
+            try:
+                candidates.append(
+                    Candidate(
+                        det, box, pose.estimate_pose(frame, box, **self.config.pose.model_dump())
+                    )
+                )
+            except PoseError as exc:
+                logger.debug("no pose for %s: %s", box, exc)
+        return detections, candidates
+
+    def _refined(self, frame: RGBDFrame, box: BBox) -> BBox:
+        if not self.config.refine_boxes:
+            return box
+        return bbox_refine.refine_bbox(frame.rgb, box, **self.config.refine.model_dump())
+
+    def approach(self, robot: Robot, target: Any) -> InteractionOutcome:
+        """Drive to ``approach_distance`` in front of a known element and aim the camera at it (coarse look)."""
+        element = target if isinstance(target, ElementPose) else getattr(target, "pose", None)
+        if not isinstance(element, ElementPose):
+            raise InvalidInputError(
+                "target: approach needs an ElementPose (centre and normal)", argument="target"
+            )
+        base = stand_off_pose(element, distance=self.config.approach_distance)
+        moved = robot.move_base(base, timeout_s=self.config.timeout_s)
+        if not moved.ok:
+            return moved
+        T = gaze_pose(
+            base,
+            element.center,
+            height=self.config.camera_height,
+            forward=self.config.camera_forward,
+        )
+        return robot.move_camera(T, timeout_s=self.config.timeout_s)
+
+    def locate(self, robot: Robot) -> LocateResult:
+        """Coarse detection from the robot's current camera view."""
+        frame = robot.capture(self.config.camera)
+        detections, candidates = self.observe(frame)
+        logger.info("located %d candidates (%d detections)", len(candidates), len(detections))
+        return LocateResult(frame, detections, candidates)
+
+    def refine(self, robot: Robot, candidate: Candidate) -> RefineResult:
+        """Close-up views around a candidate, gated by distance to it, then averaged."""
+        cfg = self.config
+        _check(
+            robot.move_base(
+                stand_off_pose(candidate.pose, distance=cfg.stand_off), timeout_s=cfg.timeout_s
+            )
+        )
+        views: list[ViewResult] = []
+        for _ in range(cfg.max_tries):
+            views += [
+                self._view(robot, T, candidate.pose) for T in self._viewpoints(candidate.pose)
+            ]
+            if any(v.accepted for v in views):
+                break
+        accepted = [v for v in views if v.accepted and v.candidate is not None]
+        if not accepted:
+            return RefineResult(views, None, None)
+        poses = [v.candidate.pose for v in accepted if v.candidate is not None]
+        return RefineResult(
+            views, pose.average_poses(poses, method=cfg.averaging), _best_view(accepted)
+        )
+
+    def _viewpoints(self, coarse: ElementPose) -> list[Any]:
+        return pose.refinement_viewpoints(
+            coarse, self.config.viewpoints, distance=self.config.view_distance
+        )
+
+    def _view(self, robot: Robot, T_world_camera: Any, coarse: ElementPose) -> ViewResult:
+        outcome = robot.move_camera(T_world_camera, timeout_s=self.config.timeout_s)
+        if not outcome.ok:
+            return ViewResult(outcome, None, None, False)
+        frame = robot.capture(self.config.camera)
+        _, candidates = self.observe(frame)
+        i = nearest_index(
+            [c.pose.center for c in candidates], coarse.center, radius=self.config.view_radius
+        )
+        return ViewResult(outcome, frame, None if i is None else candidates[i], i is not None)
+
+    def afford(self, view: ViewResult, element_pose: ElementPose) -> AffordResult:
+        """Ask the VLM what the element in the best view affords and map it to primitives."""
+        if view.frame is None or view.candidate is None:
+            raise InvalidInputError("view: has no frame or candidate", argument="view")
+        crop = crop_image(view.frame.rgb, view.candidate.bbox, margin=self.config.crop_margin)
+        aff = affordance.predict_affordance(self.vlm, crop)
+        prims = affordance.motion_primitives(aff, element_pose, offset=self.config.press_offset)
+        return AffordResult(crop, aff, prims)
+
+    def operate(self, robot: Robot, target: Any) -> InteractionResult:
+        """Locate, refine, afford and execute on the element nearest ``target`` (a world point or pose).
+
+        Never raises for a failure of the robot, the detector or the VLM: the result names the
+        stage that failed, and the robot is stowed.
+        """
+        point = target_point(target)
+        timings: dict[str, float] = {}
+        parts: dict[str, Any] = {}
+        try:
+            self._operate(robot, point, parts, timings)
+        except _StageFailedError as exc:
+            _safe_stow(robot)
+            logger.info(
+                "operate %s failed at %s: %s", point.round(3).tolist(), exc.stage.value, exc.reason
+            )
+            return InteractionResult(
+                target, **parts, failed_stage=exc.stage, reason=exc.reason, timings_s=timings
+            )
+        _safe_stow(robot)
+        return InteractionResult(target, **parts, timings_s=timings)
+
+    def _operate(
+        self, robot: Robot, point: Any, parts: dict[str, Any], timings: dict[str, float]
+    ) -> None:
+        with _stage(Stage.DETECTION, timings):
+            parts["locate"] = located = self.locate(robot)
+            i = nearest_index(
+                [c.pose.center for c in located.candidates], point, radius=self.config.target_radius
+            )
+            if i is None:
+                raise _StageFailedError(Stage.DETECTION, "no candidate near the target")
+            parts["candidate"] = located.candidates[i]
+        with _stage(Stage.REFINEMENT, timings):
+            parts["refine"] = refined = self.refine(robot, located.candidates[i])
+            if refined.pose is None or refined.best is None:
+                raise _StageFailedError(Stage.REFINEMENT, "no close-up view was accepted")
+        with _stage(Stage.AFFORDANCE, timings):
+            parts["afford"] = afforded = self.afford(refined.best, refined.pose)
+        with _stage(Stage.INTERACTION, timings):
+            parts["outcomes"] = outcomes = execute_all(
+                robot, afforded.primitives, refined.pose, timeout_s=self.config.timeout_s
+            )
+            failed = [o for o in outcomes if not o.ok]
+            if failed:
+                raise _StageFailedError(Stage.INTERACTION, failed[0].reason)
+
+
+def _best_view(views: list[ViewResult]) -> ViewResult:
+    """The accepted view whose box is largest (the closest, sharpest look)."""
+    return max(views, key=lambda v: v.candidate.bbox.area if v.candidate else 0.0)
+
+
+def _check(outcome: InteractionOutcome) -> None:
+    if not outcome.ok:
+        raise _StageFailedError(Stage.REFINEMENT, f"base move failed: {outcome.reason}")
+
+
+_STAGE_ERRORS = (RobotError, PoseError, VLMError, AffordanceError, InvalidInputError)
+
+
+@contextmanager
+def _stage(stage: Stage, timings: dict[str, float]) -> Iterator[None]:
+    """Time a stage and turn the errors it may raise into a stage failure."""
+    t0 = time.perf_counter()
+    try:
+        yield
+    except _STAGE_ERRORS as exc:
+        raise _StageFailedError(stage, f"{type(exc).__name__}: {exc}") from exc
+    finally:
+        timings[stage.value] = time.perf_counter() - t0
+
+
+def _safe_stow(robot: Robot) -> None:
+    try:
+        outcome = robot.stow()
+    except RobotError as exc:
+        logger.warning("stow failed: %s", exc)
+        return
+    if outcome.status is not OutcomeStatus.SUCCESS:
+        logger.warning("stow failed: %s", outcome.reason)
