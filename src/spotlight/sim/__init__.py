@@ -13,6 +13,7 @@ Example:
 from __future__ import annotations
 
 from spotlight.sim._catalog import SWITCH_MODELS, ModelAffordance, make_switch, model_affordance
+from spotlight.sim._dataset import random_wall_world, write_yolo_dataset
 from spotlight.sim._models import (
     Button,
     Decor,
@@ -58,5 +59,7 @@ __all__ = [
     "make_world",
     "model_affordance",
     "random_camera_pose",
+    "random_wall_world",
     "render",
+    "write_yolo_dataset",
 ]

@@ -88,7 +88,7 @@ def random_camera_pose(
     eye = c + dist * d
     jitter = aim_jitter * dist * 0.5 * rng.uniform(-1, 1, 2)
     target = c + jitter[0] * lat + jitter[1] * ver
-    T = look_at(eye, target).matrix
+    T = look_at(eye, target).matrix.copy()
     roll = rotation_about_axis(np.array([0.0, 0.0, 1.0]), np.deg2rad(rng.normal(0, roll_deg)))
     T[:3, :3] = T[:3, :3] @ roll
     return Transform(T, "world", "camera")
