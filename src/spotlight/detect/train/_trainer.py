@@ -456,7 +456,6 @@ def train(
     prev = "-"
     stopped_early = False
     epoch = start_epoch - 1
-    last_opt_step = -1
     for epoch in range(start_epoch, cfg.epochs):
         t_ep = time.monotonic()
         model.train()
@@ -465,6 +464,7 @@ def train(
         perm = rng.permutation(len(src))
         sums = np.zeros(3)
         opt.zero_grad(set_to_none=True)
+        last_opt_step = nb * epoch - 1  # the last batch of every epoch steps
         desc = f"epoch {epoch + 1}/{cfg.epochs} (prev {prev})"
         for bi in progress_iter(range(nb), desc=desc, progress=progress):
             ni = bi + nb * epoch
@@ -487,7 +487,7 @@ def train(
             loss, parts = crit(model(x), targets)
             if not torch.isfinite(loss):
                 raise TrainingError(
-                    f"loss is {float(loss)} at epoch {epoch + 1}, step {bi + 1} (global step {ni + 1}); "
+                    f"loss is {loss.detach().item()} at epoch {epoch + 1}, step {bi + 1} (global step {ni + 1}); "
                     f"training stopped; the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}"
                 )
             loss.backward()  # type: ignore[no-untyped-call]

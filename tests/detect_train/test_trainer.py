@@ -1,0 +1,110 @@
+from __future__ import annotations
+
+import hashlib
+import inspect
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from spotlight.detect import YoloDetector, build_model
+from spotlight.detect.train import TrainConfig, TrainingError, load_yolo_dataset, train
+from spotlight.errors import InvalidInputError
+
+from ._helpers import write_dataset
+
+TINY = {"width": 0.0625, "depth": 0.1}
+FAST = {"imgsz": 64, "batch": 4, "progress": False, "num_threads": 1, "close_mosaic": 1}
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_dataset(tmp_path_factory.mktemp("ds"), n_train=6, n_val=2)
+
+
+def _model(seed: int = 0) -> torch.nn.Module:
+    torch.manual_seed(seed)
+    return build_model("n", nc=1, **TINY)
+
+
+def test_config_matches_signature() -> None:
+    kw = {
+        n: p.default
+        for n, p in inspect.signature(train).parameters.items()
+        if p.kind is p.KEYWORD_ONLY and n in TrainConfig.model_fields
+    }
+    assert kw == {n: f.default for n, f in TrainConfig.model_fields.items()}
+
+
+def test_train_writes_loadable_checkpoints(tmp_path: Path, data: Path) -> None:
+    r = train(_model(), data, out_dir=tmp_path / "run", epochs=2, **FAST)
+    assert r.epochs_done == 2
+    assert len(r.history) == 2
+    assert r.metrics is not None
+    assert 0.0 <= r.metrics.map50 <= 1.0
+    assert {"box", "cls", "dfl", "map50"} <= set(r.history[-1])
+    for p in (r.last, r.best, tmp_path / "run" / "state.pt"):
+        assert p.is_file()
+    det = YoloDetector.from_checkpoint(r.last)
+    assert det.names == ["switch"]
+    img = np.zeros((72, 96, 3), np.uint8)
+    assert isinstance(det.detect(img, conf=0.001, imgsz=64), list)
+
+
+def test_resume_matches_uninterrupted_run(tmp_path: Path, data: Path) -> None:
+    full = train(_model(), data, out_dir=tmp_path / "full", epochs=2, seed=3, **FAST)
+    train(_model(), data, out_dir=tmp_path / "part", epochs=2, seed=3, time_limit_s=1e-3, **FAST)
+    part = train(_model(), data, out_dir=tmp_path / "part", epochs=2, seed=3, resume=True, **FAST)
+    assert part.epochs_done == 2
+    a = YoloDetector.from_checkpoint(full.last, fuse=False).model.state_dict()
+    b = YoloDetector.from_checkpoint(part.last, fuse=False).model.state_dict()
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], atol=1e-5, rtol=1e-4, msg=k)
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path: Path, data: Path) -> None:
+    out = tmp_path / "run"
+    r = train(_model(), data, out_dir=out, epochs=1, **FAST)
+    digest = hashlib.sha256(r.last.read_bytes()).hexdigest()
+    bad = _model()
+    with torch.no_grad():
+        next(bad.parameters()).fill_(float("nan"))
+    with pytest.raises(TrainingError, match=r"epoch 1, step 1") as ei:
+        train(bad, data, out_dir=out, epochs=1, **FAST)
+    assert str(r.last) in str(ei.value)
+    assert hashlib.sha256(r.last.read_bytes()).hexdigest() == digest
+
+
+def test_zero_usable_images_fails_before_training(tmp_path: Path) -> None:
+    y = write_dataset(tmp_path / "ds", n_train=2, n_val=1)
+    for p in (tmp_path / "ds" / "labels" / "train").glob("*.txt"):
+        p.write_text("5 0.5 0.5 0.1 0.1\n")
+    with pytest.raises(InvalidInputError, match="no usable images"):
+        train(_model(), y, out_dir=tmp_path / "run", epochs=1, **FAST)
+    assert not (tmp_path / "run").exists()
+
+
+def test_yaml_pointing_nowhere(tmp_path: Path) -> None:
+    with pytest.raises(InvalidInputError, match=str((tmp_path / "missing.yaml").resolve())):
+        train("n", tmp_path / "missing.yaml", out_dir=tmp_path / "run", epochs=1, **FAST)
+
+
+@pytest.mark.parametrize(
+    ("kw", "arg"),
+    [({"epochs": 0}, "epochs"), ({"imgsz": 65}, "imgsz"), ({"optimizer": "Adam"}, "optimizer")],
+    ids=["epochs", "imgsz", "optimizer"],
+)
+def test_bad_arguments(tmp_path: Path, data: Path, kw: dict[str, object], arg: str) -> None:
+    args = {**FAST, **kw}
+    with pytest.raises(InvalidInputError) as ei:
+        train(_model(), data, out_dir=tmp_path / "run", epochs=args.pop("epochs", 1), **args)
+    assert ei.value.argument == arg
+
+
+def test_finetune_from_checkpoint_with_new_class_count(tmp_path: Path, data: Path) -> None:
+    r = train(_model(), data, out_dir=tmp_path / "a", epochs=1, **FAST)
+    two = {"path": str(data.parent), "train": "images/train", "names": ["a", "b"]}
+    r2 = train(r.last, two, out_dir=tmp_path / "b", epochs=1, **FAST)
+    assert YoloDetector.from_checkpoint(r2.last).names == ["a", "b"]
+    assert len(load_yolo_dataset(two)) == 6
