@@ -5,6 +5,8 @@ Nothing in the library imports this module; it imports matplotlib lazily inside 
 
 from __future__ import annotations
 
-__all__: list[str] = []
+from spotlight.viz._graph import plot_exploration_timeline, plot_scene_graph
+
+__all__: list[str] = ["plot_exploration_timeline", "plot_scene_graph"]
 # Each area adds its figures from a private part module below, e.g.
 # from spotlight.viz._sim import plot_frame, plot_world_map
