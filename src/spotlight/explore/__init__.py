@@ -1,0 +1,45 @@
+"""Interactive perception: discover which switch controls which lamp by operating the switches.
+
+For every switch of a :class:`~spotlight.scene_graph.SceneGraph` the robot looks at the lamps,
+operates the switch's motion primitives one at a time, looks again and asks a VLM, for each lamp,
+whether it changed (the paper's Sec. IV "Extending the Scene Graph"). A change adds a
+``controls`` edge with its evidence and sets the lamp's state. Each "after" image is reused as the
+next "before". Two strategies:
+
+- ``"single"`` (the paper's): every primitive once, every lamp asked once; one "changed" verdict
+  makes an edge. Exact with a perfect VLM, fragile with a noisy one.
+- ``"verify"``: re-toggles and re-asks, per (primitive, lamp), until the "changed" and "no change"
+  votes differ by ``margin`` (a sequential test), asking only about lamps still undecided.
+
+Everything done is appended to a JSON-lines journal (when ``journal`` is given), so an exploration
+interrupted by a robot failure resumes from it without repeating any interaction.
+"""
+
+from __future__ import annotations
+
+from spotlight.explore._discover import discover_wiring
+from spotlight.explore._records import (
+    JOURNAL_VERSION,
+    InteractionRecord,
+    LampView,
+    OperateFn,
+    Strategy,
+    Verdict,
+    WiringReport,
+    wiring_scores,
+)
+from spotlight.explore._robot import default_operate, plan_lamp_views
+
+__all__ = [
+    "JOURNAL_VERSION",
+    "InteractionRecord",
+    "LampView",
+    "OperateFn",
+    "Strategy",
+    "Verdict",
+    "WiringReport",
+    "default_operate",
+    "discover_wiring",
+    "plan_lamp_views",
+    "wiring_scores",
+]

@@ -1,0 +1,369 @@
+"""The exploration state machine: observe, operate, ask, vote, replay the journal."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from spotlight._typing import ImageU8
+from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
+from spotlight.explore._records import (
+    _VLM,
+    InteractionRecord,
+    LampView,
+    OperateFn,
+    Strategy,
+    Verdict,
+)
+from spotlight.explore._robot import _Counter, _CountingRobot, _Journal
+from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.scene_graph import SceneGraph, SceneNode
+from spotlight.types import RGBDFrame
+
+__all__ = ["_CHANGED", "_Explorer", "_NoViewError", "_Obs"]
+
+logger = logging.getLogger(__name__)
+
+# ---------------------------------------------------------------------------- exploration
+_CHANGED = ("off_to_on", "on_to_off")
+
+
+@dataclass
+class _Obs:
+    frame_id: str
+    image: ImageU8 | None  # None: known from the journal only (must be re-observed)
+    fresh: bool
+
+
+class _Explorer:
+    def __init__(
+        self,
+        robot: Robot,
+        graph: SceneGraph,
+        vlm: _VLM,
+        *,
+        operate: OperateFn,
+        strategy: Strategy,
+        margin: int,
+        max_cycles: int,
+        max_attempts: int,
+        journal: _Journal,
+        views: Mapping[str, Sequence[LampView]],
+        crop_size_m: float,
+        min_crop_px: int,
+        prompt: str,
+        switches: list[SceneNode],
+        lamps: list[str],
+    ) -> None:
+        self.graph, self.operate, self.strategy = graph, operate, strategy
+        self.margin, self.max_cycles, self.max_attempts = margin, max_cycles, max_attempts
+        self.journal, self.views, self.prompt = journal, dict(views), prompt
+        self.crop_size_m, self.min_crop_px = crop_size_m, min_crop_px
+        self.switches, self.lamps = switches, lamps
+        self.c = _Counter(robot, vlm)
+        self.counting_robot = _CountingRobot(self.c)
+        self.obs: dict[str, _Obs] = {}
+        self.view_ok: dict[str, LampView] = {}
+        self.votes: dict[tuple[str, int, str], list[int]] = {}
+        self.interactions: list[InteractionRecord] = []
+        self.verdicts: list[Verdict] = []
+        self.timeline: list[dict[str, Any]] = []
+        self.n_obs = 0
+        self.n_ops = 0
+        self.state: dict[str, str | None] = dict.fromkeys(lamps)
+        self.initial: dict[str, str | None] = dict.fromkeys(lamps)
+        self.presses: dict[tuple[str, int], int] = {}
+        # journal replay: interactions already done, in order, with their verdicts
+        self.replay: list[tuple[dict[str, Any], list[dict[str, Any]]]] = []
+        for ev in journal.events:
+            if ev["type"] == "interaction":
+                self.replay.append((ev, []))
+            elif ev["type"] == "verdict" and self.replay:
+                self.replay[-1][1].append(ev)
+            elif ev["type"] == "observe":
+                self.n_obs = max(self.n_obs, int(ev["id"].split("-")[1]) + 1)
+            if "counts" in ev:
+                self.c.actions, self.c.captures, self.c.calls = ev["counts"]
+        self.n_ops = len(self.replay)
+        self.replay.reverse()  # pop() from the end = oldest first
+
+    # -- observation ---------------------------------------------------------------------------
+    def _counts(self) -> list[int]:
+        return [self.c.actions, self.c.captures, self.c.calls]
+
+    def _lamp_crop(self, frame: RGBDFrame, lamp: SceneNode) -> ImageU8:
+        K = frame.intrinsics
+        p_cam = frame.T_world_camera.inverse().apply(lamp.position)
+        H, W = frame.shape
+        if p_cam[2] <= 0.05:
+            return frame.rgb
+        uv = K.project(p_cam[None, :])[0]
+        half = max(self.min_crop_px / 2, K.fx * self.crop_size_m / 2 / p_cam[2])
+        x0, x1 = int(max(0, uv[0] - half)), int(min(W, uv[0] + half + 1))
+        y0, y1 = int(max(0, uv[1] - half)), int(min(H, uv[1] + half + 1))
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            return frame.rgb
+        return np.ascontiguousarray(frame.rgb[y0:y1, x0:x1])
+
+    def _view_ok(self, frame: RGBDFrame, lamp: SceneNode) -> bool:
+        """The lamp is in the image and nothing closer hides it (depth at its pixel)."""
+        K = frame.intrinsics
+        p_cam = frame.T_world_camera.inverse().apply(lamp.position)
+        if p_cam[2] <= 0.05:
+            return False
+        u, v = K.project(p_cam[None, :])[0]
+        H, W = frame.shape
+        if not (0 <= u < W and 0 <= v < H):
+            return False
+        i, j = round(v), round(u)
+        patch = frame.depth[max(0, i - 3) : i + 4, max(0, j - 3) : j + 4]
+        good = patch[np.isfinite(patch) & (patch > 0)]
+        if good.size == 0:
+            return True  # nothing measured in front (e.g. a bright shade): assume visible
+        return bool(np.median(good) > p_cam[2] - 0.35)
+
+    def observe(self, lamp_id: str) -> _Obs:
+        lamp = self.graph.node(lamp_id)
+        candidates = (
+            [self.view_ok[lamp_id]]
+            if lamp_id in self.view_ok
+            else list(self.views.get(lamp_id, ()))
+        )
+        if not candidates:
+            raise InvalidInputError(f"views: no view of lamp {lamp_id!r}", argument="views")
+        frame: RGBDFrame | None = None
+        for view in candidates:
+            if view.base is not None and not self.c.move_base(view.base).ok:
+                continue
+            if not self.c.move_camera(view.T_world_camera).ok:
+                continue
+            frame = self.c.capture()
+            if lamp_id in self.view_ok or self._view_ok(frame, lamp):
+                self.view_ok[lamp_id] = view
+                break
+            frame = None
+        if frame is None:
+            raise _NoViewError(lamp_id)
+        obs = _Obs(f"obs-{self.n_obs:04d}", self._lamp_crop(frame, lamp), True)
+        self.n_obs += 1
+        self.obs[lamp_id] = obs
+        self.journal.append(
+            {"type": "observe", "id": obs.frame_id, "lamp": lamp_id, "counts": self._counts()}
+        )
+        self.timeline.append({"event": "observe", "lamp": lamp_id, "frame": obs.frame_id})
+        return obs
+
+    def ask(self, before: ImageU8, after: ImageU8) -> str:
+        from spotlight.affordance import parse_state_change
+
+        for attempt in range(2):
+            try:
+                text = self.c.ask(self.prompt, [before, after])
+                return parse_state_change(text).change
+            except VLMResponseError:
+                if attempt == 1:
+                    return "uncertain"
+            except VLMError as exc:
+                logger.warning("VLM request failed (%s); counting the verdict as uncertain", exc)
+                return "uncertain"
+        return "uncertain"  # pragma: no cover
+
+    # -- decisions -----------------------------------------------------------------------------
+    def pair_state(self, s: str, j: int, lamp: str) -> int:
+        """+1 decided toggles, -1 decided no effect, 0 undecided."""
+        c, u = self.votes.get((s, j, lamp), [0, 0])
+        if self.strategy == "single":
+            return 1 if c > 0 else (-1 if c + u > 0 else 0)
+        if c - u >= self.margin:
+            return 1
+        if u - c >= self.margin:
+            return -1
+        return 0
+
+    def edge_state(self, s: SceneNode, lamp: str) -> int:
+        states = [self.pair_state(s.id, j, lamp) for j in range(len(s.primitives))]
+        if any(x > 0 for x in states):
+            return 1
+        if all(x < 0 for x in states):
+            return -1
+        return 0
+
+    def final_edge(self, s: SceneNode, lamp: str) -> bool:
+        if self.edge_state(s, lamp) != 0:
+            return self.edge_state(s, lamp) > 0
+        return any(
+            (lambda v: v[0] > v[1])(self.votes.get((s.id, j, lamp), [0, 0]))
+            for j in range(len(s.primitives))
+        )
+
+    # -- one interaction -----------------------------------------------------------------------
+    def interact(self, s: SceneNode, j: int, cycle: int, watch: list[str]) -> None:
+        prim = s.primitives[j]
+        op_id = f"op-{self.n_ops:04d}"
+        replayed = self.replay.pop() if self.replay else None
+        if replayed is not None:
+            ev, vs = replayed
+            if ev["switch"] != s.id or ev["primitive"] != j:
+                raise InvalidInputError(
+                    f"journal: recorded interaction {ev['id']} ({ev['switch']}#{ev['primitive']}) does not match "
+                    f"the plan ({s.id}#{j}); was the graph or strategy changed?",
+                    argument="journal",
+                )
+            rec = InteractionRecord(
+                ev["id"],
+                s.id,
+                j,
+                prim.label,
+                OutcomeStatus(ev["status"]),
+                ev["reason"],
+                ev["attempts"],
+                cycle,
+                True,
+            )
+            self.n_ops += 1
+            self.interactions.append(rec)
+            if rec.ok:
+                self.presses[(s.id, j)] = self.presses.get((s.id, j), 0) + 1
+                for o in self.obs.values():
+                    o.fresh = False
+            for v in vs:
+                self._record_verdict(
+                    s, j, rec.id, v["lamp"], v["change"], v["before"], v["after"], journal=False
+                )
+                self.obs[v["lamp"]] = _Obs(v["after"], None, False)
+            self.timeline.append(
+                {
+                    "event": "interaction",
+                    "switch": s.id,
+                    "primitive": j,
+                    "status": rec.status.value,
+                    "resumed": True,
+                }
+            )
+            return
+        for lamp in watch:
+            known = self.obs.get(lamp)
+            if known is None or not known.fresh or known.image is None:
+                self.observe(lamp)
+        outcome = InteractionOutcome(OutcomeStatus.FAILED, "not attempted")
+        attempts = 0
+        for attempts in range(1, self.max_attempts + 1):
+            outcome = self.operate(self.counting_robot, s, prim)
+            if outcome.ok or outcome.status is OutcomeStatus.UNREACHABLE:
+                break
+            logger.info(
+                "operating %s (%s) failed: %s; attempt %d",
+                s.id,
+                prim.label,
+                outcome.reason,
+                attempts,
+            )
+        rec = InteractionRecord(
+            op_id, s.id, j, prim.label, outcome.status, outcome.reason, attempts, cycle
+        )
+        self.n_ops += 1
+        self.interactions.append(rec)
+        self.journal.append(
+            {
+                "type": "interaction",
+                "id": op_id,
+                "switch": s.id,
+                "primitive": j,
+                "label": prim.label,
+                "status": outcome.status.value,
+                "reason": outcome.reason,
+                "attempts": attempts,
+                "cycle": cycle,
+                "counts": self._counts(),
+            }
+        )
+        self.timeline.append(
+            {
+                "event": "interaction",
+                "switch": s.id,
+                "primitive": j,
+                "status": outcome.status.value,
+                "resumed": False,
+            }
+        )
+        if not outcome.ok:
+            return
+        self.presses[(s.id, j)] = self.presses.get((s.id, j), 0) + 1
+        before = {lamp: self.obs[lamp] for lamp in watch}
+        for o in self.obs.values():
+            o.fresh = False
+        for lamp in watch:
+            after = self.observe(lamp)
+            b = before[lamp]
+            assert b.image is not None  # observed in this run
+            assert after.image is not None
+            change = self.ask(b.image, after.image)
+            self._record_verdict(
+                s, j, op_id, lamp, change, b.frame_id, after.frame_id, journal=True
+            )
+
+    def _record_verdict(
+        self,
+        s: SceneNode,
+        j: int,
+        op_id: str,
+        lamp: str,
+        change: str,
+        before: str,
+        after: str,
+        *,
+        journal: bool,
+    ) -> None:
+        v = Verdict(op_id, s.id, j, lamp, change, before, after)
+        self.verdicts.append(v)
+        votes = self.votes.setdefault((s.id, j, lamp), [0, 0])
+        if change in _CHANGED:
+            votes[0] += 1
+            new = "on" if change == "off_to_on" else "off"
+            if self.initial[lamp] is None and all(
+                x.lamp_id != lamp or x.change not in _CHANGED for x in self.verdicts[:-1]
+            ):
+                self.initial[lamp] = "off" if new == "on" else "on"
+            self.state[lamp] = new
+        elif change == "no_change":
+            votes[1] += 1
+        if journal:
+            self.journal.append(
+                {
+                    "type": "verdict",
+                    "interaction": op_id,
+                    "lamp": lamp,
+                    "change": change,
+                    "before": before,
+                    "after": after,
+                    "counts": self._counts(),
+                }
+            )
+        self.timeline.append({"event": "verdict", "switch": s.id, "lamp": lamp, "change": change})
+
+    # -- the loop ------------------------------------------------------------------------------
+    def explore_switch(self, s: SceneNode) -> None:
+        cycles = 1 if self.strategy == "single" else self.max_cycles
+        for cycle in range(cycles):
+            pending = [lamp for lamp in self.lamps if self.edge_state(s, lamp) == 0]
+            if not pending:
+                return
+            for j in range(len(s.primitives)):
+                watch = [
+                    lamp
+                    for lamp in self.lamps
+                    if self.edge_state(s, lamp) == 0 and self.pair_state(s.id, j, lamp) == 0
+                ]
+                if not watch:
+                    continue
+                self.interact(s, j, cycle, watch)
+
+
+class _NoViewError(Exception):
+    def __init__(self, lamp_id: str) -> None:
+        super().__init__(lamp_id)
+        self.lamp_id = lamp_id
