@@ -1,0 +1,254 @@
+"""Scene graph and exploration benchmark.
+
+1. JSON round trip of a 1,000-node graph (target ≤ 1 s).
+2. ``register_switches`` on 2,000 posed frames: lifting + clustering + pose with ground-truth
+   boxes, plus the detector's per-frame cost (the packaged default weights when installed,
+   otherwise an untrained YOLOv8n of the same compute), extrapolated to 2,000 frames.
+3. ``discover_wiring`` in the simulator's apartment: exact wiring with a perfect VLM; recall and
+   precision over seeds with ``error_rate=0.1``; robot actions and VLM calls per edge per
+   strategy.
+
+Run: ``python benchmarks/explore.py [--seeds 10] [--frames 2000] [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine_info, print_table, write_result
+
+
+def bench_json(n: int = 1000, repeats: int = 3) -> dict[str, Any]:
+    from spotlight.scene_graph import ControlEvidence, OrientedBox, SceneGraph, SceneNode
+    from spotlight.types import ElementPose, MotionPrimitive
+
+    rng = np.random.default_rng(0)
+    g = SceneGraph()
+    labels = ["lamp", "light switch", "chair", "table", "door"]
+    for i in range(n):
+        lab = labels[i % len(labels)]
+        sw = lab == "light switch"
+        g.add_node(
+            SceneNode(
+                f"n{i:04d}",
+                lab,
+                rng.normal(size=3),
+                class_id=i % 200,
+                box=OrientedBox.from_points(rng.normal(size=(12, 3))),
+                pose=ElementPose(rng.normal(size=3), rng.normal(size=3)) if sw else None,
+                primitives=(
+                    MotionPrimitive("translation", [1, 0, 0], rng.normal(size=3), "top push"),
+                )
+                if sw
+                else (),
+                state="on" if lab == "lamp" else (0.1 if lab == "door" else None),
+                confidence=0.9,
+                provenance="bench",
+                attributes={"n_points": 1000 + i},
+            )
+        )
+    for i in range(1, n, 5):
+        g.add_relation(
+            f"n{i:04d}",
+            f"n{i - 1:04d}",
+            "controls",
+            evidence=[ControlEvidence("op", "a", "b", "off_to_on")],
+        )
+    times_w, times_r = [], []
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "g.json"
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            g.to_json(p)
+            t1 = time.perf_counter()
+            h = SceneGraph.from_json(p)
+            t2 = time.perf_counter()
+            times_w.append(t1 - t0)
+            times_r.append(t2 - t1)
+        size = p.stat().st_size
+    assert len(h) == n
+    best = min(w + r for w, r in zip(times_w, times_r, strict=True))
+    return {
+        "nodes": n,
+        "relations": len(g.relations()),
+        "write_s": min(times_w),
+        "read_s": min(times_r),
+        "round_trip_s": best,
+        "file_bytes": size,
+        "target_s": 1.0,
+        "met": best <= 1.0,
+    }
+
+
+def bench_register(
+    n_frames: int = 2000, unique: int = 60, detector_frames: int = 10
+) -> dict[str, Any]:
+    from spotlight import sim
+    from spotlight.scene_graph import SceneGraph, register_switches
+    from spotlight.types import Detection
+
+    world = sim.make_world("apartment", seed=0)
+    K = sim.default_intrinsics(640, 480)
+    rng = np.random.default_rng(0)
+    frames, dets = [], []
+    ids = [s.element_id for s in world.switches]
+    t0 = time.perf_counter()
+    for k in range(unique):
+        T = sim.look_at_element(
+            world,
+            ids[k % len(ids)],
+            distance=float(rng.uniform(0.6, 1.6)),
+            yaw_deg=float(rng.uniform(-30, 30)),
+            pitch_deg=float(rng.uniform(-10, 10)),
+        )
+        out = sim.render(world, T, K, rng=rng)
+        frames.append(out.frame)
+        dets.append(
+            [
+                Detection(t.bbox, float(rng.uniform(0.75, 0.99)), 0, "light switch")
+                for t in out.truth
+                if t.kind == "switch"
+            ]
+        )
+    render_s = time.perf_counter() - t0
+    reps = int(np.ceil(n_frames / unique))
+    all_frames = (frames * reps)[:n_frames]
+    all_dets = (dets * reps)[:n_frames]
+    g = SceneGraph()
+    t0 = time.perf_counter()
+    added = register_switches(g, all_frames, detections=all_dets, progress=False)
+    lift_s = time.perf_counter() - t0
+    truth = {s.element_id: s.pose.center for s in world.switches}
+    err = [min(float(np.linalg.norm(c - n.position)) for c in truth.values()) for n in added]
+    # detector cost per frame
+    from spotlight.detect import YoloDetector
+
+    try:
+        det = YoloDetector.default()
+        which = "default (packaged weights)"
+    except Exception:  # noqa: BLE001 - weights not installed in this build
+        det = YoloDetector.from_config(scale="n", nc=1, names=["light switch"], seed=0)
+        which = "untrained YOLOv8n (packaged weights not installed)"
+    det.detect(frames[0].rgb, conf=0.7)  # warm-up
+    t0 = time.perf_counter()
+    for f in frames[:detector_frames]:
+        det.detect(f.rgb, conf=0.7)
+    per_frame = (time.perf_counter() - t0) / detector_frames
+    total = per_frame * n_frames + lift_s
+    return {
+        "frames": n_frames,
+        "unique_frames": unique,
+        "resolution": "640x480",
+        "render_unique_s": render_s,
+        "lift_cluster_pose_s": lift_s,
+        "switches_registered": len(added),
+        "switches_in_world": len(truth),
+        "max_position_error_m": max(err) if err else None,
+        "detector": which,
+        "detector_s_per_frame": per_frame,
+        "estimated_total_s": total,
+        "target_s": 60.0,
+        "met": total <= 60.0,
+    }
+
+
+def bench_explore(
+    seeds: list[int], error_rate: float, strategies: list[str], *, resolution: tuple[int, int]
+) -> list[dict[str, Any]]:
+    from spotlight import sim
+    from spotlight.explore import discover_wiring
+
+    rows = []
+    for strategy in strategies:
+        tp = fp = fn = 0
+        actions = calls = edges_true = 0
+        exact = 0
+        t0 = time.perf_counter()
+        for seed in seeds:
+            world = sim.make_world("apartment", seed=seed)
+            graph = sim.initial_scene_graph(world, seed=seed)
+            robot = sim.SimulatedRobot(world, seed=seed, **_robot_kwargs(resolution))
+            vlm = sim.SimulatedVLM(world, error_rate=error_rate, seed=seed)
+            rep = discover_wiring(robot, graph, vlm, strategy=strategy, progress=False)  # type: ignore[arg-type]
+            s = rep.scores(world.wiring)
+            tp, fp, fn = tp + s["tp"], fp + s["fp"], fn + s["fn"]
+            exact += rep.edges == world.wiring
+            actions += rep.robot_actions
+            calls += rep.vlm_calls
+            edges_true += len(world.wiring)
+        wall = time.perf_counter() - t0
+        rows.append(
+            {
+                "strategy": strategy,
+                "error_rate": error_rate,
+                "seeds": len(seeds),
+                "precision": tp / (tp + fp) if tp + fp else 1.0,
+                "recall": tp / (tp + fn) if tp + fn else 1.0,
+                "exact_worlds": exact,
+                "robot_actions_per_edge": actions / edges_true,
+                "vlm_calls_per_edge": calls / edges_true,
+                "wall_s": wall,
+            }
+        )
+    return rows
+
+
+def _robot_kwargs(resolution: tuple[int, int]) -> dict[str, Any]:
+    import inspect
+
+    from spotlight import sim
+
+    params = inspect.signature(sim.SimulatedRobot).parameters
+    out: dict[str, Any] = {}
+    if "intrinsics" in params:
+        out["intrinsics"] = sim.default_intrinsics(*resolution)
+    elif "resolution" in params:
+        out["resolution"] = resolution
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--frames", type=int, default=2000)
+    ap.add_argument("--quick", action="store_true", help="3 seeds, 200 frames")
+    args = ap.parse_args(argv)
+    n_seeds, n_frames = (3, 200) if args.quick else (args.seeds, args.frames)
+    load = os.getloadavg()[0]
+    figures: dict[str, Any] = {"loadavg_start": load}
+    js = bench_json()
+    figures["json_round_trip"] = js
+    print_table([js], title="scene graph JSON round trip (1,000 nodes)")
+    reg = bench_register(n_frames)
+    figures["register_switches"] = reg
+    print_table([reg], title=f"register_switches on {n_frames} frames")
+    from spotlight import sim
+
+    if hasattr(sim, "SimulatedRobot") and hasattr(sim, "SimulatedVLM"):
+        res = (320, 240)
+        exact = bench_explore(list(range(n_seeds)), 0.0, ["single", "verify"], resolution=res)
+        noisy = bench_explore(list(range(n_seeds)), 0.1, ["single", "verify"], resolution=res)
+        figures["explore"] = exact + noisy
+        figures["explore_resolution"] = list(res)
+        print_table(exact + noisy, title="discover_wiring in the apartment")
+    else:
+        figures["explore"] = "not run: spotlight.sim has no SimulatedRobot/SimulatedVLM yet"
+        print(figures["explore"])
+    figures["loadavg_end"] = os.getloadavg()[0]
+    figures["machine"] = machine_info()
+    path = write_result("explore", figures)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
