@@ -56,6 +56,7 @@ MIN_IOA = 0.9
 ECCENTRICITY_THRESHOLD = 0.2
 ROUND_HANDLE_RATIO = 2.0
 MIN_HANDLE_POINTS = 10
+_VERTICAL_FRONT_COS = 0.7  # |normal·up| below this: a vertical front
 
 
 class ArticulationKind(str, enum.Enum):
@@ -321,44 +322,72 @@ def estimate_articulation(
     center = np.median(bar, axis=0)
     axis_info = handle_axis(bar, up=u)
 
-    cy = (front_bbox.y1 + front_bbox.y2) / 2
-    left = _edge_point(frame, front_bbox.x1, cy, normal, offset)
-    right = _edge_point(frame, front_bbox.x2, cy, normal, offset)
-    width = float(np.linalg.norm(right - left))
-    lateral = (right - left) / max(width, 1e-9)
+    # the front's lateral edges, in the plane's (lateral, vertical) frame with vertical = up
+    # projected onto the plane: the hinge of a door is vertical, not the image column
+    lateral, vertical, _ = orthonormal_basis(normal, u)
+    cx, cy = (front_bbox.x1 + front_bbox.x2) / 2, (front_bbox.y1 + front_bbox.y2) / 2
+    ref = _edge_point(frame, cx, cy, normal, offset)
+    img_left = _edge_point(frame, front_bbox.x1, cy, normal, offset)
+    if (img_left - ref) @ lateral > 0:  # orient lateral from the image's left to its right
+        lateral = -lateral
+    left, right = (
+        _inner_edge(frame, front_bbox, x, normal, offset, ref, lateral, inner)
+        for x, inner in ((front_bbox.x1, max), (front_bbox.x2, min))
+    )
+    width = right - left
+    if width <= 1e-6:
+        raise PoseError("estimate_articulation: the front box has no width on the front plane")
     on_plane = center - (center @ normal + offset) * normal
-    ecc = float((on_plane - (left + right) / 2) @ lateral) / max(width, 1e-9)
+    s_handle = float((on_plane - ref) @ lateral)
+    ecc = (s_handle - (left + right) / 2) / width
     quality = ArticulationQuality(inlier_ratio, n_front, len(bar), ecc)
     roll = gripper_roll(axis_info.axis, u) if not axis_info.is_round else 0.0
 
     if abs(ecc) <= thr:
-        prim = MotionPrimitive(MotionType.TRANSLATION, normal, center, label="drawer pull")
+        pull = normal - (normal @ u) * u
+        if abs(normal @ u) < _VERTICAL_FRONT_COS and np.linalg.norm(pull) > 1e-9:
+            pull = pull / np.linalg.norm(pull)  # drawers slide horizontally
+        else:
+            pull = normal
+        prim = MotionPrimitive(MotionType.TRANSLATION, pull, center, label="drawer pull")
         return Articulation(
             ArticulationKind.DRAWER, prim, center, normal, 0.0, 1, axis_info, roll, quality
         )
 
-    # hinge on the edge opposite the handle: its direction from the top and bottom of that edge
-    hinge_u = front_bbox.x1 if ecc > 0 else front_bbox.x2
-    top = _edge_point(frame, hinge_u, front_bbox.y1, normal, offset)
-    bottom = _edge_point(frame, hinge_u, front_bbox.y2, normal, offset)
-    hinge_dir = top - bottom
-    hinge_dir = hinge_dir - (hinge_dir @ normal) * normal
-    if np.linalg.norm(hinge_dir) < 1e-6:
-        raise PoseError("estimate_articulation: degenerate hinge edge")
-    hinge_dir /= np.linalg.norm(hinge_dir)
-    hinge_point = (top + bottom) / 2
-    r = center - hinge_point
-    foot = hinge_point + (r @ hinge_dir) * hinge_dir
+    # hinge on the edge opposite the handle, along the front's vertical
+    hinge_point = ref + (left if ecc > 0 else right) * lateral
+    hinge_dir = vertical.copy()
+    foot = hinge_point + ((center - hinge_point) @ hinge_dir) * hinge_dir
     lever = float(np.linalg.norm(center - foot))
-    if (
-        np.cross(hinge_dir, center - foot) @ normal < 0
-    ):  # orient so a positive rotation pulls the handle out
-        hinge_dir = -hinge_dir
+    if np.cross(hinge_dir, center - foot) @ normal < 0:
+        hinge_dir = -hinge_dir  # orient so that a positive rotation pulls the handle out
     direction = 1 if hinge_dir @ u >= 0 else -1
     prim = MotionPrimitive(MotionType.ROTATION, hinge_dir, foot, label="door swing")
     return Articulation(
         ArticulationKind.DOOR, prim, center, normal, lever, direction, axis_info, roll, quality
     )
+
+
+def _inner_edge(
+    frame: RGBDFrame,
+    box: BBox,
+    x: float,
+    normal: Vec3,
+    offset: float,
+    ref: Vec3,
+    lateral: Vec3,
+    inner: Any,
+) -> float:
+    """Lateral coordinate of one vertical side of the front.
+
+    Under perspective a vertical edge is slanted in the image and the box's side touches it at
+    one corner only: of the box's two corners on that side, the one nearer the front's centre
+    (``inner``: ``max`` on the left side, ``min`` on the right) lies on the edge.
+    """
+    s = [
+        float((_edge_point(frame, x, y, normal, offset) - ref) @ lateral) for y in (box.y1, box.y2)
+    ]
+    return float(inner(s))
 
 
 def gripper_frame(
