@@ -43,6 +43,8 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
+_SATURATED = 0.97  # luminance (0..1) treated as clipped
+
 
 class AffordanceConfig(BaseModel):
     """Keyword arguments of :func:`predict_affordance` / :func:`query_affordance` (same names)."""
@@ -218,6 +220,7 @@ def photometric_change(
 
     The exposure gain is the ratio of median luminance after/before *outside* the region (the
     rest of the view); the region's luminance before is scaled by it and compared with after.
+    Pixels clipped in both images (a bulb that stays on) count as unchanged.
 
     Args:
         before: (H, W, 3) uint8 RGB image before operating the switch.
@@ -260,7 +263,10 @@ def photometric_change(
         mb, ma = float(np.median(yb[outside])), float(np.median(ya[outside]))
         if mb > 1e-3:
             gain = float(np.clip(ma / mb, 0.25, 4.0))
-    diff = ya[mask] - np.clip(yb[mask] * gain, 0.0, 1.0)
+    before_r, after_r = yb[mask], ya[mask]
+    diff = after_r - np.clip(before_r * gain, 0.0, 1.0)
+    # pixels clipped in both images (a lamp that stays on) carry no evidence of change
+    diff[(before_r >= _SATURATED) & (after_r >= _SATURATED)] = 0.0
     delta = float(diff.mean())
     frac = float(np.mean(np.abs(diff) > 0.1))
     changed = abs(delta) >= thr or frac >= max(thr, 1e-9)
