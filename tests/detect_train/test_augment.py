@@ -62,8 +62,10 @@ def test_random_affine_rotation_box_encloses_pixels() -> None:
     )
     m = _mask_box(out)
     assert ob.shape == (1, 4)
-    assert ob[0, 0] <= m[0] + 1 and ob[0, 1] <= m[1] + 1
-    assert ob[0, 2] >= m[2] - 1 and ob[0, 3] >= m[3] - 1
+    assert ob[0, 0] <= m[0] + 1
+    assert ob[0, 1] <= m[1] + 1
+    assert ob[0, 2] >= m[2] - 1
+    assert ob[0, 3] >= m[3] - 1
 
 
 def test_mosaic_agreement() -> None:

@@ -100,11 +100,14 @@ def test_loss_decreases_when_fitting_one_box() -> None:
         loss.backward()
         opt.step()
     assert float(loss.detach()) < 0.5 * first
-    assert items.box >= 0 and items.dfl >= 0 and items.cls >= 0
+    assert items.box >= 0
+    assert items.dfl >= 0
+    assert items.cls >= 0
 
 
 def test_loss_without_targets_is_classification_only() -> None:
     feats = [torch.zeros(2, 65, 8, 8), torch.zeros(2, 65, 4, 4), torch.zeros(2, 65, 2, 2)]
     loss, items = DetectionLoss(1, [8, 16, 32])(feats, torch.zeros(0, 6))
-    assert items.box == 0.0 and items.dfl == 0.0
+    assert items.box == 0.0
+    assert items.dfl == 0.0
     assert float(loss) > 0

@@ -137,3 +137,17 @@ def test_bad_input(gt: object, preds: object, arg: str) -> None:
 def test_bad_conf() -> None:
     with pytest.raises(InvalidInputError, match="conf"):
         evaluate_detections({"a": [(0, B)]}, {}, conf=1.5)
+
+
+def test_pr_curve_figure() -> None:
+    pytest.importorskip("matplotlib")
+    from spotlight.viz import plot_pr_curve
+
+    gt = {"a": [(0, B)], "b": [(0, B2)]}
+    m = evaluate_detections(gt, {"a": [D(B, 0.9)], "b": [D(B, 0.7)]})
+    fig = plot_pr_curve({"test": m})
+    ax = fig.axes[0]
+    assert ax.get_xlabel().startswith("recall")
+    assert any("AP50 0.50" in t.get_text() for t in ax.get_legend().get_texts())
+    with pytest.raises(InvalidInputError):
+        plot_pr_curve({})
