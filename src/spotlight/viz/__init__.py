@@ -5,8 +5,14 @@ Nothing in the library imports this module; it imports matplotlib lazily inside 
 
 from __future__ import annotations
 
+from spotlight.viz._detect import plot_pr_curve, plot_training_history
 from spotlight.viz._graph import plot_exploration_timeline, plot_scene_graph
 
-__all__: list[str] = ["plot_exploration_timeline", "plot_scene_graph"]
+__all__: list[str] = [
+    "plot_exploration_timeline",
+    "plot_pr_curve",
+    "plot_scene_graph",
+    "plot_training_history",
+]
 # Each area adds its figures from a private part module below, e.g.
 # from spotlight.viz._sim import plot_frame, plot_world_map
