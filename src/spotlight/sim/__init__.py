@@ -33,6 +33,7 @@ from spotlight.sim._render import (
     default_intrinsics,
     render,
 )
+from spotlight.sim._robot import SimulatedRobot
 from spotlight.sim._views import look_at_element, random_camera_pose
 from spotlight.sim._worlds import WORLD_NAMES, make_world
 
@@ -49,6 +50,7 @@ __all__ = [
     "ModelAffordance",
     "RenderedFrame",
     "SensorModel",
+    "SimulatedRobot",
     "StaticBox",
     "SwingDoor",
     "SwitchElement",

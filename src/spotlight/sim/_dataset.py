@@ -68,7 +68,7 @@ def random_wall_world(
     """
     wall_mat = Material(
         color=_pick(rng, _WALL_COLORS),
-        texture=("paint", "paint", "tiles", "wood", "plain")[int(rng.integers(5))],  # type: ignore[arg-type]
+        texture=("paint", "paint", "tiles", "wood", "plain")[int(rng.integers(5))],
         texture_strength=float(rng.uniform(0.02, 0.12)),
         texture_scale=float(rng.uniform(0.6, 1.6)),
     )
@@ -116,7 +116,7 @@ def random_wall_world(
         scale = float(rng.uniform(0.8, 1.25))
         if gang:
             pos: tuple[float, float] | None = (y0 + k * 0.095 * scale, z0)
-            taken.append((pos[0], pos[1], 0.06))  # type: ignore[index]
+            taken.append((y0 + k * 0.095 * scale, z0, 0.06))
         else:
             pos = place(0.09 * scale)
         if pos is None:
@@ -151,7 +151,7 @@ def random_wall_world(
         decor.append(
             Decor(
                 decor_id=f"d{k}",
-                kind=kind,  # type: ignore[arg-type]
+                kind=kind,
                 center=(depth, pos[0], pos[1]),
                 normal=(1.0, 0.0, 0.0),
                 size=(float(size[0]), float(size[1])),
@@ -180,7 +180,7 @@ def random_wall_world(
         name="wall",
         seed=int(rng.integers(1 << 30)),
         boxes=boxes,
-        elements=elements,  # type: ignore[arg-type]
+        elements=elements,
         lamps=lamps,
         decor=decor,
         ambient=float(rng.uniform(0.2, 0.7)),

@@ -273,19 +273,19 @@ def _apartment(seed: int) -> World:
         StaticBox(name="table_leg", center=(2.2, 2.4, 0.35), size=(0.1, 0.1, 0.7), material=wood),
         StaticBox(
             name="kitchen_cabinet",
-            center=(6.0, 0.35, 0.45),
+            center=(6.8, 0.35, 0.45),
             size=(1.6, 0.6, 0.9),
             material=Material(color=(0.92, 0.92, 0.9), texture="paint"),
         ),
         StaticBox(
             name="counter_top",
-            center=(6.0, 0.37, 0.915),
+            center=(6.8, 0.37, 0.915),
             size=(1.65, 0.64, 0.03),
             material=Material(color=(0.3, 0.3, 0.32), texture="metal", texture_strength=0.05),
         ),
         StaticBox(
             name="backsplash",
-            center=(6.0, 0.06, 1.2),
+            center=(6.8, 0.06, 1.2),
             size=(1.6, 0.02, 0.55),
             material=Material(color=(0.85, 0.88, 0.9), texture="tiles", texture_strength=0.1),
         ),
@@ -369,13 +369,13 @@ def _apartment(seed: int) -> World:
     drawers = [
         Drawer(
             drawer_id="drawer_kitchen_top",
-            closed_front_center=(5.6, 0.67, 0.75),
+            closed_front_center=(6.5, 0.67, 0.75),
             axis=(0, 1, 0),
             handle_id="drawer_kitchen_top_handle",
         ),
         Drawer(
             drawer_id="drawer_kitchen_bottom",
-            closed_front_center=(5.6, 0.67, 0.45),
+            closed_front_center=(6.5, 0.67, 0.45),
             axis=(0, 1, 0),
             front_size=(0.5, 0.3),
             handle_id="drawer_kitchen_bottom_handle",
@@ -430,7 +430,7 @@ def _apartment(seed: int) -> World:
         Decor(
             decor_id="socket_kitchen",
             kind="socket",
-            center=(5.2, 0.07 + 0.01, 1.1),
+            center=(5.6, 0.05 + 0.01, 1.1),
             normal=(0, 1, 0),
             size=(0.085, 0.085),
         ),
@@ -481,11 +481,11 @@ def _apartment(seed: int) -> World:
         decor=decor,
         ambient=float(rng.uniform(0.35, 0.45)),
         floor_bounds=[
-            (0.3, 0.3, 4.2, 4.7),
-            (4.8, 0.8, 7.7, 2.2),
-            (4.8, 2.8, 7.7, 4.7),
-            (4.0, 1.0, 5.0, 1.9),
-            (4.0, 3.3, 5.0, 4.2),
+            (0.35, 0.35, 4.15, 4.65),
+            (4.85, 0.35, 7.65, 2.15),
+            (4.85, 2.85, 7.65, 4.65),
+            (4.0, 1.05, 5.0, 1.85),
+            (4.0, 3.35, 5.0, 4.15),
         ],
         robot_start=(2.0, 1.5, math.pi),
     )

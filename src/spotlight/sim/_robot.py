@@ -1,0 +1,575 @@
+"""A simulated mobile manipulator with a hand RGB-D camera, implementing :class:`spotlight.robot.Robot`."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from spotlight._checks import check_positive
+from spotlight.errors import InvalidInputError
+from spotlight.geometry import HAND_CAMERA, Transform, as_transform, orthonormal_basis
+from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
+from spotlight.sim._models import Button, HandleElement, SwitchElement, World
+from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics, render
+from spotlight.types import ElementPose, MotionPrimitive, MotionType, RGBDFrame
+
+__all__ = ["SimulatedRobot"]
+
+logger = logging.getLogger(__name__)
+
+_SHOULDER = np.array([0.2, 0.0, 0.7])  # body frame
+_CAM_FROM_LOOK = np.array(
+    [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+)  # cols: cam x,y,z in body
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def _outcome(status: OutcomeStatus, reason: str, duration: float) -> InteractionOutcome:
+    return InteractionOutcome(status, reason, duration)
+
+
+class SimulatedRobot:
+    """A mobile base with an arm-mounted RGB-D hand camera and a gripper, in a :class:`World`.
+
+    The robot keeps a *true* base pose and a *believed* one (what its localisation reports):
+    every base motion lands with a random SE(2) error of ``localization_noise`` metres and
+    ``heading_noise_deg`` degrees (standard deviations) that the robot does not know about.
+    Frames from :meth:`capture` are rendered from the true camera pose but report the believed
+    ``T_world_camera``; primitives given to :meth:`execute` are in the believed world frame and
+    executed where they fall in the true one. While the base stays put the error cancels.
+
+    Physical rules of :meth:`execute` (tolerances are constructor arguments):
+
+    * a push (``TRANSLATION``; the gripper moves along ``-axis`` through ``origin``) must move
+      within ``push_tolerance_deg`` of a button's press direction and land on a pressable part:
+      a push button toggles; a rocker's upper half switches on and its lower half off; a knob
+      or a lever does not react to a push; the casing alone does nothing;
+    * a turn (``ROTATION`` about ``axis`` through ``origin``) works on a rotary knob when the
+      axis is within ``turn_tolerance_deg`` of the knob axis and ``origin`` within
+      ``center_tolerance`` of it, and on a toggle lever when the axis is horizontal in the
+      plate (within ``turn_tolerance_deg``) and ``origin`` near the pivot;
+    * a drawer opens (closes) with a push whose motion is along (against) its pull axis on its
+      handle; a door opens (closes) with a rotation about its hinge axis with the gripper at
+      its handle.
+
+    Every failure returns an :class:`~spotlight.robot.InteractionOutcome` with a reason.
+    Targets beyond ``reach`` metres of the shoulder give ``UNREACHABLE`` and change nothing.
+
+    Args:
+        world: The world to act in (modified by successful actions).
+        seed: Seed of the localisation error and the sensor noise.
+        localization_noise: Standard deviation of the base position error per motion, m.
+        heading_noise_deg: Standard deviation of the heading error per motion, degrees.
+        reach: Arm reach from the shoulder, m.
+        image_size: (width, height) of the hand camera.
+        sensor: Sensor model of the hand camera.
+        push_tolerance_deg: Largest angle between push motion and press direction.
+        turn_tolerance_deg: Largest angle between rotation axis and the knob/lever axis.
+        center_tolerance: Largest distance of a turn's origin from the knob axis, m.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        *,
+        seed: int = 0,
+        localization_noise: float = 0.01,
+        heading_noise_deg: float = 0.5,
+        reach: float = 1.0,
+        image_size: tuple[int, int] = (640, 480),
+        sensor: SensorModel | None = None,
+        push_tolerance_deg: float = 20.0,
+        turn_tolerance_deg: float = 15.0,
+        center_tolerance: float = 0.008,
+    ) -> None:
+        if not isinstance(world, World):
+            raise InvalidInputError(
+                f"world: expected a World, got {type(world).__name__}", argument="world"
+            )
+        self.world = world
+        self.localization_noise = check_positive(
+            "localization_noise", localization_noise, allow_zero=True
+        )
+        self.heading_noise_deg = check_positive(
+            "heading_noise_deg", heading_noise_deg, allow_zero=True
+        )
+        self.reach = check_positive("reach", reach)
+        self.push_tolerance_deg = check_positive("push_tolerance_deg", push_tolerance_deg)
+        self.turn_tolerance_deg = check_positive("turn_tolerance_deg", turn_tolerance_deg)
+        self.center_tolerance = check_positive("center_tolerance", center_tolerance)
+        self.intrinsics = default_intrinsics(*image_size)
+        self.sensor = sensor if sensor is not None else SensorModel()
+        self._rng = np.random.default_rng(seed)
+        x, y, yaw = world.robot_start
+        self._believed = SE2Pose(x, y, yaw)
+        self._true = self._perturb(self._believed)
+        self._T_body_camera = self._stow_pose()
+        self.counters: Counter[str] = Counter()
+        self.sim_time_s = 0.0
+        self.last_render: RenderedFrame | None = None
+
+    # -- state ----------------------------------------------------------------------------------
+    @property
+    def base_pose(self) -> SE2Pose:
+        """The base pose the robot believes it has (world frame)."""
+        return self._believed
+
+    @property
+    def true_base_pose(self) -> SE2Pose:
+        """The true base pose (ground truth; a real robot does not know it)."""
+        return self._true
+
+    @property
+    def T_world_camera(self) -> Transform:
+        """The hand camera pose the robot reports (believed)."""
+        return Transform(
+            self._believed.to_transform().matrix @ self._T_body_camera, "world", HAND_CAMERA
+        )
+
+    @property
+    def true_T_world_camera(self) -> Transform:
+        """The true hand camera pose (ground truth)."""
+        return Transform(
+            self._true.to_transform().matrix @ self._T_body_camera, "world", HAND_CAMERA
+        )
+
+    @property
+    def action_count(self) -> int:
+        """Number of motion commands (base, arm, execute, stow) issued so far."""
+        return sum(self.counters[k] for k in ("move_base", "move_camera", "execute", "stow"))
+
+    def _perturb(self, pose: SE2Pose) -> SE2Pose:
+        e = self._rng.normal(0.0, 1.0, 3)
+        return SE2Pose(
+            pose.x + e[0] * self.localization_noise,
+            pose.y + e[1] * self.localization_noise,
+            pose.yaw + math.radians(e[2] * self.heading_noise_deg),
+        )
+
+    @staticmethod
+    def _stow_pose() -> np.ndarray:
+        T = np.eye(4)
+        pitch = math.radians(10.0)  # looking slightly down
+        c, s = math.cos(pitch), math.sin(pitch)
+        Rp = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        T[:3, :3] = Rp @ _CAM_FROM_LOOK
+        T[:3, 3] = (0.45, 0.0, 1.1)
+        return T
+
+    def _to_true(self) -> np.ndarray:
+        """``T_true_believed``: maps believed world coordinates to true world coordinates."""
+        Tt = self._true.to_transform().matrix
+        Tb = self._believed.to_transform().matrix
+        out: np.ndarray = Tt @ np.linalg.inv(Tb)
+        return out
+
+    def _shoulder_true(self) -> np.ndarray:
+        out: np.ndarray = self._true.to_transform().apply(_SHOULDER)
+        return out
+
+    # -- Robot protocol -------------------------------------------------------------------------
+    def capture(self, camera: str) -> RGBDFrame:
+        """Render the hand camera. Only ``"hand_camera"`` exists.
+
+        Raises:
+            InvalidInputError: For another camera name.
+        """
+        if camera != HAND_CAMERA:
+            raise InvalidInputError(
+                f"camera: unknown {camera!r}; this robot has {HAND_CAMERA!r}", argument="camera"
+            )
+        self.counters["capture"] += 1
+        self.sim_time_s += 0.2
+        out = render(
+            self.world,
+            self.true_T_world_camera,
+            self.intrinsics,
+            rng=self._rng,
+            sensor=self.sensor,
+            timestamp=self.sim_time_s,
+        )
+        self.last_render = out
+        f = out.frame
+        return RGBDFrame(f.rgb, f.depth, f.intrinsics, self.T_world_camera, timestamp=f.timestamp)
+
+    def move_base(self, pose: SE2Pose, *, timeout_s: float = 30.0) -> InteractionOutcome:
+        """Drive to ``pose`` (believed world frame); lands with a localisation error.
+
+        Returns ``UNREACHABLE`` (nothing moved) off the floor map or when the footprint would hit
+        geometry, ``TIMEOUT`` when the drive would take longer than ``timeout_s``.
+        """
+        if not isinstance(pose, SE2Pose):
+            raise InvalidInputError(
+                f"pose: expected an SE2Pose, got {type(pose).__name__}", argument="pose"
+            )
+        timeout = check_positive("timeout_s", timeout_s)
+        self.counters["move_base"] += 1
+        p_true = self._to_true() @ np.array([pose.x, pose.y, 0.0, 1.0])
+        target_true = SE2Pose(
+            float(p_true[0]), float(p_true[1]), pose.yaw + (self._true.yaw - self._believed.yaw)
+        )
+        why = self._blocked(target_true.x, target_true.y)
+        if why:
+            self.sim_time_s += 0.1
+            return _outcome(OutcomeStatus.UNREACHABLE, why, 0.1)
+        dist = math.hypot(pose.x - self._believed.x, pose.y - self._believed.y)
+        dyaw = abs(math.remainder(pose.yaw - self._believed.yaw, 2 * math.pi))
+        duration = 0.5 + dist / 0.5 + dyaw / 1.0
+        if duration > timeout:
+            self.sim_time_s += timeout
+            return _outcome(
+                OutcomeStatus.TIMEOUT,
+                f"the drive needs {duration:.1f} s > timeout {timeout:.1f} s; not started",
+                timeout,
+            )
+        self._believed = pose
+        self._true = self._perturb(target_true)
+        self.sim_time_s += duration
+        return _outcome(OutcomeStatus.SUCCESS, "", duration)
+
+    def _blocked(self, x: float, y: float) -> str:
+        w = self.world
+        if w.floor_bounds and not any(
+            x0 <= x <= x1 and y0 <= y <= y1 for x0, y0, x1, y1 in w.floor_bounds
+        ):
+            return f"base target ({x:.2f}, {y:.2f}) is outside the floor map"
+        r = 0.3
+        for box in w.boxes:
+            if (
+                box.center[2] - box.size[2] / 2 > 0.5
+                or box.name in ("floor",)
+                or box.size[2] < 0.05
+            ):
+                continue
+            c, s = math.cos(-box.yaw), math.sin(-box.yaw)
+            dx, dy = x - box.center[0], y - box.center[1]
+            lx, ly = c * dx - s * dy, s * dx + c * dy
+            qx = max(abs(lx) - box.size[0] / 2, 0.0)
+            qy = max(abs(ly) - box.size[1] / 2, 0.0)
+            if math.hypot(qx, qy) < r:
+                return f"the footprint at ({x:.2f}, {y:.2f}) would hit {box.name!r}"
+        for d in w.doors:
+            c3, size, R = d.leaf_box()
+            along = R[:2, 0] / (np.linalg.norm(R[:2, 0]) + 1e-12)
+            rel = np.array([x, y]) - c3[:2]
+            a = abs(float(rel @ along)) - size[0] / 2
+            b = abs(float(rel @ np.array([-along[1], along[0]]))) - size[1] / 2
+            if math.hypot(max(a, 0.0), max(b, 0.0)) < r:
+                return f"the footprint at ({x:.2f}, {y:.2f}) would hit door {d.door_id!r}"
+        return ""
+
+    def move_camera(
+        self, T_world_camera: Transform | Any, *, timeout_s: float = 10.0
+    ) -> InteractionOutcome:
+        """Move the hand camera to ``T_world_camera`` (believed world frame).
+
+        Returns ``UNREACHABLE`` (nothing moved) beyond the arm's reach or below 5 cm / above
+        2 m, ``TIMEOUT`` when the motion would take longer than ``timeout_s``.
+
+        Raises:
+            InvalidInputError: For a non-rigid transform.
+        """
+        T = as_transform(T_world_camera, "T_world_camera").matrix
+        timeout = check_positive("timeout_s", timeout_s)
+        self.counters["move_camera"] += 1
+        T_true = self._to_true() @ T
+        p = T_true[:3, 3]
+        d = float(np.linalg.norm(p - self._shoulder_true()))
+        if d > self.reach or not 0.05 <= p[2] <= 2.0:
+            self.sim_time_s += 0.1
+            return _outcome(
+                OutcomeStatus.UNREACHABLE,
+                f"camera target {d:.2f} m from the shoulder at height {p[2]:.2f} m (reach {self.reach:.2f} m, height 0.05-2.0 m)",
+                0.1,
+            )
+        cur = self.true_T_world_camera.matrix[:3, 3]
+        duration = 0.5 + float(np.linalg.norm(p - cur)) / 0.5
+        if duration > timeout:
+            self.sim_time_s += timeout
+            return _outcome(
+                OutcomeStatus.TIMEOUT,
+                f"the arm motion needs {duration:.1f} s > timeout {timeout:.1f} s",
+                timeout,
+            )
+        self._T_body_camera = np.linalg.inv(self._believed.to_transform().matrix) @ T
+        self.sim_time_s += duration
+        return _outcome(OutcomeStatus.SUCCESS, "", duration)
+
+    def stow(self) -> InteractionOutcome:
+        """Return the arm to its stowed, forward-looking posture."""
+        self.counters["stow"] += 1
+        self._T_body_camera = self._stow_pose()
+        self.sim_time_s += 1.5
+        return _outcome(OutcomeStatus.SUCCESS, "", 1.5)
+
+    def execute(
+        self, primitive: MotionPrimitive, *, at: ElementPose, timeout_s: float = 15.0
+    ) -> InteractionOutcome:
+        """Perform ``primitive`` on the element at ``at`` (both in the believed world frame).
+
+        Returns:
+            ``SUCCESS`` when the element actuated (its state and wired lamps changed);
+            otherwise ``UNREACHABLE``, ``CONTACT_LOST``, ``NO_EFFECT`` or ``TIMEOUT`` with the
+            reason. Nothing in the world changes unless the status is ``SUCCESS``.
+
+        Raises:
+            InvalidInputError: For arguments of the wrong type.
+        """
+        if not isinstance(primitive, MotionPrimitive):
+            raise InvalidInputError(
+                f"primitive: expected a MotionPrimitive, got {type(primitive).__name__}",
+                argument="primitive",
+            )
+        if not isinstance(at, ElementPose):
+            raise InvalidInputError(
+                f"at: expected an ElementPose, got {type(at).__name__}", argument="at"
+            )
+        timeout = check_positive("timeout_s", timeout_s)
+        self.counters["execute"] += 1
+        M = self._to_true()
+        origin = M[:3, :3] @ primitive.origin + M[:3, 3]
+        axis = M[:3, :3] @ primitive.axis
+        at_c = M[:3, :3] @ at.center + M[:3, 3]
+        at_n = M[:3, :3] @ at.normal
+        shoulder = self._shoulder_true()
+        contact = (
+            at_c
+            if primitive.type is MotionType.ROTATION and np.linalg.norm(origin - at_c) > 0.1
+            else origin
+        )
+        for name, pt in (("contact point", contact), ("target", at_c)):
+            d = float(np.linalg.norm(pt - shoulder))
+            if d > self.reach or not 0.05 <= pt[2] <= 2.0:
+                self.sim_time_s += 0.1
+                return _outcome(
+                    OutcomeStatus.UNREACHABLE,
+                    f"{name} {d:.2f} m from the shoulder at height {pt[2]:.2f} m (reach {self.reach:.2f} m)",
+                    0.1,
+                )
+        if float(np.dot(at_n, shoulder - at_c)) <= 0:
+            self.sim_time_s += 0.1
+            return _outcome(OutcomeStatus.UNREACHABLE, "the target faces away from the robot", 0.1)
+        duration = 3.0 if primitive.type is MotionType.TRANSLATION else 4.0
+        if duration > timeout:
+            self.sim_time_s += timeout
+            return _outcome(
+                OutcomeStatus.TIMEOUT,
+                f"the motion needs {duration:.1f} s > timeout {timeout:.1f} s",
+                timeout,
+            )
+        self.sim_time_s += duration
+        if primitive.type is MotionType.TRANSLATION:
+            status, reason = self._push(origin, -axis)
+        else:
+            status, reason = self._turn(origin, axis, at_c)
+        if status is OutcomeStatus.SUCCESS:
+            self.counters["execute_success"] += 1
+        logger.debug(
+            "execute %s at %s: %s %s",
+            primitive.type.value,
+            np.round(origin, 3),
+            status.value,
+            reason,
+        )
+        return _outcome(status, reason, duration)
+
+    # -- physics --------------------------------------------------------------------------------
+    def _nearest(
+        self, p: np.ndarray, radius: float
+    ) -> tuple[SwitchElement | HandleElement | None, float]:
+        best, dbest = None, math.inf
+        for e in self.world.elements:
+            d = float(np.linalg.norm(np.asarray(e.center) - p))
+            if d < dbest:
+                best, dbest = e, d
+        if dbest > radius:
+            return None, dbest
+        return best, dbest
+
+    def _push(self, origin: np.ndarray, motion: np.ndarray) -> tuple[OutcomeStatus, str]:
+        e, d = self._nearest(origin, 0.15)
+        if e is None:
+            return (
+                OutcomeStatus.CONTACT_LOST,
+                f"no element at the contact point (nearest is {d * 100:.0f} cm away)",
+            )
+        if isinstance(e, HandleElement):
+            return self._push_handle(e, origin, motion)
+        lat, ver, n = orthonormal_basis(np.asarray(e.normal))
+        off = _angle_deg(motion, -n)
+        if off > self.push_tolerance_deg:
+            return (
+                OutcomeStatus.CONTACT_LOST,
+                f"push direction {off:.0f}° off the press direction of {e.element_id} (tolerance {self.push_tolerance_deg:.0f}°): the finger slipped",
+            )
+        # where the finger meets the casing plane
+        c = np.asarray(e.center)
+        s = float((c - origin) @ n) / float(motion @ n)
+        q = origin + s * motion
+        x, y = float((q - c) @ lat), float((q - c) @ ver)
+        hw, hh = e.plate_size[0] / 2, e.plate_size[1] / 2
+        for b in e.buttons:
+            bd = np.asarray(b.center) - c
+            bx, by = float(bd @ lat), float(bd @ ver)
+            if (
+                b.action in ("toggle", "rocker")
+                and abs(x - bx) <= b.size[0] / 2
+                and abs(y - by) <= b.size[1] / 2
+            ):
+                return self._press(e, b, y - by)
+            if b.action == "turn" and math.hypot(x - bx, y - by) <= b.size[0] / 2:
+                return (
+                    OutcomeStatus.NO_EFFECT,
+                    f"{e.element_id} is a rotary knob: it does not press in, it needs a turn",
+                )
+            if b.action == "lever" and abs(x - bx) <= 0.012 and abs(y - by) <= 0.02:
+                return (
+                    OutcomeStatus.NO_EFFECT,
+                    f"{e.element_id} is a toggle lever: it needs a rotation about the horizontal axis, not a push",
+                )
+        if abs(x) <= hw and abs(y) <= hh:
+            return (
+                OutcomeStatus.NO_EFFECT,
+                f"pressed the casing of {e.element_id} at ({x * 1000:.0f}, {y * 1000:.0f}) mm from its centre, not a button",
+            )
+        miss = math.hypot(max(abs(x) - hw, 0.0), max(abs(y) - hh, 0.0))
+        return (
+            OutcomeStatus.CONTACT_LOST,
+            f"missed {e.element_id}: the contact point is {miss * 100:.1f} cm outside its casing",
+        )
+
+    def _press(self, e: SwitchElement, b: Button, dy: float) -> tuple[OutcomeStatus, str]:
+        if b.action == "toggle":
+            new = not b.state
+        else:  # rocker: top half on, bottom half off, dead band at the pivot
+            if abs(dy) < 0.003:
+                return (
+                    OutcomeStatus.NO_EFFECT,
+                    f"pressed {b.button_id} on its pivot line: the rocker did not tilt",
+                )
+            new = dy > 0
+            if new == b.state:
+                return (
+                    OutcomeStatus.NO_EFFECT,
+                    f"{b.button_id} is already {'on' if new else 'off'}; pressing that half changes nothing",
+                )
+        lamps = self.world.operate_button(b.button_id, new)
+        return (
+            OutcomeStatus.SUCCESS,
+            f"{b.button_id} switched {'on' if new else 'off'}; lamps toggled: {lamps}",
+        )
+
+    def _turn(
+        self, origin: np.ndarray, axis: np.ndarray, at_c: np.ndarray
+    ) -> tuple[OutcomeStatus, str]:
+        for d in self.world.doors:
+            h = self.world.element(d.handle_id)
+            if float(np.linalg.norm(np.asarray(h.center) - at_c)) < 0.05:
+                return self._turn_door(d.door_id, origin, axis)
+        e, dist = self._nearest(origin, 0.1)
+        if e is None:
+            return (
+                OutcomeStatus.CONTACT_LOST,
+                f"nothing to grip at the rotation origin (nearest element {dist * 100:.0f} cm away)",
+            )
+        if isinstance(e, HandleElement):
+            return OutcomeStatus.NO_EFFECT, f"{e.element_id} does not turn"
+        lat, _, n = orthonormal_basis(np.asarray(e.normal))
+        kinds = {b.action for b in e.buttons}
+        if "turn" in kinds:
+            b = e.buttons[0]
+            off = min(_angle_deg(axis, n), _angle_deg(axis, -n))
+            if off > self.turn_tolerance_deg:
+                return (
+                    OutcomeStatus.CONTACT_LOST,
+                    f"rotation axis {off:.0f}° off the knob axis of {e.element_id}: the grip slipped",
+                )
+            rel = origin - np.asarray(b.center)
+            radial = float(np.linalg.norm(rel - (rel @ n) * n))
+            if radial > self.center_tolerance:
+                return (
+                    OutcomeStatus.CONTACT_LOST,
+                    f"gripper {radial * 100:.1f} cm off the knob axis of {e.element_id} (tolerance {self.center_tolerance * 100:.1f} cm)",
+                )
+            lamps = self.world.operate_button(b.button_id, not b.state)
+            return (
+                OutcomeStatus.SUCCESS,
+                f"{b.button_id} turned {'on' if b.state else 'off'}; lamps toggled: {lamps}",
+            )
+        if "lever" in kinds:
+            b = e.buttons[0]
+            off = min(_angle_deg(axis, lat), _angle_deg(axis, -lat))
+            if off > self.turn_tolerance_deg:
+                return (
+                    OutcomeStatus.NO_EFFECT,
+                    f"{e.element_id} is a toggle lever: it needs a rotation about the horizontal axis (this one is {off:.0f}° off)",
+                )
+            if float(np.linalg.norm(origin - np.asarray(b.center))) > 0.03:
+                return OutcomeStatus.CONTACT_LOST, f"the gripper missed the lever of {e.element_id}"
+            lamps = self.world.operate_button(b.button_id, not b.state)
+            return (
+                OutcomeStatus.SUCCESS,
+                f"{b.button_id} flipped {'up' if b.state else 'down'}; lamps toggled: {lamps}",
+            )
+        return OutcomeStatus.NO_EFFECT, f"{e.element_id} has push buttons: turning does nothing"
+
+    def _push_handle(
+        self, h: HandleElement, origin: np.ndarray, motion: np.ndarray
+    ) -> tuple[OutcomeStatus, str]:
+        if h.kind == "door_handle":
+            return (
+                OutcomeStatus.NO_EFFECT,
+                f"{h.element_id}: a swing door opens with a rotation about its hinge, not a push",
+            )
+        dr = self.world.drawer(h.articulation_id)
+        pull = np.asarray(dr.axis) / np.linalg.norm(dr.axis)
+        if float(np.linalg.norm(origin - np.asarray(h.center))) > 0.04:
+            return OutcomeStatus.CONTACT_LOST, f"the gripper missed the handle {h.element_id}"
+        off = _angle_deg(motion, pull)
+        if off <= self.push_tolerance_deg:
+            if dr.extension >= dr.max_extension - 1e-6:
+                return OutcomeStatus.NO_EFFECT, f"{dr.drawer_id} is already fully open"
+            self.world.set_drawer_extension(dr.drawer_id, dr.max_extension)
+            return OutcomeStatus.SUCCESS, f"{dr.drawer_id} pulled open to {dr.max_extension:.2f} m"
+        if 180.0 - off <= self.push_tolerance_deg:
+            if dr.extension <= 1e-6:
+                return OutcomeStatus.NO_EFFECT, f"{dr.drawer_id} is already closed"
+            self.world.set_drawer_extension(dr.drawer_id, 0.0)
+            return OutcomeStatus.SUCCESS, f"{dr.drawer_id} pushed closed"
+        return (
+            OutcomeStatus.STALLED,
+            f"motion {off:.0f}° off the slide axis of {dr.drawer_id}: the drawer jammed",
+        )
+
+    def _turn_door(
+        self, door_id: str, origin: np.ndarray, axis: np.ndarray
+    ) -> tuple[OutcomeStatus, str]:
+        d = self.world.door(door_id)
+        hinge = np.asarray(d.hinge_axis) / np.linalg.norm(d.hinge_axis)
+        off = min(_angle_deg(axis, hinge), _angle_deg(axis, -hinge))
+        if off > self.turn_tolerance_deg:
+            return (
+                OutcomeStatus.STALLED,
+                f"rotation axis {off:.0f}° off the hinge of {door_id}: the door did not follow",
+            )
+        rel = origin - np.asarray(d.hinge_origin)
+        radial = float(np.linalg.norm(rel - (rel @ hinge) * hinge))
+        if radial > 0.05:
+            return (
+                OutcomeStatus.STALLED,
+                f"rotation origin {radial * 100:.0f} cm from the hinge axis of {door_id}: the door jammed",
+            )
+        target = d.max_angle * 0.9 if d.angle < 0.1 else 0.0
+        self.world.set_door_angle(door_id, target)
+        return (
+            OutcomeStatus.SUCCESS,
+            f"{door_id} {'opened' if target > 0 else 'closed'} to {math.degrees(target):.0f}°",
+        )
