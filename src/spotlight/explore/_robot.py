@@ -103,6 +103,9 @@ def default_operate(
 ) -> InteractionOutcome:
     """Drive in front of the switch and execute one of its primitives, then stow.
 
+    Base poses tried in turn: ``standoff`` m in front, 0.8× that, then 0.3-0.4 m to either side,
+    until one is free.
+
     Args:
         robot: The robot.
         switch: A switch node with a pose.
@@ -114,7 +117,21 @@ def default_operate(
     """
     if switch.pose is None:
         return InteractionOutcome(OutcomeStatus.FAILED, f"switch {switch.id!r} has no pose")
-    moved = robot.move_base(_standoff_base(switch.pose.center, switch.pose.normal, standoff))
+    moved = InteractionOutcome(OutcomeStatus.FAILED, "no base pose tried")
+    lateral = np.cross([0.0, 0.0, 1.0], switch.pose.normal)
+    for dist, side in (
+        (standoff, 0.0),
+        (0.8 * standoff, 0.0),
+        (standoff, 0.3),
+        (standoff, -0.3),
+        (0.8 * standoff, 0.4),
+        (0.8 * standoff, -0.4),
+    ):
+        moved = robot.move_base(
+            _standoff_base(switch.pose.center + side * lateral, switch.pose.normal, dist)
+        )
+        if moved.ok:
+            break
     if not moved.ok:
         return moved
     out = robot.execute(primitive, at=switch.pose)
@@ -128,11 +145,11 @@ def plan_lamp_views(
     *,
     distance: float = 1.6,
     camera_height: float = 1.3,
-    n_candidates: int = 8,
+    n_candidates: int = 16,
 ) -> dict[str, list[LampView]]:
     """Candidate views of each lamp, best first.
 
-    Candidates stand on a circle of radius ``distance`` around the lamp, the hand camera at
+    Candidates stand on circles of radius ``distance`` (then 0.65× and 1.4× that) around the lamp, the hand camera at
     ``camera_height`` m looking at the lamp centre; they are sorted by how close they are to the
     centroid of the graph's nodes within 3 m of the lamp (the room the lamp is in), so the first
     candidate tends to look from the room's inside rather than through a wall.
@@ -148,18 +165,19 @@ def plan_lamp_views(
         near = all_pos[np.linalg.norm(all_pos[:, :2] - c[:2], axis=1) < 3.0]
         room = near.mean(axis=0) if len(near) > 1 else c + np.array([1.0, 0.0, 0.0])
         views: list[tuple[float, LampView]] = []
-        for k in range(n_candidates):
-            a = 2 * math.pi * k / n_candidates
-            eye_xy = c[:2] + d * np.array([math.cos(a), math.sin(a)])
-            eye = np.array([eye_xy[0], eye_xy[1], h])
-            if np.linalg.norm(eye - c) < 0.3:
-                eye[2] = h + 0.5
-            base_xy = c[:2] + (d + 0.55) * np.array([math.cos(a), math.sin(a)])
-            yaw = math.atan2(c[1] - base_xy[1], c[0] - base_xy[0])
-            view = LampView(
-                lid, SE2Pose(float(base_xy[0]), float(base_xy[1]), yaw), look_at(eye, c)
-            )
-            views.append((float(np.linalg.norm(eye_xy - room[:2])), view))
+        for dist in (d, 0.75 * d, 1.25 * d, 1.5 * d, 1.9 * d):
+            for k in range(n_candidates):
+                a = 2 * math.pi * (k + 0.5 * (dist != d)) / n_candidates
+                direction = np.array([math.cos(a), math.sin(a)])
+                base_xy = c[:2] + dist * direction
+                eye_xy = c[:2] + max(dist - 0.45, 0.3) * direction
+                eye = np.array([eye_xy[0], eye_xy[1], h])
+                yaw = math.atan2(c[1] - base_xy[1], c[0] - base_xy[0])
+                view = LampView(
+                    lid, SE2Pose(float(base_xy[0]), float(base_xy[1]), yaw), look_at(eye, c)
+                )
+                score = abs(dist - d) * 2.0 + float(np.linalg.norm(eye_xy - room[:2]))
+                views.append((score, view))
         views.sort(key=lambda t: t[0])
         out[lid] = [v for _, v in views]
     return out

@@ -34,6 +34,7 @@ from spotlight.sim._render import (
     render,
 )
 from spotlight.sim._robot import SimulatedRobot
+from spotlight.sim._scene_graph import initial_scene_graph
 from spotlight.sim._views import look_at_element, random_camera_pose
 from spotlight.sim._worlds import WORLD_NAMES, make_world
 
@@ -56,6 +57,7 @@ __all__ = [
     "SwitchElement",
     "World",
     "default_intrinsics",
+    "initial_scene_graph",
     "look_at_element",
     "make_switch",
     "make_world",
