@@ -54,9 +54,9 @@ from spotlight.affordance._images import (
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError, VLMTimeoutError
 
 __all__ = [
-    "DEFAULT_BASE_URL",
     "AsyncOpenAICompatibleClient",
     "AsyncVLMClient",
+    "DEFAULT_BASE_URL",
     "OpenAICompatibleClient",
     "VLMClient",
     "VLMClientConfig",
