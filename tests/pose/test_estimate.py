@@ -40,7 +40,8 @@ def test_noise_free_wall_is_exact(make_wall) -> None:
     assert np.linalg.norm(est.pose.center - truth.center) < 1e-3
     assert est.quality.inlier_ratio == 1.0
     assert est.quality.n_invalid == 0
-    assert est.quality.center_source == "depth"
+    assert est.quality.n_pixels <= PoseConfig().max_points
+    assert est.quality.center_source == "surface"
     # normal points out of the wall, towards the camera
     assert est.pose.normal @ (frame.T_world_camera.translation - est.pose.center) > 0
 
@@ -60,11 +61,21 @@ def test_protruding_knob_does_not_tilt_the_normal(make_wall, rng: np.random.Gene
     frame, box, truth = make_wall(knob_radius=0.025, knob_height=0.02, noise=0.001, rng=rng)
     est = estimate_pose_detailed(frame, box)
     assert _angle_deg(est.pose.normal, truth.normal) < 1.0
-    # the centre in depth mode lies on the knob face, in plane mode on the wall
-    on_knob = est.pose.center - truth.center
-    assert abs(on_knob @ truth.normal - 0.02) < 0.004
+    # default "surface": the centre lies on the plate, not on the knob's face
+    assert est.quality.center_source == "surface"
+    assert np.linalg.norm(est.pose.center - truth.center) < 0.003
+    # "depth" (the authors' way) lands on the knob face, 2 cm in front
+    depth = estimate_pose(frame, box, center_mode="depth")
+    assert abs((depth.center - truth.center) @ truth.normal - 0.02) < 0.004
     plane = estimate_pose(frame, box, center_mode="plane")
     assert abs((plane.center - truth.center) @ truth.normal) < 0.003
+
+
+def test_surface_prefers_the_plate_over_a_big_button(make_wall, rng: np.random.Generator) -> None:
+    # a button covering ~45 % of the plate, 4 mm proud: the fitted plane may take either face
+    frame, box, truth = make_wall(knob_radius=0.03, knob_height=0.004, noise=0.0008, rng=rng)
+    est = estimate_pose_detailed(frame, box)
+    assert abs((est.pose.center - truth.center) @ truth.normal) < 0.0015
 
 
 def test_nan_inf_zero_are_ignored_and_counted(make_wall) -> None:
@@ -76,7 +87,7 @@ def test_nan_inf_zero_are_ignored_and_counted(make_wall) -> None:
     depth[v0 + 2, u0 : u0 + 3] = 0.0
     depth[v0 + 3, u0 : u0 + 2] = -1.0
     bad = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
-    est = estimate_pose_detailed(bad, box)
+    est = estimate_pose_detailed(bad, box, plane_bbox_scale=1.0, max_points=10**6)
     assert (est.quality.n_nan, est.quality.n_inf, est.quality.n_nonpositive) == (5, 4, 5)
     assert est.quality.n_invalid == 14
     assert np.isfinite(est.pose.center).all()
@@ -90,7 +101,7 @@ def test_centre_falls_back_to_plane_when_centre_has_no_depth(make_wall) -> None:
     cu, cv = (round(c) for c in box.center)
     depth[cv - 4 : cv + 5, cu - 4 : cu + 5] = np.nan
     holed = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
-    est = estimate_pose_detailed(holed, box)
+    est = estimate_pose_detailed(holed, box, center_mode="depth")
     assert est.quality.center_source == "plane"
     assert np.linalg.norm(est.pose.center - truth.center) < 1e-3
     assert abs(est.quality.center_depth - frame.depth[cv, cu]) < 1e-3
@@ -162,10 +173,12 @@ def test_deterministic(make_wall, rng: np.random.Generator) -> None:
 
 def test_config_round_trip_drives_the_function(make_wall) -> None:
     frame, box, _ = make_wall(noise=0.001)
-    cfg = PoseConfig(plane_bbox_scale=1.5, center_mode="plane")
+    cfg = PoseConfig(plane_bbox_scale=2.0, center_mode="plane", max_points=10**6)
     est = estimate_pose_detailed(frame, box, **cfg.model_dump())
     assert est.quality.center_source == "plane"
-    assert est.quality.n_pixels > box.area * 1.5
+    assert est.quality.n_pixels > box.area * 3.5
+    capped = estimate_pose_detailed(frame, box, max_points=1000)
+    assert capped.quality.n_pixels <= 1000
 
 
 @settings(max_examples=40, deadline=None)

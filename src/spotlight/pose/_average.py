@@ -83,7 +83,9 @@ def average_poses(
     (weights are ignored). ``"robust"``: take as reference the view whose normal has the least
     summed angle to the others (ties broken by weight) and the per-axis median centre, drop
     views whose normal deviates more than ``max_angle_deg`` from the reference or whose centre
-    lies farther than ``max_distance`` from it, and return the weighted mean of the rest.
+    lies farther than ``max_distance`` from it, and return the weighted mean of the rest. With
+    two views only the normal test applies (the better-weighted view is the reference), and
+    with two equal weights the result is the mean.
     With :class:`~spotlight.pose.PoseEstimate` inputs and no ``weights``, each view is weighted
     by :func:`quality_weight`.
 
@@ -121,8 +123,13 @@ def average_poses(
             return _weighted_mean(centers, normals, w)
         score = -w  # two views: a medoid is a tie, trust the better-weighted one
     ref = int(np.argmin(score))
-    center_ref = np.median(centers, axis=0) if len(items) > 2 else centers[ref]
-    keep = (ang[ref] <= max_angle) & (np.linalg.norm(centers - center_ref, axis=1) <= max_dist)
+    if len(items) == 2:
+        # two views: a centre disagreement cannot say which is right (the mean is the best
+        # guess), a normal disagreement beyond max_angle is settled by the weights
+        keep = ang[ref] <= max_angle
+    else:
+        center_ref = np.median(centers, axis=0)
+        keep = (ang[ref] <= max_angle) & (np.linalg.norm(centers - center_ref, axis=1) <= max_dist)
     keep[ref] = True
     if not keep.all():
         logger.debug("robust average: dropped %d of %d views", int((~keep).sum()), len(items))

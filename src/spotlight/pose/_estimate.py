@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spotlight._typing import Vec3
@@ -26,7 +27,7 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-CenterMode = Literal["depth", "plane"]
+CenterMode = Literal["depth", "plane", "surface"]
 
 
 class PoseConfig(BaseModel):
@@ -44,16 +45,28 @@ class PoseConfig(BaseModel):
         0.999, gt=0, lt=1, description="Early-stop confidence; None runs every iteration."
     )
     plane_bbox_scale: float = Field(
-        1.0, gt=0, description="The plane is fitted on the box scaled by this about its centre."
+        1.5, gt=0, description="The plane is fitted on the box scaled by this about its centre."
     )
     stride: int = Field(1, ge=1, description="Use every stride-th pixel for the plane fit.")
+    max_points: int = Field(
+        8000,
+        ge=3,
+        description="Raise the stride until the plane fit uses at most this many pixels.",
+    )
     center_window: int = Field(
         2, ge=0, description="Half-size (px) of the window whose median depth gives the centre."
     )
     center_mode: CenterMode = Field(
-        "depth",
+        "surface",
         description="'depth': window median depth at the box centre (plane ray hit when empty); "
-        "'plane': always the box-centre ray's hit on the fitted plane.",
+        "'plane': the box-centre ray's hit on the fitted plane; 'surface': its hit on the "
+        "back-most well-supported surface parallel to that plane (the casing face, not a knob).",
+    )
+    surface_bbox_scale: float = Field(
+        0.8, gt=0, description="'surface' mode looks at the box scaled by this (avoids the wall)."
+    )
+    surface_min_support: float = Field(
+        0.15, gt=0, le=1, description="'surface' mode: least share of points a surface needs."
     )
     min_inlier_ratio: float = Field(
         0.0, ge=0, le=1, description="Raise PoseError below this plane inlier share."
@@ -75,7 +88,8 @@ class EstimateQuality:
         n_inliers: Plane inliers.
         inlier_ratio: ``n_inliers / n_valid``.
         rms: Inlier RMS distance to the plane, metres.
-        center_source: ``"depth"`` (window median) or ``"plane"`` (ray hit on the plane).
+        center_source: ``"depth"`` (window median), ``"plane"`` (ray hit on the fitted plane)
+            or ``"surface"`` (ray hit on the back-most supported parallel surface).
         center_depth: Depth of the centre along the camera z axis, metres.
     """
 
@@ -133,19 +147,31 @@ def estimate_pose_detailed(
     ransac_iterations: int = 300,
     ransac_sample_size: int = 3,
     ransac_confidence: float | None = 0.999,
-    plane_bbox_scale: float = 1.0,
+    plane_bbox_scale: float = 1.5,
     stride: int = 1,
+    max_points: int = 8000,
     center_window: int = 2,
-    center_mode: CenterMode = "depth",
+    center_mode: CenterMode = "surface",
+    surface_bbox_scale: float = 0.8,
+    surface_min_support: float = 0.15,
     min_inlier_ratio: float = 0.0,
     seed: int = 0,
 ) -> PoseEstimate:
     """Estimate an element's world-frame centre and interaction normal from one RGB-D frame.
 
-    The normal is the least-squares refit of a RANSAC plane through the box's valid depth
-    points, oriented out of the surface (towards the camera). The centre is the box centre's
-    ray at the median valid depth of a small window (``center_mode="depth"``), or the ray's hit
-    on the fitted plane (``"plane"``, and the fallback when the window holds no valid depth).
+    The normal is the least-squares refit of a RANSAC plane through the valid depth points of
+    the box (scaled by ``plane_bbox_scale``), oriented out of the surface (towards the camera).
+    The centre is where the box centre's ray meets
+
+    * ``"surface"`` (default): the back-most surface parallel to that plane that holds at least
+      ``surface_min_support`` of the points in the box scaled by ``surface_bbox_scale`` — the
+      casing's face, not a protruding knob, lever or button (the paper's rotary-switch failure);
+    * ``"plane"``: the fitted plane itself;
+    * ``"depth"``: the median valid depth of a small window at the box centre (the authors'
+      approach, without their slow cubic interpolation over the whole image).
+
+    When the chosen source has no data (no valid depth in the window, too few points) the
+    fitted plane is used.
     Pixels with NaN, inf, 0 or negative depth are ignored and counted in the quality.
 
     Args:
@@ -157,8 +183,11 @@ def estimate_pose_detailed(
         ransac_confidence: Early-stop confidence in (0, 1), or None to run all iterations.
         plane_bbox_scale: Fit the plane on the box scaled by this factor about its centre.
         stride: Use every ``stride``-th pixel along both axes for the plane fit.
+        max_points: Raise the stride until the fit region has at most this many pixels.
         center_window: Half-size in pixels of the centre-depth window.
-        center_mode: ``"depth"`` or ``"plane"`` (see above).
+        center_mode: ``"depth"``, ``"plane"`` or ``"surface"`` (see above).
+        surface_bbox_scale: ``"surface"``: use the points of the box scaled by this factor.
+        surface_min_support: ``"surface"``: least share of those points a surface needs.
         min_inlier_ratio: Raise :class:`PoseError` when the plane's inlier share is below this.
         seed: RANSAC seed.
 
@@ -186,14 +215,22 @@ def estimate_pose_detailed(
         ransac_confidence=ransac_confidence,
         plane_bbox_scale=plane_bbox_scale,
         stride=stride,
+        max_points=max_points,
         center_window=center_window,
         center_mode=center_mode,
+        surface_bbox_scale=surface_bbox_scale,
+        surface_min_support=surface_min_support,
         min_inlier_ratio=min_inlier_ratio,
         seed=seed,
     )
     H, W = frame.shape
     fit_box = bbox if plane_bbox_scale == 1.0 else bbox.expand(plane_bbox_scale)
     u0, v0, u1, v1 = _crop_bounds(fit_box, W, H)
+    w_px, h_px = max(u1 - u0, 0), max(v1 - v0, 0)
+    if w_px * h_px > max_points:
+        stride = max(stride, math.ceil(math.sqrt(w_px * h_px / max_points)))
+        while math.ceil(w_px / stride) * math.ceil(h_px / stride) > max_points:
+            stride += 1
     raw = frame.depth[v0:v1:stride, u0:u1:stride]
     n_pixels = int(raw.size)
     n_nan = int(np.count_nonzero(np.isnan(raw)))
@@ -236,10 +273,27 @@ def estimate_pose_detailed(
     ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
     source: CenterMode = center_mode
     z = _window_depth(frame, u, v, center_window) if center_mode == "depth" else float("nan")
+    if center_mode == "surface":
+        inner = bbox if surface_bbox_scale == 1.0 else bbox.expand(surface_bbox_scale)
+        uv = fp.uv
+        sel = (
+            (uv[:, 0] >= inner.x1)
+            & (uv[:, 0] <= inner.x2)
+            & (uv[:, 1] >= inner.y1)
+            & (uv[:, 1] <= inner.y2)
+        )
+        q = pts[sel]
+        s_pts = q[:, 0] * normal[0] + q[:, 1] * normal[1] + q[:, 2] * normal[2]
+        s_off = _surface_offset(s_pts, ransac_threshold, surface_min_support)
+        if s_off is None:
+            source = "plane"
+        else:
+            offset = -s_off
     if math.isfinite(z):
         center = T.apply(ray_cam * z)
     else:
-        source = "plane"
+        if source == "depth":
+            source = "plane"
         hit = intersect_ray_plane(cam, T.rotate(ray_cam), normal, offset)
         if hit is None:
             raise PoseError(f"the centre ray of {where} does not meet the fitted plane")
@@ -269,6 +323,31 @@ def estimate_pose_detailed(
     return PoseEstimate(ElementPose(center, normal), quality, plane)
 
 
+def _surface_offset(s: npt.NDArray[np.float64], thr: float, min_support: float) -> float | None:
+    """Offset (along the outward normal) of the back-most surface with enough support, or None.
+
+    ``s`` holds the points' signed offsets ``normal · p`` (larger = nearer the camera). The
+    support of an offset is the number of points within ``± thr/2`` of it; the first offset
+    (from the back) whose support reaches ``min_support · len(s)`` starts the surface, its mode
+    is the best-supported offset within ``thr/2`` in front of it, and the result is the median of
+    the points within ``± thr/2`` of that mode.
+    """
+    if len(s) < 3:
+        return None
+    h = thr / 2
+    ss = np.sort(s)
+    support = np.searchsorted(ss, ss + h, "right") - np.searchsorted(ss, ss - h, "left")
+    need = max(3.0, min_support * len(ss))
+    first = np.flatnonzero(support >= need)
+    if not len(first):
+        return None
+    i = int(first[0])
+    j_end = int(np.searchsorted(ss, ss[i] + h, "right"))
+    j = i + int(np.argmax(support[i:j_end]))
+    lo, hi = np.searchsorted(ss, [ss[j] - h, ss[j] + h])
+    return float(np.median(ss[lo:hi])) if hi > lo else float(ss[j])
+
+
 def _validate_config(**kwargs: object) -> None:
     """Check keyword arguments against :class:`PoseConfig`; raise InvalidInputError naming one."""
     try:
@@ -289,10 +368,13 @@ def estimate_pose(
     ransac_iterations: int = 300,
     ransac_sample_size: int = 3,
     ransac_confidence: float | None = 0.999,
-    plane_bbox_scale: float = 1.0,
+    plane_bbox_scale: float = 1.5,
     stride: int = 1,
+    max_points: int = 8000,
     center_window: int = 2,
-    center_mode: CenterMode = "depth",
+    center_mode: CenterMode = "surface",
+    surface_bbox_scale: float = 0.8,
+    surface_min_support: float = 0.15,
     min_inlier_ratio: float = 0.0,
     seed: int = 0,
 ) -> ElementPose:
@@ -316,8 +398,11 @@ def estimate_pose(
         ransac_confidence=ransac_confidence,
         plane_bbox_scale=plane_bbox_scale,
         stride=stride,
+        max_points=max_points,
         center_window=center_window,
         center_mode=center_mode,
+        surface_bbox_scale=surface_bbox_scale,
+        surface_min_support=surface_min_support,
         min_inlier_ratio=min_inlier_ratio,
         seed=seed,
     ).pose

@@ -66,8 +66,29 @@ class PlaneFit:
     def distances(self, points: Any) -> FloatArray:
         """Signed distances (N,) of ``points`` (N, 3) to the plane, metres."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        out: FloatArray = pts @ self.normal + self.offset
+        out: FloatArray = _dot3(pts, self.normal) + self.offset
         return out
+
+
+def _dot3(P: FloatArray, n: FloatArray) -> FloatArray:
+    """``P @ n`` for (m, 3) points and a (3,) vector, without BLAS.
+
+    OpenBLAS threads even these thin products, which on a busy machine costs 10× more than the
+    arithmetic; three fused multiply-adds do not.
+    """
+    out: FloatArray = P[:, 0] * n[0] + P[:, 1] * n[1] + P[:, 2] * n[2]
+    return out
+
+
+def _dist_block(P: FloatArray, N: FloatArray, d: FloatArray) -> FloatArray:
+    """|P @ N.T + d| for (m, 3) points and (B, 3) normals, without BLAS (see :func:`_dot3`)."""
+    D = np.multiply.outer(P[:, 0], N[:, 0])
+    D += np.multiply.outer(P[:, 1], N[:, 1])
+    D += np.multiply.outer(P[:, 2], N[:, 2])
+    D += d
+    np.abs(D, out=D)
+    out: FloatArray = D
+    return out
 
 
 def _failed(n_in: int, n_fin: int, reason: str, iterations: int = 0) -> PlaneFit:
@@ -84,7 +105,7 @@ def _refit(pts: PointsF64) -> tuple[Vec3, float, float] | None:
     """Least-squares plane of ``pts``: (normal, offset, planarity ratio s2/s1) or None if degenerate."""
     c = pts.mean(axis=0)
     q = pts - c
-    cov = q.T @ q
+    cov = np.einsum("ni,nj->ij", q, q)
     w, V = np.linalg.eigh(cov)  # ascending eigenvalues
     if not np.all(np.isfinite(w)) or w[2] <= 0:
         return None
@@ -128,7 +149,7 @@ def fit_plane_ransac(
     confidence: float | None = None,
     min_inliers: int = 3,
     min_inlier_ratio: float = 0.0,
-    max_score_points: int | None = 2048,
+    max_score_points: int | None = 1024,
     refit: bool = True,
 ) -> PlaneFit:
     """Fit a plane to 3D points with RANSAC, then refit it by least squares on the inliers.
@@ -235,9 +256,7 @@ def fit_plane_ransac(
         if not valid.any():
             continue
         nrm, off = nrm[valid], off[valid]
-        D = score_pts @ nrm.T.astype(np.float32)
-        D += off.astype(np.float32)
-        np.abs(D, out=D)
+        D = _dist_block(score_pts, nrm.astype(np.float32), off.astype(np.float32))
         counts = np.count_nonzero(thr > D, axis=0)
         all_n.append(nrm)
         all_d.append(off)
@@ -260,20 +279,20 @@ def fit_plane_ransac(
     C = np.concatenate(all_c)
     if score_idx is not None:
         top = np.argsort(-C, kind="stable")[:_RESCORE_TOP]
-        full = np.abs(local @ N[top].T + Dd[top]) < thr
+        full = _dist_block(local, N[top], Dd[top]) < thr
         k = int(np.argmax(full.sum(axis=0)))
         normal, offset = N[top[k]], float(Dd[top[k]])
     else:
         k = int(np.argmax(C))
         normal, offset = N[k], float(Dd[k])
-    inl = np.abs(local @ normal + offset) < thr
+    inl = np.abs(_dot3(local, normal) + offset) < thr
     if refit and np.count_nonzero(inl) >= 3:
         for _ in range(2):
             res = _refit(local[inl])
             if res is None:
                 break
             n2, d2, _ratio = res
-            inl2 = np.abs(local @ n2 + d2) < thr
+            inl2 = np.abs(_dot3(local, n2) + d2) < thr
             if np.count_nonzero(inl2) < np.count_nonzero(inl) * 0.9 or np.count_nonzero(inl2) < 3:
                 break
             normal, offset, inl = n2, d2, inl2
@@ -282,7 +301,8 @@ def fit_plane_ransac(
     inlier_pts = local[inl]
     if n_inl >= 3:
         q = inlier_pts - inlier_pts.mean(axis=0)
-        sv = np.linalg.svd(q, compute_uv=False)
+        ev = np.linalg.eigvalsh(np.einsum("ni,nj->ij", q, q))  # ascending; singular values²
+        sv = np.sqrt(np.maximum(ev[::-1], 0.0))
         if sv[1] <= 1e-6 * max(sv[0], 1e-300) or sv[1] < 1e-12:
             return _failed(n_in, n, "inlier points are collinear: no unique plane", done)
     if n_inl < need:
@@ -294,7 +314,7 @@ def fit_plane_ransac(
     mask = np.zeros(n_in, dtype=bool)
     mask[np.flatnonzero(finite)[inl]] = True
     mask.setflags(write=False)
-    resid = inlier_pts @ normal + offset
+    resid = _dot3(inlier_pts, normal) + offset
     normal = normal.copy()
     normal.setflags(write=False)
     return PlaneFit(
