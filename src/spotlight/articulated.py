@@ -18,6 +18,7 @@ Differences from the authors' code, on purpose:
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections.abc import Sequence
@@ -27,7 +28,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from spotlight._checks import as_array, as_unit_vector, check_in_range, check_positive
+from spotlight._checks import (
+    as_array,
+    as_unit_vector,
+    check_finite_number,
+    check_in_range,
+    check_positive,
+)
 from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.geometry import (
@@ -44,6 +51,7 @@ __all__ = [
     "ArticulationKind",
     "ArticulationQuality",
     "HandleAxis",
+    "apply_opening",
     "estimate_articulation",
     "gripper_frame",
     "gripper_roll",
@@ -409,13 +417,16 @@ def opening_trajectory(
     angle: float = math.pi / 2,
     steps: int = 5,
     distance: float = 0.3,
+    include_grasp: bool = False,
 ) -> list[Transform]:
     """Gripper waypoints ``T_world_gripper`` that open a door or a drawer from the grasp pose.
 
     Door: the grasp pose rotated about the hinge by ``α_k = k·angle/steps``, k = 1..steps. In the
     initial handle frame the positions are the paper's ``τ(α) = −l·[sin α, ±(1 − cos α), 0]``, and
     the orientation turns with the leaf (rotation composed about the hinge, no Euler angles).
-    Drawer: ``steps`` equal pulls along the axis to ``distance`` metres.
+    Drawer: ``steps`` equal pulls along the axis to ``distance`` metres. With ``include_grasp``
+    the grasp pose itself (:func:`gripper_frame` at the handle, α = 0) comes first, as
+    :func:`spotlight.sim.follow_trajectory` expects.
 
     Raises:
         InvalidInputError: ``angle`` outside (0, π], ``steps`` < 1 or a non-positive ``distance``.
@@ -433,7 +444,7 @@ def opening_trajectory(
         )
     d = check_positive("distance", distance)
     T0 = gripper_frame(articulation.handle_pose, roll=articulation.roll)
-    out = []
+    out = [T0] if include_grasp else []
     for k in range(1, steps + 1):
         if articulation.kind is ArticulationKind.DOOR:
             R = rotation_about_axis(articulation.axis, a * k / steps)
@@ -448,3 +459,32 @@ def opening_trajectory(
             )
             out.append(shift @ T0)
     return out
+
+
+def apply_opening(articulation: Articulation, opened: float) -> Articulation:
+    """The articulation after the front moved by ``opened`` (door: radians, drawer: metres).
+
+    Door: the handle (centre, normal, bar axis) turns about the hinge by ``opened`` (positive
+    opens); the hinge primitive stays. Drawer: the handle and the primitive's origin slide
+    ``opened`` metres along the pull axis. Use it to keep a scene-graph node's primitive and pose
+    in step with the state after an opening.
+
+    Raises:
+        InvalidInputError: ``articulation`` is not an :class:`Articulation` or ``opened`` is not
+            a finite number.
+    """
+    if not isinstance(articulation, Articulation):
+        raise InvalidInputError(
+            f"articulation: expected an Articulation, got {type(articulation).__name__}",
+            argument="articulation",
+        )
+    amount = check_finite_number("opened", opened)
+    a = articulation
+    if a.kind is ArticulationKind.DOOR:
+        R = rotation_about_axis(a.axis, amount)
+        center = a.origin + R @ (a.handle_center - a.origin)
+        handle = a.handle._replace(axis=R @ a.handle.axis)
+        return dataclasses.replace(a, handle_center=center, normal=R @ a.normal, handle=handle)
+    shift = amount * a.axis
+    prim = MotionPrimitive(a.primitive.type, a.axis, a.origin + shift, label=a.primitive.label)
+    return dataclasses.replace(a, primitive=prim, handle_center=a.handle_center + shift)

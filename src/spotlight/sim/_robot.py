@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -380,6 +381,58 @@ class SimulatedRobot:
             reason,
         )
         return _outcome(status, reason, duration)
+
+    def follow_trajectory(
+        self, waypoints: Sequence[Transform | Any], *, timeout_s: float = 30.0
+    ) -> InteractionOutcome:
+        """Grasp the handle at ``waypoints[0]`` and drag it along the gripper ``waypoints``.
+
+        ``waypoints`` are ``T_world_gripper`` in the believed world frame, the grasp first (e.g.
+        ``spotlight.articulated.opening_trajectory(art, include_grasp=True)``); the door or
+        drawer follows its true hinge / rail as in :func:`spotlight.sim.execute_opening`.
+
+        Returns:
+            ``UNREACHABLE`` (nothing moved) when a waypoint is beyond ``reach`` or outside
+            heights 0.05-2 m, ``TIMEOUT`` (nothing moved) when the path takes longer than
+            ``timeout_s``, else the outcome of :func:`spotlight.sim.execute_opening`.
+
+        Raises:
+            InvalidInputError: For fewer than 2 waypoints or a non-rigid one.
+        """
+        from spotlight.sim._articulation import SPEED, execute_opening
+
+        timeout = check_positive("timeout_s", timeout_s)
+        if isinstance(waypoints, (str, bytes)) or not isinstance(waypoints, Sequence):
+            raise InvalidInputError("waypoints: expected a sequence of poses", argument="waypoints")
+        self.counters["follow_trajectory"] += 1
+        M = self._to_true()
+        true = [M @ as_transform(w, f"waypoints[{k}]").matrix for k, w in enumerate(waypoints)]
+        shoulder = self._shoulder_true()
+        for k, T in enumerate(true):
+            d = float(np.linalg.norm(T[:3, 3] - shoulder))
+            if d > self.reach or not 0.05 <= T[2, 3] <= 2.0:
+                self.sim_time_s += 0.1
+                return _outcome(
+                    OutcomeStatus.UNREACHABLE,
+                    f"waypoint {k} {d:.2f} m from the shoulder at height {T[2, 3]:.2f} m (reach {self.reach:.2f} m); nothing moved",
+                    0.1,
+                )
+        length = sum(
+            float(np.linalg.norm(true[k][:3, 3] - true[k - 1][:3, 3])) for k in range(1, len(true))
+        )
+        duration = length / SPEED
+        if duration > timeout:
+            self.sim_time_s += timeout
+            return _outcome(
+                OutcomeStatus.TIMEOUT,
+                f"the path needs {duration:.1f} s > timeout {timeout:.1f} s; not started",
+                timeout,
+            )
+        result = execute_opening(self.world, [Transform(T, "world", "gripper") for T in true])
+        self.sim_time_s += result.outcome.duration_s
+        if result.outcome.ok:
+            self.counters["follow_trajectory_success"] += 1
+        return result.outcome
 
     # -- physics --------------------------------------------------------------------------------
     def _nearest(
