@@ -22,7 +22,7 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -36,6 +36,7 @@ from spotlight.types import Detection, ElementPose, RGBDFrame
 __all__ = [
     "ElementCandidate",
     "LiftedDetections",
+    "cluster_dbscan",
     "cluster_detections",
     "cluster_single_linkage",
     "lift_and_cluster",
@@ -487,10 +488,65 @@ def cluster_single_linkage(points: Any, *, distance: float = 0.15) -> IntArray:
     return out
 
 
+def cluster_dbscan(points: Any, *, eps: float = 0.15, min_samples: int = 5) -> IntArray:
+    """DBSCAN: clusters of core points (>= ``min_samples`` points within ``eps``, self included).
+
+    Core points are linked by :func:`cluster_single_linkage` at ``eps``; every other point joins
+    the cluster of its nearest core point within ``eps``, or is noise (label -1). Unlike plain
+    single linkage, scattered false positives do not chain separate elements together. Points in
+    a cell (side ``eps/√3``) holding ``min_samples`` points are core without counting, so dense
+    clusters cost no neighbour counts.
+
+    Args:
+        points: (N, 3) finite points, metres.
+        eps: Neighbourhood radius, metres (> 0).
+        min_samples: Neighbours (self included) that make a point core (>= 1; 1 = single linkage).
+
+    Returns:
+        (N,) int64 labels ``0..k-1`` by first appearance of a core point, -1 for noise.
+    """
+    from scipy.spatial import cKDTree
+
+    from spotlight._checks import as_array
+
+    pts = as_array("points", points, (None, 3))
+    t = check_positive("eps", eps)
+    if isinstance(min_samples, bool) or not isinstance(min_samples, int) or min_samples < 1:
+        raise InvalidInputError(
+            f"min_samples: must be an integer >= 1, got {min_samples!r}", argument="min_samples"
+        )
+    n = len(pts)
+    if n == 0 or min_samples == 1:
+        return cluster_single_linkage(pts, distance=t)
+    side = t / math.sqrt(3.0) * (1 - 1e-9)
+    cells = np.floor((pts - pts.min(axis=0)) / side).astype(np.int64)
+    _, inv, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    core = counts[inv] >= min_samples
+    tree = cKDTree(pts)
+    undecided = np.flatnonzero(~core)
+    if len(undecided):
+        k = tree.query_ball_point(pts[undecided], r=t, return_length=True)
+        core[undecided[np.asarray(k) >= min_samples]] = True
+    labels = np.full(n, -1, dtype=np.int64)
+    core_idx = np.flatnonzero(core)
+    if not len(core_idx):
+        return labels
+    labels[core_idx] = cluster_single_linkage(pts[core_idx], distance=t)
+    border = np.flatnonzero(~core)
+    if len(border):
+        dist, j = cKDTree(pts[core_idx]).query(pts[border], k=1, distance_upper_bound=t)
+        ok = np.isfinite(dist)
+        labels[border[ok]] = labels[core_idx[j[ok]]]
+    return labels
+
+
 def cluster_detections(
     lifted: LiftedDetections,
     *,
     distance: float = 0.15,
+    method: Literal["single", "dbscan"] = "single",
+    min_samples: int = 5,
     min_cluster_size: int = 1,
     class_aware: bool = True,
     merge_distance: float = 0.05,
@@ -500,7 +556,11 @@ def cluster_detections(
 
     Args:
         lifted: Output of :func:`lift_detections` / :func:`lift_boxes`.
-        distance: Single-linkage distance, metres (the authors' 0.15 m).
+        distance: Linkage distance (DBSCAN's eps), metres (the authors' 0.15 m).
+        method: ``"single"``: single linkage, the authors' clustering. ``"dbscan"``:
+            :func:`cluster_dbscan` with ``min_samples``; noise detections are dropped, and
+            scattered false positives cannot chain elements together.
+        min_samples: DBSCAN core-point threshold (ignored by ``"single"``).
         min_cluster_size: Drop clusters with fewer detections (isolated false positives);
             with ``min_cluster_size > 1`` this behaves like DBSCAN's noise rejection.
         class_aware: Cluster each class separately, then merge clusters of different classes
@@ -529,19 +589,33 @@ def cluster_detections(
     if n == 0:
         return []
     pts = lifted.points_world
+    if method not in ("single", "dbscan"):
+        raise InvalidInputError(
+            f"method: must be 'single' or 'dbscan', got {method!r}", argument="method"
+        )
+
+    def _cluster(p: PointsF64) -> IntArray:
+        if method == "single":
+            return cluster_single_linkage(p, distance=distance)
+        return cluster_dbscan(p, eps=distance, min_samples=min_samples)
+
     if class_aware:
         labels = np.full(n, -1, dtype=np.int64)
         nxt = 0
         for c in np.unique(lifted.class_ids):
             rows = np.flatnonzero(lifted.class_ids == c)
-            sub = cluster_single_linkage(pts[rows], distance=distance)
-            labels[rows] = sub + nxt
-            nxt += int(sub.max()) + 1
+            sub = _cluster(pts[rows])
+            labels[rows] = np.where(sub >= 0, sub + nxt, -1)
+            nxt += int(sub.max()) + 1 if len(sub) else 0
     else:
-        labels = cluster_single_linkage(pts, distance=distance)
+        labels = _cluster(pts)
     order = np.argsort(labels, kind="stable")
+    order = order[labels[order] >= 0]  # DBSCAN noise is dropped
+    n_kept = len(order)
+    if n_kept == 0:
+        return []
     sl = labels[order]
-    cuts = np.r_[0, np.flatnonzero(np.diff(sl)) + 1, n]
+    cuts = np.r_[0, np.flatnonzero(np.diff(sl)) + 1, n_kept]
     groups = [order[a:b] for a, b in itertools.pairwise(cuts)]
     # de-duplicate: clusters (of different classes) whose median centres are close
     centers = np.stack([np.median(pts[g], axis=0) for g in groups])
@@ -596,6 +670,8 @@ def lift_and_cluster(
     window: int = 2,
     min_score: float = 0.0,
     distance: float = 0.15,
+    method: Literal["single", "dbscan"] = "single",
+    min_samples: int = 5,
     min_cluster_size: int = 1,
     class_aware: bool = True,
     merge_distance: float = 0.05,
@@ -609,7 +685,9 @@ def lift_and_cluster(
         detections: One list of detections per frame.
         window: Half-size in pixels of the centre-depth window.
         min_score: Ignore detections below this confidence (the authors use 0.7 for switches).
-        distance: Single-linkage distance, metres.
+        distance: Single-linkage distance (DBSCAN eps), metres.
+        method: ``"single"`` (the authors') or ``"dbscan"`` (see :func:`cluster_detections`).
+        min_samples: DBSCAN core-point threshold.
         min_cluster_size: Drop clusters with fewer detections.
         class_aware: Cluster per class and merge cross-class duplicates.
         merge_distance: De-duplication radius, metres.
@@ -635,6 +713,8 @@ def lift_and_cluster(
     cands = cluster_detections(
         lifted,
         distance=distance,
+        method=method,
+        min_samples=min_samples,
         min_cluster_size=min_cluster_size,
         class_aware=class_aware,
         merge_distance=merge_distance,

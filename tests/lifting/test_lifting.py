@@ -11,6 +11,7 @@ from spotlight.errors import InvalidInputError
 from spotlight.geometry import CameraIntrinsics, look_at
 from spotlight.lifting import (
     LiftedDetections,
+    cluster_dbscan,
     cluster_detections,
     cluster_single_linkage,
     lift_and_cluster,
@@ -198,3 +199,69 @@ def test_bad_inputs() -> None:
     assert isinstance(empty, LiftedDetections)
     assert len(empty) == 0
     assert cluster_detections(empty) == []
+
+
+def _dbscan_reference(pts: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    core = (d <= eps).sum(axis=1) >= min_samples
+    labels = np.full(len(pts), -1)
+    ci = np.flatnonzero(core)
+    if len(ci):
+        labels[ci] = fclusterdata(pts[ci], t=eps, criterion="distance") if len(ci) > 1 else 0
+        for b in np.flatnonzero(~core):
+            j = ci[np.argmin(d[b, ci])]
+            if d[b, j] <= eps:
+                labels[b] = labels[j]
+    return labels
+
+
+@pytest.mark.parametrize("seed", range(5), ids=lambda s: f"seed{s}")
+def test_dbscan_matches_reference(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    centers = rng.uniform(0, 2, (4, 3))
+    pts = np.concatenate(
+        [
+            centers[rng.integers(0, 4, 200)] + rng.normal(0, 0.03, (200, 3)),
+            rng.uniform(0, 2, (40, 3)),
+        ]
+    )
+    ours = cluster_dbscan(pts, eps=0.1, min_samples=6)
+    ref = _dbscan_reference(pts, 0.1, 6)
+    np.testing.assert_array_equal(ours < 0, ref < 0)
+    assert _same_partition(ours[ours >= 0], ref[ref >= 0])
+
+
+def test_dbscan_resists_chaining(rng: np.random.Generator) -> None:
+    a = rng.normal([0, 0, 0], 0.01, (500, 3))
+    b = rng.normal([0.6, 0, 0], 0.01, (500, 3))
+    bridge = np.c_[np.linspace(0.06, 0.54, 5), np.zeros(5), np.zeros(5)]  # sparse false positives
+    pts = np.concatenate([a, b, bridge])
+    assert cluster_single_linkage(pts).max() == 0  # single linkage chains them
+    lab = cluster_dbscan(pts, eps=0.15, min_samples=5)
+    assert len(set(lab[:1000].tolist())) == 2
+    assert lab[0] != lab[500]
+    assert cluster_dbscan(pts, min_samples=1).max() == 0
+    with pytest.raises(InvalidInputError, match="min_samples"):
+        cluster_dbscan(pts, min_samples=0)
+
+
+def test_cluster_detections_dbscan_drops_noise() -> None:
+    pts = np.concatenate([np.tile([1.0, 0.0, 1.0], (10, 1)), [[3.0, 3.0, 1.0]]])
+    n = len(pts)
+    lifted = LiftedDetections(
+        pts,
+        np.linspace(0.1, 0.9, n),
+        np.zeros(n, np.int64),
+        np.zeros(n, np.int64),
+        np.arange(n, dtype=np.int64),
+        np.ones(n),
+        n,
+        0,
+        0,
+    )
+    assert len(cluster_detections(lifted)) == 2
+    cands = cluster_detections(lifted, method="dbscan", min_samples=3)
+    assert len(cands) == 1
+    assert cands[0].n_members == 10
+    with pytest.raises(InvalidInputError, match="method"):
+        cluster_detections(lifted, method="kmeans")  # type: ignore[arg-type]
