@@ -1,0 +1,155 @@
+"""Settings and result types of the refinement."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field
+
+from spotlight._typing import BoolArray, FloatArray
+from spotlight.types import BBox
+
+__all__ = [
+    "F32",
+    "EdgeMode",
+    "LineMode",
+    "Method",
+    "Optimizer",
+    "RectPrior",
+    "RefineConfig",
+    "RefinementResult",
+    "Sampling",
+    "Select",
+]
+
+Method = Literal["default", "paper"]
+RectPrior = Literal["square", "input", "none"]
+EdgeMode = Literal["auto", "fixed"]
+LineMode = Literal["contours", "hough", "edges"]
+Sampling = Literal["bilinear", "nearest"]
+Optimizer = Literal["coordinate", "nelder-mead"]
+Select = Literal["outermost", "supported", "best"]
+
+F32 = npt.NDArray[np.float32]
+
+
+class RefineConfig(BaseModel):
+    """Settings of :func:`refine_bbox`; the keyword arguments have the same names and defaults.
+
+    Only ``method`` and ``lam`` apply to ``method="paper"``; the other fields tune the default
+    method (most exist so that each design choice can be switched off and measured).
+
+    Attributes:
+        method: ``"default"`` (improved) or ``"paper"`` (the authors' pipeline).
+        lam: Weight of the shape prior ``L_rect``.
+        rect_prior: ``"square"`` (the paper's ``1 - min(w,h)/max(w,h)``), ``"input"`` (the
+            same ratio between the candidate's and the detector box's aspect ratios) or
+            ``"none"``.
+        crop: Work on a crop around the box (True) or on the whole image (False).
+        margin: Crop margin on each side, as a fraction of the box's longer side.
+        work_size: The crop is resized so that the box's longer side is this many pixels;
+            0 keeps the native resolution.
+        edges: ``"auto"``: Canny thresholds from the crop's gradient percentiles;
+            ``"fixed"``: the paper's 50/150.
+        lines: ``"hough"``: distance to probabilistic Hough segments; ``"edges"``: distance
+            to the Canny edge pixels themselves.
+        scaled_hough: Scale Hough threshold, minimum length and gap with the box size (True)
+            or use the paper's fixed 30/50/10 px at working resolution (False).
+        min_line: Minimum Hough segment length as a fraction of the box's shorter side.
+        angle_tol: Keep only segments within this many degrees of horizontal or vertical
+            (90 keeps all).
+        truncate: ``D`` = distance / (``truncate`` × box size), clipped to 1. 0 uses the
+            paper's min-max normalisation over the (cropped) map instead.
+        sampling: How ``D`` is read along the sides: ``"bilinear"`` or ``"nearest"``.
+        search: Each side may move at most this fraction of the box's width (x sides) or
+            height (y sides); 0 lets it move anywhere inside the crop.
+        optimizer: ``"coordinate"`` (vectorised coordinate search on a half-pixel grid) or
+            ``"nelder-mead"`` (scipy, bounded).
+        select: ``"outermost"``: each side goes to the outermost supported local minimum
+            of the loss (see ``side_tol``); ``"best"``: plain minimisation with ``optimizer``.
+        snap: Move each side out to the extreme end of the slanted segments supporting it
+            (perspective, rotated plates).
+        stay: Weight of a small penalty on moving away from the detector box (per side,
+            as a fraction of the box size); breaks ties in favour of the input.
+        side_tol: A refined side whose mean ``D`` is above this keeps its input position
+            (1 turns the per-side fallback off).
+        min_gain: The input box is returned (``fell_back``) unless the loss drops by more
+            than this.
+        plate_tol: A side position counts as supported only if the strip just inside it is
+            within this many grey levels of the casing's median grey (0 turns it off).
+        min_sides: The input box is returned unless at least this many sides found a line.
+        support_band: Support (``side_tol``, ``min_sides``) is measured on a second map
+            truncated at this fraction of the box size, more tolerant of slanted edges than
+            the loss map; 0 uses the loss map.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    method: Method = "default"
+    lam: float = Field(0.5, ge=0.0)
+    rect_prior: RectPrior = "input"
+    crop: bool = True
+    margin: float = Field(0.3, ge=0.0)
+    work_size: int = Field(96, ge=0)
+    edges: EdgeMode = "auto"
+    lines: LineMode = "contours"
+    scaled_hough: bool = True
+    min_line: float = Field(0.4, ge=0.0)
+    angle_tol: float = Field(20.0, ge=0.0, le=90.0)
+    truncate: float = Field(0.1, ge=0.0)
+    sampling: Sampling = "bilinear"
+    search: float = Field(0.25, ge=0.0)
+    optimizer: Optimizer = "coordinate"
+    select: Select = "outermost"
+    snap: bool = True
+    stay: float = Field(0.02, ge=0.0)
+    side_tol: float = Field(0.35, ge=0.0)
+    min_gain: float = Field(0.0, ge=0.0)
+    plate_tol: float = Field(25.0, ge=0.0)
+    min_sides: int = Field(4, ge=1, le=4)
+    support_band: float = Field(0.0, ge=0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class RefinementResult:
+    """What :func:`refine_bbox_detailed` returns, intermediates included (for figures).
+
+    Attributes:
+        box: The refined box, full-image pixel coordinates (the input box when ``fell_back``).
+        input_box: The detector box after clipping to the image.
+        loss_before: Objective at ``input_box``.
+        loss_after: Objective at ``box`` (equals ``loss_before`` when ``fell_back``).
+        iterations: Optimiser iterations (coordinate rounds, or Nelder-Mead iterations).
+        fell_back: Whether the input box was returned unchanged.
+        reason: Why it fell back ("no lines", "no improvement", ...), empty otherwise.
+        method: ``"default"`` or ``"paper"``.
+        line_mask: (h, w) bool, the drawn line pixels of the working image.
+        distance_map: (h, w) float32 ``D`` in [0, 1] of the working image.
+        lines: (N, 4) float64 line segments ``(u1, v1, u2, v2)`` in full-image pixels.
+        offset: ``(x0, y0)``: full-image pixel of the working image's pixel (0, 0) before
+            scaling, i.e. ``x_full = (u_work + 0.5) / scale - 0.5 + x0``.
+        scale: Working pixels per image pixel.
+    """
+
+    box: BBox
+    input_box: BBox
+    loss_before: float
+    loss_after: float
+    iterations: int
+    fell_back: bool
+    reason: str
+    method: str
+    line_mask: BoolArray
+    distance_map: F32
+    lines: FloatArray
+    offset: tuple[int, int]
+    scale: float
+
+    def to_image(self, u: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Map working-image coordinates ``(u, v)`` to full-image pixels."""
+        x = (np.asarray(u, np.float64) + 0.5) / self.scale - 0.5 + self.offset[0]
+        y = (np.asarray(v, np.float64) + 0.5) / self.scale - 0.5 + self.offset[1]
+        return x, y
