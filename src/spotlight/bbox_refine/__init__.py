@@ -13,22 +13,27 @@ side, and ``L_rect`` is a shape prior.
     inside the image bounds, result cast to ``int``.
 
 ``method="default"``
-    The same objective, with the changes that the benchmark (``benchmarks/bbox_refine.py``,
-    ``docs/bbox-refinement.md``) found to matter: a crop around the box, rescaled so that the
-    box has a fixed working size; Canny thresholds taken from the crop's own gradient
-    statistics and Hough parameters scaled with the box; ``D`` truncated at a fraction of the
-    box size instead of min-max normalised; bilinear sampling along the sides (a continuous
-    objective); a bounded search around the detector box (a vectorised coordinate search);
-    a per-side and a global fallback to the detector box when the evidence is weak.
+    The same objective on a crop around the box, with the changes that the benchmark
+    (``benchmarks/bbox_refine.py``, ``docs/bbox-refinement.md``) found to matter: the crop is
+    rescaled so that the box is 96 px; Canny thresholds come from the crop's own gradient
+    statistics; the "lines" are the long Canny contours (a length filter scaled with the box);
+    ``D`` is truncated at 10 % of the box size instead of min-max normalised; ``D`` is
+    integrated exactly along the sides (bilinear, a continuous objective); each side searches
+    ±25 % of the box size and goes to the **outermost** local minimum of the loss where it is
+    supported by a line and has casing-coloured pixels just inside it (so rockers, screens
+    and shadows cannot pull it in); a fitted-line snap moves it to the extreme end of a slanted
+    edge; and the detector box is returned (``fell_back``) unless all four sides found the
+    casing and the loss improved.
 
 Example:
     >>> import numpy as np
     >>> from spotlight.types import BBox
     >>> img = np.full((120, 160, 3), 90, np.uint8)
-    >>> img[30:91, 50:111] = 230  # a bright plate covering pixels 50..110 x 30..90
-    >>> box = refine_bbox(img, BBox(45.0, 36.0, 116.0, 86.0))
-    >>> [round(v) for v in box.xyxy()]
-    [50, 30, 110, 90]
+    >>> img[30:91, 50:111] = 230  # a plate on pixels 50..110 x 30..90: extent 49.5..110.5
+    >>> truth = BBox(49.5, 29.5, 110.5, 90.5)
+    >>> detector = BBox(45.0, 36.0, 116.0, 86.0)
+    >>> round(detector.iou(truth), 2), round(refine_bbox(img, detector).iou(truth), 2)
+    (0.72, 0.99)
 """
 
 from __future__ import annotations
