@@ -157,6 +157,12 @@ AFFORDANCE_CASES: list[tuple[str, str, tuple[str, int, str, str]]] = [
         "This is not a light switch, it is a power socket.",
         (NOT, 1, "single", "none"),
     ),
+    ("nl-dont-think", "I don't think this is a light switch at all.", (NOT, 1, "single", "none")),
+    (
+        "nl-doesnt-look",
+        "It doesn't look like a switch; more like a thermostat.",
+        (NOT, 1, "single", "none"),
+    ),
     ("nl-socket", "The image shows a power outlet.", (NOT, 1, "single", "none")),
     (
         "nl-negated-toggle",

@@ -94,6 +94,9 @@ TYPE_PATTERNS = compile_table(
             r"(?:isn't|is not|aren't|are not) (?:a |an )?(?:light ?|wall ?)?switch(?:es)?",
             r"no (?:light ?|wall ?)?switch(?:es)? (?:visible|present|here|in)",
             r"not a switch",
+            r"(?:don't|do not|doesn't|does not) (?:think|believe) (?:this|it|that)(?: is|'s) (?:a|an) (?:light ?|wall ?)?switch(?:es)?",
+            r"(?:doesn't|does not|don't|do not) (?:look|seem) like (?:a|an) (?:light ?|wall ?)?switch(?:es)?",
+            r"(?:no|not any) (?:kind of )?(?:light ?|wall ?)?switch(?:es)? at all",
             r"(?:is|looks like|appears to be|shows) (?:a|an)(?: [a-z]+)? (?:power )?(?:socket|outlet|thermostat|plug|smoke detector|picture frame|doorbell)",
             r"nothing (?:that looks like|resembling) a (?:light )?switch",
         ],
@@ -303,6 +306,7 @@ CHANGE_PATTERNS = compile_table(
 
 # A negator right before a match (same clause, at most an article and one word between).
 NEGATION_BEFORE = re.compile(
-    r"(?:\bnot|n't|\bno|\bnever|\bwithout|\bnor|\bneither|\brather than|\binstead of|\bunlike)"
+    r"(?:\bnot|n't|\bno|\bnever|\bwithout|\bnor|\bneither|\brather than|\binstead of|\bunlike|"
+    r"(?:n't|\bnot) (?:think|believe|say) (?:it|this|that)(?: is|'s)|(?:n't|\bnot) (?:look|seem) like)"
     r"(?: (?:a|an|the|any|really|quite|actually|exactly|just|simply))?(?: [a-z-]+)? ?$"
 )

@@ -1,0 +1,93 @@
+"""End to end with the simulator's SimulatedVLM: every answer style parses, every switch maps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from spotlight.affordance import (
+    SwitchAffordance,
+    VLMClient,
+    crop_image,
+    detect_state_change,
+    motion_primitives,
+    query_affordance,
+)
+
+sim = pytest.importorskip("spotlight.sim")
+if not hasattr(sim, "SimulatedVLM"):  # pragma: no cover - until the simulator ships it
+    pytest.skip("spotlight.sim.SimulatedVLM not available", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def rig_crops() -> list[tuple[str, SwitchAffordance, np.ndarray, object]]:
+    world = sim.make_world("test_rig", seed=0)
+    K = sim.default_intrinsics()
+    out = []
+    for el in world.switches:
+        frame = sim.render(
+            world,
+            sim.look_at_element(world, el.element_id, distance=0.5),
+            K,
+            rng=np.random.default_rng(1),
+        )
+        (truth,) = [t for t in frame.truth if t.element_id == el.element_id]
+        m = sim.model_affordance(el.model)
+        expect = SwitchAffordance(
+            switch_type=m.switch_type,
+            button_count=m.button_count,
+            arrangement=m.arrangement,
+            symbol_hint=m.symbol_hint,
+        )
+        out.append(
+            (el.element_id, expect, crop_image(frame.frame.rgb, truth.bbox, margin=0.1), truth.pose)
+        )
+    return out
+
+
+@pytest.fixture(scope="module")
+def vlm() -> object:
+    return sim.SimulatedVLM(None, seed=3)  # builds its templates once per module
+
+
+def test_simulated_vlm_is_a_client(vlm: VLMClient) -> None:
+    _: VLMClient = vlm
+
+
+@pytest.mark.parametrize(
+    ("variant", "structured"), [("default", True), ("default", False), ("paper", False)]
+)
+def test_rig_answers_parse_and_map(
+    rig_crops: list, vlm: VLMClient, variant: str, structured: bool
+) -> None:
+    correct = 0
+    for _, expect, crop, pose in rig_crops:
+        q = query_affordance(
+            vlm, crop, variant=variant, structured=structured
+        )  # never raises: every style parses
+        assert len(q.answers) == 1  # no re-ask was needed
+        correct += q.affordance.switch_type == expect.switch_type
+        prims = motion_primitives(q.affordance, pose)
+        assert prims
+    assert correct >= len(rig_crops) - 1  # the simulated VLM may confuse one look-alike
+
+
+def test_lamp_answers_parse(vlm: VLMClient) -> None:
+    world = sim.make_world("apartment", seed=0)
+    lamp = world.lamps[0]
+    from spotlight.geometry import look_at
+
+    K = sim.default_intrinsics(320, 240)
+    T = look_at(np.asarray(lamp.position) + np.array([0.0, -1.5, -0.9]), lamp.position)
+    lamp.state = False
+    before = sim.render(world, T, K, rng=np.random.default_rng(0)).frame.rgb
+    lamp.state = True
+    after = sim.render(world, T, K, rng=np.random.default_rng(1)).frame.rgb
+    verdicts = {
+        detect_state_change(vlm, before, after, variant=v, structured=s).change
+        for v in ("default", "paper")
+        for s in (True, False)
+        for _ in range(3)
+    }
+    assert verdicts == {"off_to_on"}
+    assert detect_state_change(vlm, after, before).change == "on_to_off"
