@@ -171,8 +171,9 @@ class DetectorBase:
     ) -> list[list[Detection]]:
         """:meth:`detect` for several images; images whose letterbox has the same shape share a forward.
 
-        Each image gets exactly the result :meth:`detect` would give it alone (unlike ultralytics,
-        which switches a mixed-shape batch to square padding).
+        Each image gets the result :meth:`detect` would give it alone, up to the float rounding of
+        a batched convolution (unlike ultralytics, which switches a mixed-shape batch to square
+        padding).
 
         Returns:
             One detection list per image (an empty batch gives ``[]``).

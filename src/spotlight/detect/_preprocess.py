@@ -73,7 +73,8 @@ def letterbox(
     r = min(new_h / h0, new_w / w0)
     if not scaleup:
         r = min(r, 1.0)
-    unpad_w, unpad_h = round(w0 * r), round(h0 * r)
+    # (max 1: an extreme aspect ratio would round a side to 0, where ultralytics crashes)
+    unpad_w, unpad_h = max(round(w0 * r), 1), max(round(h0 * r), 1)
     dw, dh = new_w - unpad_w, new_h - unpad_h
     if auto:
         dw, dh = dw % stride, dh % stride
@@ -131,7 +132,7 @@ def scale_boxes(
     h1, w1 = input_shape
     h0, w0 = orig_shape
     gain = min(h1 / h0, w1 / w0)
-    new_h, new_w = round(h0 * gain), round(w0 * gain)
+    new_h, new_w = max(round(h0 * gain), 1), max(round(w0 * gain), 1)
     gain_y, gain_x = new_h / h0, new_w / w0
     pad_x = round((w1 - new_w) / 2 - 0.1)
     pad_y = round((h1 - new_h) / 2 - 0.1)
