@@ -4,12 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from spotlight.articulated import (
     Articulation,
     ArticulationKind,
     ArticulationQuality,
     HandleAxis,
+    apply_opening,
     estimate_articulation,
     gripper_frame,
     gripper_roll,
@@ -216,3 +219,64 @@ def test_match_handles_pairs_by_containment() -> None:
     assert match_handles([BBox(0, 0, 100, 100)], [BBox(90, 0, 110, 10)]) == []
     with pytest.raises(InvalidInputError, match="min_ioa"):
         match_handles(doors, handles, min_ioa=2.0)
+
+
+def test_include_grasp_prepends_the_grasp_pose() -> None:
+    art = estimate_articulation(*_front_scene(-0.3)[:3])
+    with_grasp = opening_trajectory(art, steps=3, include_grasp=True)
+    assert len(with_grasp) == 4
+    assert with_grasp[0] == gripper_frame(art.handle_pose, roll=art.roll)
+    assert with_grasp[1:] == opening_trajectory(art, steps=3)
+
+
+@pytest.mark.parametrize("lateral", [-0.3, 0.0], ids=["door", "drawer"])
+def test_apply_opening_moves_the_handle_with_the_front(lateral: float) -> None:
+    art = estimate_articulation(*_front_scene(lateral)[:3])
+    amount = math.pi / 3 if art.kind is ArticulationKind.DOOR else 0.2
+    moved = apply_opening(art, amount)
+    if art.kind is ArticulationKind.DOOR:
+        last = opening_trajectory(art, angle=amount, steps=1)[-1]
+    else:
+        last = opening_trajectory(art, steps=1, distance=amount)[-1]
+    np.testing.assert_allclose(moved.handle_center, last.translation, atol=1e-9)
+    # the grasp pose of the moved front is the last waypoint
+    np.testing.assert_allclose(
+        gripper_frame(moved.handle_pose, roll=moved.roll).matrix, last.matrix, atol=1e-9
+    )
+    assert moved.lever == art.lever
+    back = apply_opening(moved, -amount)
+    np.testing.assert_allclose(back.handle_center, art.handle_center, atol=1e-9)
+    with pytest.raises(InvalidInputError, match="opened"):
+        apply_opening(art, float("nan"))
+    with pytest.raises(InvalidInputError, match="articulation"):
+        apply_opening("door", 0.1)  # type: ignore[arg-type]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    x1=st.floats(-50, 330),
+    y1=st.floats(-50, 250),
+    w=st.floats(0.5, 200),
+    h=st.floats(0.5, 200),
+)
+def test_any_handle_box_gives_an_articulation_or_a_named_error(
+    x1: float, y1: float, w: float, h: float
+) -> None:
+    frame, front, _, _ = _SCENE
+    error: Exception | None = None
+    try:
+        art = estimate_articulation(frame, front, BBox(x1, y1, x1 + w, y1 + h))
+    except (InvalidInputError, PoseError) as exc:
+        error = exc
+    if isinstance(error, InvalidInputError):
+        assert error.argument == "handle_bbox"
+    elif isinstance(error, PoseError):
+        assert "estimate_articulation" in str(error)
+    else:
+        assert art.kind in (ArticulationKind.DOOR, ArticulationKind.DRAWER)
+        assert np.all(np.isfinite(art.axis))
+        assert abs(float(np.linalg.norm(art.axis)) - 1.0) < 1e-9
+        assert art.lever >= 0
+
+
+_SCENE = _front_scene(-0.3)
