@@ -12,6 +12,15 @@ Example:
 
 from __future__ import annotations
 
+from spotlight.sim._articulation import (
+    OpeningResult,
+    execute_opening,
+    follow_trajectory,
+    front_bbox,
+    front_corners,
+    true_articulation,
+    update_articulated_node,
+)
 from spotlight.sim._catalog import SWITCH_MODELS, ModelAffordance, make_switch, model_affordance
 from spotlight.sim._dataset import random_wall_world, write_yolo_dataset
 from spotlight.sim._models import (
@@ -49,6 +58,7 @@ __all__ = [
     "Lamp",
     "Material",
     "ModelAffordance",
+    "OpeningResult",
     "RenderedFrame",
     "SensorModel",
     "SimulatedRobot",
@@ -57,6 +67,10 @@ __all__ = [
     "SwitchElement",
     "World",
     "default_intrinsics",
+    "execute_opening",
+    "follow_trajectory",
+    "front_bbox",
+    "front_corners",
     "initial_scene_graph",
     "look_at_element",
     "make_switch",
@@ -65,5 +79,7 @@ __all__ = [
     "random_camera_pose",
     "random_wall_world",
     "render",
+    "true_articulation",
+    "update_articulated_node",
     "write_yolo_dataset",
 ]
