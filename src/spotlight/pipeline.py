@@ -27,8 +27,10 @@ from spotlight._steps import (
     stand_off_pose,
     target_point,
 )
+from spotlight.bbox_refine import RefineConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
 from spotlight.geometry import HAND_CAMERA
+from spotlight.pose import PoseConfig
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
 
@@ -73,8 +75,8 @@ class PipelineConfig(BaseModel):
     camera: str = HAND_CAMERA
     detect: DetectConfig = DetectConfig()
     refine_boxes: bool = True
-    refine: bbox_refine.RefineConfig = bbox_refine.RefineConfig()
-    pose: pose.PoseConfig = pose.PoseConfig()
+    refine: RefineConfig = RefineConfig()
+    pose: PoseConfig = PoseConfig()
     viewpoints: int = Field(4, ge=1, le=32, description="close-up refinement views (paper: 4)")
     view_distance: float = Field(
         0.3, gt=0.0, le=2.0, description="camera-to-element distance of the close-up views, m"

@@ -27,6 +27,7 @@ from spotlight.eval._stats import normal_interval, wilson_interval
 from spotlight.geometry import orthonormal_basis
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig, Stage
 from spotlight.robot import SE2Pose
+from spotlight.types import ElementPose
 
 __all__ = [
     "EXPERIMENTS",
@@ -201,16 +202,24 @@ def robot_placement(world: Any, radius: float, angle: float) -> tuple[SE2Pose, A
     return base, gaze_pose(base, centre, height=CAMERA_HEIGHT, forward=CAMERA_FORWARD)
 
 
+def _believed_truth(robot: Any, element: Any) -> ElementPose:
+    """The element's true pose in the frame the robot believes it is in (its localisation error removed)."""
+    T_believed_true = robot.base_pose.to_transform() @ robot.true_base_pose.to_transform().inverse()
+    return ElementPose(
+        T_believed_true.apply(element.pose.center), T_believed_true.rotate(element.pose.normal)
+    )
+
+
 def _classify(
-    world: Any, element: Any, result: InteractionResult
+    truth: ElementPose, element: Any, result: InteractionResult
 ) -> tuple[str | None, float | None, float | None, bool | None]:
-    """The paper's failure class of an attempt, from the ground truth."""
+    """The paper's failure class of an attempt, from the ground truth (in the robot's believed frame)."""
     from spotlight.sim import model_affordance
 
     center_err = normal_err = None
     if result.refine is not None and result.refine.pose is not None:
-        center_err = float(np.linalg.norm(result.refine.pose.center - element.pose.center))
-        normal_err = math.degrees(result.refine.pose.angle_to(element.pose))
+        center_err = result.refine.pose.distance_to(truth)
+        normal_err = math.degrees(result.refine.pose.angle_to(truth))
     aff_ok = None
     if result.afford is not None:
         truth = model_affordance(element.model)
@@ -257,7 +266,7 @@ def run_attempt(
     robot.move_base(base)
     robot.move_camera(T_gaze)
     result = pipeline.operate(robot, element.pose)
-    failure, c_err, n_err, aff_ok = _classify(world, element, result)
+    failure, c_err, n_err, aff_ok = _classify(_believed_truth(robot, element), element, result)
     return AttemptRecord(
         spec.name,
         element.element_id,
