@@ -45,6 +45,7 @@ from spotlight.sim._render import (
 from spotlight.sim._robot import SimulatedRobot
 from spotlight.sim._scene_graph import initial_scene_graph
 from spotlight.sim._views import look_at_element, random_camera_pose
+from spotlight.sim._vlm import SimulatedVLM
 from spotlight.sim._worlds import WORLD_NAMES, make_world
 
 __all__ = [
@@ -62,6 +63,7 @@ __all__ = [
     "RenderedFrame",
     "SensorModel",
     "SimulatedRobot",
+    "SimulatedVLM",
     "StaticBox",
     "SwingDoor",
     "SwitchElement",
