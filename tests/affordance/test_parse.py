@@ -163,6 +163,11 @@ AFFORDANCE_CASES: list[tuple[str, str, tuple[str, int, str, str]]] = [
         "It doesn't look like a switch; more like a thermostat.",
         (NOT, 1, "single", "none"),
     ),
+    (
+        "nl-generic-buttons",
+        "A light switch with two buttons next to each other, no symbols.",
+        (P, 2, "side_by_side", "none"),
+    ),
     ("nl-socket", "The image shows a power outlet.", (NOT, 1, "single", "none")),
     (
         "nl-negated-toggle",
@@ -360,6 +365,8 @@ STATE_CASES: list[tuple[str, str, str]] = [
     ("lit-up", "The lamp lit up in the second image.", "off_to_on"),
     ("went-dark", "After the switch the lamp went dark.", "on_to_off"),
     ("no-change", "No change.", "no_change"),
+    ("on-now", "The lamp was off before and is on now.", "off_to_on"),
+    ("off-now", "It was lit in the first photo; the lamp is dark now.", "on_to_off"),
     ("uncertain-json", '{"change": "uncertain"}', "uncertain"),
 ]
 

@@ -40,6 +40,7 @@ _FENCE = re.compile(r"```[a-zA-Z0-9_-]*\s*(.*?)```", re.S)
 _MAX_JSON_STARTS = 64
 _EXCERPT = 300
 
+_GENERIC_BUTTON = re.compile(r"(?<![\w-])buttons?(?![\w-])")
 _FIELDS = ("switch_type", "button_count", "arrangement", "symbol_hint")
 _KEY_ALIASES: dict[str, str] = {}
 for _field, _names in {
@@ -523,9 +524,9 @@ def _from_prose(raw: str) -> SwitchAffordance:
         "arrangement": _resolve_arrangement(_values(text, vocab.ARRANGEMENT_PATTERNS), raw),
         "symbol_hint": _resolve_symbol(_values(text, vocab.SYMBOL_PATTERNS), raw),
     }
-    if fields["button_count"] is None and fields["switch_type"] in ("rocker", "push_button"):
-        # "double rocker" / "two-gang" are caught above; "a rocker switch" with no count is not enough.
-        pass
+    if fields["switch_type"] is None and _GENERIC_BUTTON.search(text):
+        # "a switch with two buttons": a button that is not a rocker, knob or lever is pressed.
+        fields["switch_type"] = "push_button"
     return _build(fields, raw, "answer")
 
 
