@@ -1,0 +1,160 @@
+"""The paper's experiments (Table II) in simulation, plus the paper's components side by side.
+
+    python benchmarks/experiments.py [--trials 10] [--workers 2] [--quick]
+
+Runs CF, CA, FA, CF-NBB, CF-2R, CF-1R with the default (improved) components and CF once more
+with the paper's components (``method="paper"`` box refinement, ``mean`` averaging), all in one
+run. Also measures the compute time of ``operate`` per switch without the simulator's own time
+(rendering and physics), from a CF run with the time spent inside robot calls subtracted.
+Writes ``benchmarks/results/experiments.json`` and the stacked bar chart
+``benchmarks/results/pipeline_evaluation.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from typing import Any
+
+from _common import RESULTS, print_table, write_result
+
+from spotlight.eval import (
+    EXPERIMENTS,
+    PAPER_SUCCESS_RATES,
+    format_table,
+    run_experiment,
+    save_figure,
+)
+from spotlight.pipeline import PipelineConfig
+
+
+def _paper_config() -> PipelineConfig:
+    base = PipelineConfig()
+    return base.model_copy(
+        update={"averaging": "mean", "refine": base.refine.model_copy(update={"method": "paper"})}
+    )
+
+
+class _Timed:
+    """Forwards every call to an object (robot, VLM) and adds up the time spent inside it."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.seconds = 0.0
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self.inner, name)
+        if not callable(attr):
+            return attr
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return attr(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - t0
+
+        return timed
+
+
+def operate_compute_times(n_switches: int = 9, seed: int = 0) -> list[float]:
+    """Seconds of pipeline compute per ``operate`` (robot/simulator time subtracted), CF placement."""
+    from spotlight.detect import YoloDetector
+    from spotlight.eval import robot_placement
+    from spotlight.pipeline import Pipeline
+    from spotlight.sim import SimulatedRobot, SimulatedVLM, make_world
+
+    world = make_world("test_rig", seed=seed)
+    vlm = _Timed(SimulatedVLM(world, seed=seed))
+    pipe = Pipeline(PipelineConfig(), YoloDetector.default(), vlm)
+    times = []
+    for i, element in enumerate([e for e in world.elements if e.kind == "switch"][:n_switches]):
+        robot = _Timed(SimulatedRobot(world, seed=seed + i))
+        base, T = robot_placement(world, 1.5, 0.0)
+        robot.move_base(base)
+        robot.move_camera(T)
+        robot.seconds = vlm.seconds = 0.0
+        t0 = time.perf_counter()
+        pipe.operate(robot, element.pose)
+        times.append(time.perf_counter() - t0 - robot.seconds - vlm.seconds)
+    return times
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--trials", type=int, default=10)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="2 trials per switch (a smoke run)")
+    args = p.parse_args(argv)
+    trials = 2 if args.quick else args.trials
+
+    t0 = time.perf_counter()
+    results = [
+        run_experiment(n, trials=trials, seed=args.seed, workers=args.workers, progress=False)
+        for n in EXPERIMENTS
+    ]
+    eval_s = time.perf_counter() - t0
+    paper = run_experiment(
+        "CF",
+        trials=trials,
+        seed=args.seed,
+        workers=args.workers,
+        config=_paper_config(),
+        progress=False,
+    )
+    print(format_table(results))
+    rows = [
+        {
+            "experiment": r.name,
+            "SR": r.success_rate,
+            "ci95_low": r.ci95[0],
+            "ci95_high": r.ci95[1],
+            "paper_SR": PAPER_SUCCESS_RATES[r.name],
+            "delta_vs_paper": r.success_rate - PAPER_SUCCESS_RATES[r.name],
+        }
+        for r in results
+    ]
+    rows.append(
+        {
+            "experiment": "CF (paper components)",
+            "SR": paper.success_rate,
+            "ci95_low": paper.ci95[0],
+            "ci95_high": paper.ci95[1],
+            "paper_SR": 0.84,
+            "delta_vs_paper": paper.success_rate - 0.84,
+        }
+    )
+    print_table(rows, title="success rates")
+    compute = operate_compute_times(seed=args.seed)
+    median_compute = statistics.median(compute)
+    print(
+        f"\noperate compute per switch (simulator time subtracted): median {median_compute:.2f} s over {len(compute)}"
+    )
+    print(f"six experiments: {eval_s:.0f} s with {args.workers} workers")
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    save_figure(results, RESULTS / "pipeline_evaluation.png")
+    sr = {r.name: r.success_rate for r in results}
+    write_result(
+        "experiments",
+        {
+            "trials_per_switch": trials,
+            "workers": args.workers,
+            "experiments": [r.summary() | {"attempts": None} for r in results],
+            "paper_components_CF": paper.summary() | {"attempts": None},
+            "ordering": {
+                "CF>=CA>=FA": sr["CF"] >= sr["CA"] >= sr["FA"],
+                "CF>CF-NBB": sr["CF"] > sr["CF-NBB"],
+                "CF>CF-2R>CF-1R": sr["CF"] > sr["CF-2R"] > sr["CF-1R"],
+                "default>paper_components": sr["CF"] > paper.success_rate,
+            },
+            "operate_compute_s": {"median": median_compute, "all": compute},
+            "six_experiments_s": eval_s,
+        },
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
