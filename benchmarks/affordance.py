@@ -485,7 +485,7 @@ def bench_simulated_vlm() -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sample sizes")
-    args = ap.parse_args(argv)
+    args, _ = ap.parse_known_args(argv)
     rng = np.random.default_rng(0)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     print(f"load average (1 min) at start: {load}")
