@@ -1,0 +1,239 @@
+"""The asyncio client and :func:`acomplete_many` (re-exported by :mod:`spotlight.affordance.vlm`)."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Awaitable, Callable, Mapping, Sequence
+from typing import Any, Literal
+
+import httpx
+import numpy as np
+from pydantic import SecretStr
+
+from spotlight._checks import check_positive
+from spotlight._typing import ImageU8
+from spotlight.affordance import _http as proto
+from spotlight.affordance._core import (
+    DEFAULT_BASE_URL,
+    AsyncVLMClient,
+    Detail,
+    VLMClientConfig,
+    VLMRequest,
+    _as_request,
+    _check_prompt,
+    _check_schema,
+    _config_from_kwargs,
+    _DeadlineError,
+    _Outcome,
+    _Settings,
+    logger,
+)
+from spotlight.affordance._images import ImageFormat
+from spotlight.errors import VLMError, VLMResponseError, VLMTimeoutError
+
+__all__ = ["AsyncOpenAICompatibleClient", "acomplete_many"]
+
+_MAX_BODY_BYTES = 16 * 1024 * 1024
+
+
+class AsyncOpenAICompatibleClient:
+    """The asyncio twin of :class:`OpenAICompatibleClient` (same arguments; ``sleep`` is async).
+
+    Example:
+        >>> client = AsyncOpenAICompatibleClient(base_url="http://localhost:8000/v1", model="m")
+        >>> client.model
+        'm'
+    """
+
+    def __init__(
+        self,
+        *,
+        base_url: str = DEFAULT_BASE_URL,
+        model: str = "gpt-4o",
+        api_key: str | SecretStr | None = None,
+        api_key_env: str = "OPENAI_API_KEY",
+        timeout_s: float = 60.0,
+        connect_timeout_s: float = 5.0,
+        max_retries: int = 2,
+        backoff_initial_s: float = 0.5,
+        backoff_max_s: float = 8.0,
+        max_retry_after_s: float = 60.0,
+        max_image_side: int = 512,
+        upscale: bool = True,
+        image_format: ImageFormat = "png",
+        detail: Detail | None = "low",
+        temperature: float | None = 0.0,
+        max_tokens: int | None = 300,
+        max_tokens_field: Literal["max_tokens", "max_completion_tokens"] = "max_tokens",
+        seed: int | None = None,
+        structured_output: bool = True,
+        auth: Literal["bearer", "api-key"] = "bearer",
+        max_concurrency: int = 4,
+        http_client: httpx.AsyncClient | None = None,
+        sleep: Callable[[float], Awaitable[None]] = asyncio.sleep,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        cfg = _config_from_kwargs(locals())
+        self._s = _Settings(cfg, api_key)
+        self._owns_http = http_client is None
+        self._http = http_client if http_client is not None else httpx.AsyncClient()
+        self._sleep = sleep
+        self._rng = rng if rng is not None else np.random.default_rng()
+
+    @classmethod
+    def from_config(
+        cls,
+        config: VLMClientConfig,
+        *,
+        api_key: str | SecretStr | None = None,
+        http_client: httpx.AsyncClient | None = None,
+        sleep: Callable[[float], Awaitable[None]] = asyncio.sleep,
+        rng: np.random.Generator | None = None,
+    ) -> AsyncOpenAICompatibleClient:
+        """Build a client from a :class:`VLMClientConfig`."""
+        return cls(
+            **config.model_dump(), api_key=api_key, http_client=http_client, sleep=sleep, rng=rng
+        )
+
+    @property
+    def config(self) -> VLMClientConfig:
+        """The settings (without the key)."""
+        return self._s.cfg
+
+    @property
+    def model(self) -> str:
+        """The model name."""
+        return self._s.cfg.model
+
+    def __repr__(self) -> str:
+        return self._s.repr(type(self).__name__)
+
+    async def aclose(self) -> None:
+        """Close the owned connection pool."""
+        if self._owns_http:
+            await self._http.aclose()
+
+    async def __aenter__(self) -> AsyncOpenAICompatibleClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def complete(
+        self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
+    ) -> str:
+        """Async :meth:`OpenAICompatibleClient.complete` (same arguments, result and errors)."""
+        _check_prompt(prompt)
+        schema = _check_schema(schema)
+        urls = self._s.image_urls(images)
+        self._s.require_key()
+        structured = schema is not None and self._s.structured_ok
+        status, text, headers = await self._send(self._s.body(prompt, urls, schema, structured))
+        if status >= 400 and structured and self._s.fall_back(status, text):
+            structured = False
+            status, text, headers = await self._send(self._s.body(prompt, urls, schema, False))
+        if status >= 400:
+            raise self._s.status_error(status, text, headers)
+        content, _ = proto.extract_content(text, status_code=status)
+        return self._s.finish(content, schema, structured, status)
+
+    async def complete_many(
+        self,
+        requests: Sequence[VLMRequest | tuple[str, Sequence[ImageU8]]],
+        *,
+        schema: Mapping[str, Any] | None = None,
+        return_exceptions: bool = False,
+    ) -> list[Any]:
+        """:func:`acomplete_many` with this client's ``max_concurrency``."""
+        return await acomplete_many(
+            self,
+            requests,
+            schema=schema,
+            max_concurrency=self._s.cfg.max_concurrency,
+            return_exceptions=return_exceptions,
+        )
+
+    async def _attempt(self, body: dict[str, Any]) -> _Outcome:
+        cfg = self._s.cfg
+
+        async def run() -> _Outcome:
+            async with self._http.stream(
+                "POST", self._s.url, json=body, headers=self._s.headers(), timeout=self._s.timeout()
+            ) as response:
+                chunks: list[bytes] = []
+                size = 0
+                async for chunk in response.aiter_bytes():
+                    chunks.append(chunk)
+                    size += len(chunk)
+                    if size > _MAX_BODY_BYTES:
+                        raise VLMResponseError(
+                            f"the response body exceeds {_MAX_BODY_BYTES} bytes",
+                            status_code=response.status_code,
+                        )
+                text = b"".join(chunks).decode("utf-8", errors="replace")
+                return response.status_code, text, dict(response.headers)
+
+        try:
+            return await asyncio.wait_for(run(), timeout=cfg.timeout_s)
+        except asyncio.TimeoutError as exc:
+            raise _DeadlineError from exc
+
+    async def _send(self, body: dict[str, Any]) -> _Outcome:
+        cfg = self._s.cfg
+        last: VLMError | None = None
+        for attempt in range(cfg.max_retries + 1):
+            headers: Mapping[str, str] | None = None
+            try:
+                status, text, headers = await self._attempt(body)
+            except (httpx.TimeoutException, _DeadlineError) as exc:
+                last = VLMTimeoutError(
+                    f"{cfg.base_url} did not answer within {cfg.timeout_s:g} s "
+                    f"(attempt {attempt + 1} of {cfg.max_retries + 1})"
+                )
+                last.__cause__ = exc
+            except httpx.TransportError as exc:
+                last = VLMError(f"could not reach {cfg.base_url}: {type(exc).__name__}: {exc}")
+                last.__cause__ = exc
+            else:
+                if status < 400 or not proto.should_retry(status, headers):
+                    return status, text, headers
+                last = self._s.status_error(status, text, headers)
+            if attempt == cfg.max_retries:
+                break
+            delay = self._s.delay(attempt, headers, float(self._rng.random()))
+            logger.info(
+                "VLM request failed (%s); retry %d in %.2f s",
+                type(last).__name__,
+                attempt + 1,
+                delay,
+            )
+            await self._sleep(delay)
+        assert last is not None
+        raise last
+
+
+async def acomplete_many(
+    client: AsyncVLMClient,
+    requests: Sequence[VLMRequest | tuple[str, Sequence[ImageU8]]],
+    *,
+    schema: Mapping[str, Any] | None = None,
+    max_concurrency: int = 4,
+    return_exceptions: bool = False,
+) -> list[Any]:
+    """Async :func:`complete_many`: an ``asyncio.Semaphore`` bounds the requests in flight."""
+    reqs = [_as_request(i, r) for i, r in enumerate(requests)]
+    sem = asyncio.Semaphore(int(check_positive("max_concurrency", max_concurrency)))
+
+    async def one(r: VLMRequest) -> Any:
+        async with sem:
+            try:
+                return await client.complete(r.prompt, r.images, schema=schema)
+            except Exception as exc:  # noqa: BLE001
+                return exc
+
+    results = await asyncio.gather(*(one(r) for r in reqs))
+    if not return_exceptions:
+        for res in results:
+            if isinstance(res, Exception):
+                raise res
+    return list(results)

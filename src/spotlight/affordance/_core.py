@@ -1,0 +1,269 @@
+"""Shared pieces of the VLM clients: Protocols, settings, request building, argument checks."""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+from collections.abc import Mapping, Sequence
+from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, runtime_checkable
+from urllib.parse import urlsplit
+
+import httpx
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, SecretStr
+
+from spotlight._typing import ImageU8
+from spotlight.affordance import _http as proto
+from spotlight.affordance._images import (
+    ImageFormat,
+    check_rgb,
+    data_url,
+    encode_image,
+    resize_long_side,
+)
+from spotlight.errors import InvalidInputError, VLMError
+
+__all__: list[str] = []
+
+logger = logging.getLogger("spotlight.affordance.vlm")
+
+DEFAULT_BASE_URL = "https://api.openai.com/v1"
+_KEY_REQUIRED_HOSTS = ("api.openai.com", ".openai.azure.com", "api.groq.com", "openrouter.ai")
+_MAX_BODY_BYTES = 16 * 1024 * 1024
+
+Detail: TypeAlias = Literal["low", "high", "auto"]
+
+
+@runtime_checkable
+class VLMClient(Protocol):
+    """Anything that answers a prompt about images with text (transport only)."""
+
+    def complete(
+        self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
+    ) -> str:
+        """Answer ``prompt`` about ``images`` ((H, W, 3) uint8 RGB each); ``schema`` asks for JSON."""
+        ...
+
+
+@runtime_checkable
+class AsyncVLMClient(Protocol):
+    """The async variant of :class:`VLMClient`."""
+
+    async def complete(
+        self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
+    ) -> str:
+        """Answer ``prompt`` about ``images``; ``schema`` asks for JSON."""
+        ...
+
+
+class VLMRequest(NamedTuple):
+    """One prompt with its images, for :func:`complete_many`."""
+
+    prompt: str
+    images: Sequence[ImageU8]
+
+
+class VLMClientConfig(BaseModel):
+    """Settings of :class:`OpenAICompatibleClient` (everything but the secret key and injected objects).
+
+    Field names and defaults equal the client's keyword arguments; ``OpenAICompatibleClient.from_config``
+    builds a client. The key is never part of the config: pass it or set ``api_key_env``.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    base_url: str = DEFAULT_BASE_URL
+    model: str = "gpt-4o"
+    api_key_env: str = "OPENAI_API_KEY"
+    timeout_s: float = Field(default=60.0, gt=0)
+    connect_timeout_s: float = Field(default=5.0, gt=0)
+    max_retries: int = Field(default=2, ge=0, le=10)
+    backoff_initial_s: float = Field(default=0.5, ge=0)
+    backoff_max_s: float = Field(default=8.0, ge=0)
+    max_retry_after_s: float = Field(default=60.0, ge=0)
+    max_image_side: int = Field(default=512, ge=16, le=4096)
+    upscale: bool = True
+    image_format: ImageFormat = "png"
+    detail: Detail | None = "low"
+    temperature: float | None = 0.0
+    max_tokens: int | None = Field(default=300, ge=1)
+    max_tokens_field: Literal["max_tokens", "max_completion_tokens"] = "max_tokens"
+    seed: int | None = None
+    structured_output: bool = True
+    auth: Literal["bearer", "api-key"] = "bearer"
+    max_concurrency: int = Field(default=4, ge=1, le=64)
+
+
+class _Settings:
+    """Validated settings plus the request-building logic shared by both clients."""
+
+    def __init__(self, cfg: VLMClientConfig, api_key: str | SecretStr | None) -> None:
+        self.cfg = cfg
+        if api_key is None:
+            env = os.environ.get(cfg.api_key_env, "").strip()
+            self.api_key: SecretStr | None = SecretStr(env) if env else None
+        elif isinstance(api_key, SecretStr):
+            self.api_key = api_key if api_key.get_secret_value() else None
+        elif isinstance(api_key, str):
+            self.api_key = SecretStr(api_key) if api_key.strip() else None
+        else:
+            raise InvalidInputError(
+                f"api_key: expected str or SecretStr, got {type(api_key).__name__}",
+                argument="api_key",
+            )
+        parts = urlsplit(cfg.base_url)
+        if parts.scheme not in ("http", "https") or not parts.netloc:
+            raise InvalidInputError(
+                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got {cfg.base_url!r}",
+                argument="base_url",
+            )
+        self.url = cfg.base_url.rstrip("/") + "/chat/completions"
+        self.host = parts.hostname or ""
+        self.structured_ok = cfg.structured_output
+        self.lock = threading.Lock()
+
+    def repr(self, cls: str) -> str:
+        key = "**********" if self.api_key is not None else "None"
+        return f"{cls}(base_url={self.cfg.base_url!r}, model={self.cfg.model!r}, api_key={key})"
+
+    def timeout(self) -> httpx.Timeout:
+        c = self.cfg
+        return httpx.Timeout(c.timeout_s, connect=min(c.connect_timeout_s, c.timeout_s))
+
+    def headers(self) -> dict[str, str]:
+        h = {"Content-Type": "application/json", "Accept": "application/json"}
+        if self.api_key is not None:
+            secret = self.api_key.get_secret_value()
+            if self.cfg.auth == "bearer":
+                h["Authorization"] = f"Bearer {secret}"
+            else:
+                h["api-key"] = secret
+        return h
+
+    def require_key(self) -> None:
+        if self.api_key is None and any(
+            self.host == h or (h.startswith(".") and self.host.endswith(h))
+            for h in _KEY_REQUIRED_HOSTS
+        ):
+            raise VLMError(
+                f"{self.cfg.base_url} needs an API key and none is set: pass "
+                f"api_key=... to the client or set the {self.cfg.api_key_env} environment variable"
+            )
+
+    def image_urls(self, images: Sequence[ImageU8]) -> list[str]:
+        if isinstance(images, np.ndarray) or not isinstance(images, Sequence):
+            raise InvalidInputError(
+                "images: expected a sequence of (H, W, 3) uint8 RGB arrays (wrap one image in a list)",
+                argument="images",
+            )
+        urls = []
+        for i, img in enumerate(images):
+            rgb = check_rgb(f"images[{i}]", img)
+            small = resize_long_side(rgb, self.cfg.max_image_side, upscale=self.cfg.upscale)
+            mime, data = encode_image(small, image_format=self.cfg.image_format)
+            urls.append(data_url(mime, data))
+        return urls
+
+    def body(
+        self, prompt: str, urls: list[str], schema: Mapping[str, Any] | None, structured: bool
+    ) -> dict[str, Any]:
+        c = self.cfg
+        text = prompt if schema is None or structured else prompt + proto.schema_instruction(schema)
+        return proto.build_body(
+            model=c.model,
+            prompt=text,
+            image_urls=urls,
+            detail=c.detail,
+            temperature=c.temperature,
+            max_tokens=c.max_tokens,
+            max_tokens_field=c.max_tokens_field,
+            seed=c.seed,
+            schema=schema if structured else None,
+        )
+
+    def status_error(self, status: int, text: str, headers: Mapping[str, str]) -> VLMError:
+        return proto.status_error(
+            status,
+            text,
+            base_url=self.cfg.base_url,
+            has_key=self.api_key is not None,
+            api_key_env=self.cfg.api_key_env,
+            request_id=headers.get("x-request-id"),
+        )
+
+    def delay(self, attempt: int, headers: Mapping[str, str] | None, jitter: float) -> float:
+        c = self.cfg
+        return proto.retry_delay(
+            attempt,
+            headers,
+            initial_s=c.backoff_initial_s,
+            max_s=c.backoff_max_s,
+            max_retry_after_s=c.max_retry_after_s,
+            jitter=jitter,
+        )
+
+    def finish(
+        self, text: str, schema: Mapping[str, Any] | None, structured: bool, status: int
+    ) -> str:
+        if schema is not None and structured:
+            proto.check_structured(text, schema, status_code=status)
+        return text
+
+    def fall_back(self, status: int, text: str) -> bool:
+        """Whether to retry without ``response_format`` (and remember that the server lacks it)."""
+        if not proto.looks_like_schema_rejection(status, text):
+            return False
+        with self.lock:
+            if self.structured_ok:
+                logger.warning(
+                    "%s rejected response_format json_schema (HTTP %d); falling back to plain text",
+                    self.cfg.base_url,
+                    status,
+                )
+            self.structured_ok = False
+        return True
+
+
+class _DeadlineError(Exception):
+    """The per-attempt total timeout passed while reading the body."""
+
+
+def _check_prompt(prompt: Any) -> str:
+    if not isinstance(prompt, str) or not prompt.strip():
+        raise InvalidInputError("prompt: expected a non-empty str", argument="prompt")
+    return prompt
+
+
+def _check_schema(schema: Any) -> Mapping[str, Any] | None:
+    if schema is not None and not isinstance(schema, Mapping):
+        raise InvalidInputError(
+            f"schema: expected a JSON Schema mapping or None, got {type(schema).__name__}",
+            argument="schema",
+        )
+    return schema
+
+
+_Outcome: TypeAlias = tuple[int, str, Mapping[str, str]]
+
+
+def _config_from_kwargs(kwargs: dict[str, Any]) -> VLMClientConfig:
+    from pydantic import ValidationError
+
+    fields = {k: kwargs[k] for k in VLMClientConfig.model_fields}
+    try:
+        return VLMClientConfig(**fields)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        name = str(err["loc"][0]) if err["loc"] else "config"
+        raise InvalidInputError(f"{name}: {err['msg']}", argument=name) from exc
+
+
+def _as_request(i: int, r: Any) -> VLMRequest:
+    if isinstance(r, VLMRequest):
+        return r
+    if isinstance(r, tuple) and len(r) == 2:
+        return VLMRequest(r[0], r[1])
+    raise InvalidInputError(
+        f"requests[{i}]: expected a VLMRequest or a (prompt, images) tuple", argument="requests"
+    )
