@@ -16,9 +16,6 @@ from spotlight.types import BBox, ElementPose, RGBDFrame
 
 __all__ = ["ElementTruth", "RenderedFrame", "SensorModel", "default_intrinsics", "render"]
 
-_LUT_SIZE = 4096
-_GAMMA_LUT = (np.linspace(0.0, 1.0, _LUT_SIZE) ** (1 / 2.2) * 255.0 + 0.5).astype(np.uint8)
-
 
 @dataclass(frozen=True, slots=True)
 class SensorModel:
@@ -280,7 +277,7 @@ def render(
     tri[back] = n_tri + 1
     z = np.where(miss | back, np.float32(0.0), t_hit)
     p = origin[None, :] + d_world * z[:, None]
-    attr = scene.tri_attr[tri]
+    attr = np.take(scene.tri_attr, tri, axis=0)
     albedo, irr = _shade(scene, attr, p, nrm, tri)
     gain = (
         float(sensor.exposure * np.exp(rng.normal(0.0, sensor.exposure_jitter)))
@@ -289,9 +286,8 @@ def render(
     )
     lin = albedo * irr
     lin += attr[:, 3:6]
-    q = (lin * np.float32(gain * (_LUT_SIZE - 1))).astype(np.int32)
-    np.clip(q, 0, _LUT_SIZE - 1, out=q)
-    rgb = _GAMMA_LUT[q].reshape(H, W, 3)
+    x = cv2.min(cv2.max(lin * np.float32(gain), 0.0), 1.0)
+    rgb = cv2.convertScaleAbs(cv2.pow(x, 1 / 2.2), alpha=255.0).reshape(H, W, 3)
     if sensor.blur_sigma > 0:
         rgb = cv2.GaussianBlur(rgb, (0, 0), sensor.blur_sigma)
     if sensor.rgb_noise > 0:
@@ -308,14 +304,9 @@ def render(
         drop[dark[rng.random(len(dark)) < sensor.dark_dropout]] = True
     drop2 = drop.reshape(H, W)
     if sensor.edge_dropout > 0:
-        thr = sensor.edge_threshold * (1 + dimg)
-        edge = np.zeros((H, W), bool)
-        dx = np.abs(np.diff(dimg, axis=1)) > thr[:, 1:]
-        dy = np.abs(np.diff(dimg, axis=0)) > thr[1:, :]
-        edge[:, 1:] |= dx
-        edge[:, :-1] |= dx
-        edge[1:, :] |= dy
-        edge[:-1, :] |= dy
+        k = np.ones((3, 3), np.uint8)
+        spread = cv2.dilate(dimg, k) - cv2.erode(dimg, k)
+        edge = spread > sensor.edge_threshold * (1 + dimg)
         ey, ex = np.nonzero(edge & valid)
         keep = rng.random(len(ey)) < sensor.edge_dropout
         drop2[ey[keep], ex[keep]] = True
