@@ -121,7 +121,7 @@ def plot_world_map(
             )
         )
     for d in getattr(world, "doors", []):
-        c, size, R = d.leaf_box()
+        _, _, R = d.leaf_box()
         along = R[:, 0]
         h = np.asarray(d.hinge_origin)
         tip = h + along * d.width
