@@ -19,7 +19,7 @@ side, and ``L_rect`` is a shape prior.
     statistics; the "lines" are the long Canny contours (a length filter scaled with the box);
     ``D`` is truncated at 10 % of the box size instead of min-max normalised; ``D`` is
     integrated exactly along the sides (bilinear, a continuous objective); each side searches
-    ±25 % of the box size and goes to the **outermost** local minimum of the loss where it is
+    ±17 % of the box size and goes to the **outermost** local minimum of the loss where it is
     supported by a line and has casing-coloured pixels just inside it (so rockers, screens
     and shadows cannot pull it in); a fitted-line snap moves it to the extreme end of a slanted
     edge; and the detector box is returned (``fell_back``) unless all four sides found the

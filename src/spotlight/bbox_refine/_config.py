@@ -101,12 +101,12 @@ class RefineConfig(BaseModel):
     angle_tol: float = Field(20.0, ge=0.0, le=90.0)
     truncate: float = Field(0.1, ge=0.0)
     sampling: Sampling = "bilinear"
-    search: float = Field(0.25, ge=0.0)
+    search: float = Field(0.17, ge=0.0)
     optimizer: Optimizer = "coordinate"
     select: Select = "outermost"
     snap: bool = True
     stay: float = Field(0.02, ge=0.0)
-    side_tol: float = Field(0.35, ge=0.0)
+    side_tol: float = Field(0.3, ge=0.0)
     min_gain: float = Field(0.0, ge=0.0)
     plate_tol: float = Field(25.0, ge=0.0)
     min_sides: int = Field(4, ge=1, le=4)

@@ -32,7 +32,9 @@ __all__: list[str] = []
 
 logger = logging.getLogger(__name__)
 
-_EDGE_OFFSET = 0.5  # working pixels added outwards to each refined side
+# Edge pixels sit on a pixel centre next to the casing's border; boxes are pixel extents
+# (outer borders of the extreme pixels), so each refined side moves out by half a pixel.
+_EDGE_OFFSET = 0.5
 
 
 def _refine_default(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementResult:
@@ -177,9 +179,6 @@ def _refine_default(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementRes
         b, it = _coordinate_search(objective, b0, lo, hi)
     else:
         b, it = _nelder_mead(objective, b0, lo, hi)
-    if cfg.snap:
-        b = _snap_to_mask(b, mask, lo, hi, max(cfg.truncate, 0.05) * max(ww, wh))
-
     # per-side fallback: a side that found no line stays where the detector put it
     _, em = losses(b[None, :])
     weak = [k for k in range(4) if em[0, _SIDE_OF[k]] > cfg.side_tol]
@@ -188,11 +187,17 @@ def _refine_default(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementRes
         b[weak] = b0[weak]
     if not (b[2] - b[0] > 1e-6 and b[3] - b[1] > 1e-6):
         return result(None, before, it, "degenerate result")
-    after = float(losses(b[None, :])[0][0])
     if len(weak) == 4:
         return result(None, before, it, "no side found a line")
     if 4 - len(weak) < cfg.min_sides:
         return result(None, before, it, f"only {4 - len(weak)} sides found a line")
-    if not after < before - cfg.min_gain:
+    if not float(losses(b[None, :])[0][0]) < before - cfg.min_gain:
         return result(None, before, it, "no improvement")
-    return result(b + _EDGE_OFFSET * np.array([-1.0, -1.0, 1.0, 1.0]), after, it, "")
+    if cfg.snap:  # supported sides only; off the loss minimum by design (slanted edges)
+        snapped = _snap_to_mask(b, mask, lo, hi, max(cfg.truncate, 0.05) * max(ww, wh))
+        strong = [k for k in range(4) if k not in weak]
+        b = b.copy()
+        b[strong] = snapped[strong]
+    b = b + _EDGE_OFFSET * np.array([-1.0, -1.0, 1.0, 1.0])
+    after = float(losses(b[None, :])[0][0])
+    return result(b, after, it, "")

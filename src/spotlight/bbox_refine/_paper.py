@@ -43,10 +43,12 @@ def _refine_paper(rgb: ImageU8, box: BBox, lam: float) -> RefinementResult:
     after = float(res.fun)
     x1, y1, x2, y2 = (int(v) for v in res.x)
     fell_back, reason = False, ""
-    if x2 <= x1 or y2 <= y1:
+    if not segs.size:
+        # the authors' code would optimise the squareness term alone here; the library's
+        # contract (featureless input -> input box, fell_back) takes precedence
+        fell_back, reason = True, "no lines"
+    elif x2 <= x1 or y2 <= y1:
         fell_back, reason = True, "degenerate result"
-    elif not segs.size:
-        reason = "no lines"
     out = box if fell_back else BBox(float(x1), float(y1), float(x2), float(y2))
     return RefinementResult(
         box=out,

@@ -13,6 +13,7 @@ from spotlight._typing import BoolArray, FloatArray
 
 __all__: list[str] = []
 
+_CASING = "mode"
 _GRID_STEP = 1.0  # working pixels between candidate side positions
 _SIDE_OF = (2, 0, 3, 1)  # box coordinate (x1, y1, x2, y2) -> side (top, bottom, left, right)
 
@@ -36,12 +37,23 @@ def _plate_test(gray: npt.NDArray[Any], b0: FloatArray, tol: float) -> Any:
             int(np.clip(round(b0[3] - f * bh), 0, h)),
         )
 
-    ox0, oy0, ox1, oy1 = region(0.08)
-    ix0, iy0, ix1, iy1 = region(0.2)
-    frame = np.ones((max(oy1 - oy0, 0), max(ox1 - ox0, 0)), bool)
-    frame[max(iy0 - oy0, 0) : max(iy1 - oy0, 0), max(ix0 - ox0, 0) : max(ix1 - ox0, 0)] = False
-    vals = gray[oy0:oy1, ox0:ox1][frame]
-    casing = float(np.median(vals)) if vals.size else float(np.median(gray))
+    if _CASING == "mode":
+        ox0, oy0, ox1, oy1 = region(0.05)
+        vals = gray[oy0:oy1, ox0:ox1].ravel()
+        if vals.size:
+            hist = np.bincount(vals.astype(np.intp) // 8, minlength=32)
+            peak = int(np.argmax(hist))
+            sel = vals[(vals // 8 >= peak - 1) & (vals // 8 <= peak + 1)]
+            casing = float(np.median(sel))
+        else:
+            casing = float(np.median(gray))
+    else:
+        ox0, oy0, ox1, oy1 = region(0.08)
+        ix0, iy0, ix1, iy1 = region(0.2)
+        frame = np.ones((max(oy1 - oy0, 0), max(ox1 - ox0, 0)), bool)
+        frame[max(iy0 - oy0, 0) : max(iy1 - oy0, 0), max(ix0 - ox0, 0) : max(ix1 - ox0, 0)] = False
+        vals = gray[oy0:oy1, ox0:ox1][frame]
+        casing = float(np.median(vals)) if vals.size else float(np.median(gray))
     t = max(2, round(0.04 * max(bw, bh)))
 
     def rect_mean(r0: Any, r1: Any, c0: Any, c1: Any) -> FloatArray:
