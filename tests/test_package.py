@@ -99,6 +99,13 @@ def test_import_direction(path: Path) -> None:
             )
 
 
+def _isort_key(name: str) -> tuple[int, str]:
+    """ruff RUF022's "isort-style" order: SCREAMING_CASE, then CamelCase, then the rest."""
+    if name.isupper() or (name.replace("_", "").isupper() and "_" in name):
+        return (0, name)
+    return (1, name) if name[:1].isupper() else (2, name)
+
+
 def _public_modules() -> list[str]:
     names = ["spotlight"]
     for info in pkgutil.walk_packages([str(SRC)], prefix="spotlight."):
@@ -115,7 +122,7 @@ def test_all_is_sorted_and_resolves(name: str) -> None:
     module = importlib.import_module(name)
     exported = getattr(module, "__all__", None)
     assert exported is not None, f"{name} has no __all__"
-    assert list(exported) == sorted(exported), f"{name}.__all__ is not sorted"
+    assert list(exported) == sorted(exported, key=_isort_key), f"{name}.__all__ is not sorted (ruff RUF022)"
     missing = [n for n in exported if not hasattr(module, n)]
     assert not missing, f"{name}.__all__ names missing attributes: {missing}"
 

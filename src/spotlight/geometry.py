@@ -19,11 +19,11 @@ from spotlight.errors import InvalidInputError
 
 __all__ = [
     "BODY",
-    "CameraIntrinsics",
     "HAND",
     "HAND_CAMERA",
-    "Transform",
     "WORLD",
+    "CameraIntrinsics",
+    "Transform",
     "as_transform",
     "intersect_ray_plane",
     "look_at",

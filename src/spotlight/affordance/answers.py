@@ -14,11 +14,11 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
     "ARRANGEMENTS",
-    "Arrangement",
     "CHANGES",
-    "Change",
     "SWITCH_TYPES",
     "SYMBOL_HINTS",
+    "Arrangement",
+    "Change",
     "StateChange",
     "SwitchAffordance",
     "SwitchType",

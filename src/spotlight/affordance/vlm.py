@@ -60,9 +60,9 @@ from spotlight.affordance._images import ImageFormat
 from spotlight.errors import VLMError, VLMResponseError, VLMTimeoutError
 
 __all__ = [
+    "DEFAULT_BASE_URL",
     "AsyncOpenAICompatibleClient",
     "AsyncVLMClient",
-    "DEFAULT_BASE_URL",
     "OpenAICompatibleClient",
     "VLMClient",
     "VLMClientConfig",

@@ -11,12 +11,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from spotlight.errors import InvalidInputError
 
 __all__ = [
-    "CameraSources",
     "FORCE_CAP_N",
     "SDK_DEFAULT_MAX_FORCE_N",
     "SDK_DEFAULT_MAX_TORQUE_NM",
-    "SpotConfig",
     "TORQUE_CAP_NM",
+    "CameraSources",
+    "SpotConfig",
 ]
 
 SDK_DEFAULT_MAX_FORCE_N = 60.0
