@@ -27,17 +27,17 @@ from torch.nn import functional
 from spotlight.errors import InvalidInputError
 
 __all__ = [
+    "DFL",
     "SCALES",
+    "SPPF",
     "YOLOV8_BACKBONE",
     "YOLOV8_HEAD",
+    "Bottleneck",
     "C2f",
     "Concat",
     "Conv",
-    "DFL",
     "Detect",
     "ModelConfig",
-    "SPPF",
-    "Bottleneck",
     "Upsample",
     "YoloV8",
     "build_model",

@@ -14,14 +14,14 @@ from spotlight.scene_graph import SceneNode
 from spotlight.types import MotionPrimitive
 
 __all__ = [
-    "InteractionRecord",
     "JOURNAL_VERSION",
+    "_VLM",
+    "InteractionRecord",
     "LampView",
     "OperateFn",
     "Strategy",
     "Verdict",
     "WiringReport",
-    "_VLM",
     "wiring_scores",
 ]
 
