@@ -19,8 +19,8 @@ Sections (all in one run, so ratios compare on the same machine and load):
   truth (casing front centre, outward normal), per switch model. Configurations: the default,
   the authors' settings (RANSAC 3 cm / 10-point samples / 1000 it, centre from the centre
   pixel's depth), and single-change ablations.
-* ``lifting``: 100,000 detections over 200 posed frames (40 elements + 5 % scattered false
-  positives): ``lift_detections`` + ``cluster_detections`` time, against scipy ``fclusterdata``
+* ``lifting``: 100,000 detections over 200 posed frames of an 8 m wall with 60 elements
+  (1 px centre noise, scores U(0.5, 1)) and 1 % scattered false positives (scores U(0.05, 0.6)): ``lift_detections`` + ``cluster_detections`` time, against scipy ``fclusterdata``
   on a subset (it needs O(N²) memory, so 100k is out of its reach).
 
 Run: ``python benchmarks/pose.py [--trials 4] [--quick]``.
@@ -380,7 +380,11 @@ def evaluate(
                         }
                     )
                     continue
-                fused = average_poses([g for g in got if g is not None], method=method)  # type: ignore[arg-type]
+                fused = average_poses(
+                    [g for g in got if g is not None],
+                    method=method,  # type: ignore[arg-type]
+                    reference=coarse if method == "robust" else None,
+                )
                 records.append(
                     {
                         "model": c["model"],
@@ -409,8 +413,10 @@ def _summarise(records: list[dict[str, Any]], key: tuple[str, ...]) -> list[dict
                 "failed": len(rs) - len(ok),
                 "normal_med_deg": float(np.median(nd)),
                 "normal_p90_deg": float(np.percentile(nd, 90)),
+                "normal_mean_deg": float(np.mean(nd)),
                 "center_med_mm": float(np.median(cm)),
                 "center_p90_mm": float(np.percentile(cm, 90)),
+                "center_mean_mm": float(np.mean(cm)),
             }
         )
         rows.append(row)
@@ -421,6 +427,9 @@ def _summarise(records: list[dict[str, Any]], key: tuple[str, ...]) -> list[dict
 # lifting
 
 
+FP_RATE = 0.01
+
+
 def bench_lifting(quick: bool) -> dict[str, Any]:
     rng = np.random.default_rng(7)
     K = CameraIntrinsics.from_fov(160, 120, hfov_deg=60)
@@ -428,13 +437,19 @@ def bench_lifting(quick: bool) -> dict[str, Any]:
     if quick:
         n_frames = 50
     wall_x = 3.0
-    elems = np.c_[np.full(40, wall_x), rng.uniform(-1.5, 1.5, 40), rng.uniform(0.3, 1.8, 40)]
+    # 60 elements on an 8 m × 2.4 m wall, at least 0.3 m apart
+    pos: list[np.ndarray] = []
+    while len(pos) < 60:
+        p = np.array([wall_x, rng.uniform(-4, 4), rng.uniform(0.2, 2.4)])
+        if all(np.linalg.norm(p - q) >= 0.3 for q in pos):
+            pos.append(p)
+    elems = np.array(pos)
     frames, dets = [], []
     v, u = np.mgrid[0:120, 0:160].astype(np.float64)
     rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1)
     for _ in range(n_frames):
-        eye = np.array([rng.uniform(0.5, 1.0), rng.uniform(-0.3, 0.3), rng.uniform(0.9, 1.2)])
-        T = look_at(eye, [wall_x, 0.0, 1.0])
+        eye = np.array([rng.uniform(0.5, 1.0), rng.uniform(-3.5, 3.5), rng.uniform(0.9, 1.5)])
+        T = look_at(eye, [wall_x, eye[1] + rng.uniform(-0.5, 0.5), rng.uniform(0.9, 1.5)])
         dw = rays @ T.rotation.T
         depth = ((wall_x - eye[0]) / dw[..., 0]).astype(np.float32)
         frame = RGBDFrame(np.zeros((120, 160, 3), np.uint8), depth, K, T)
@@ -445,23 +460,56 @@ def bench_lifting(quick: bool) -> dict[str, Any]:
         )
         per = []
         for k in range(per_frame):
-            if k < int(0.95 * per_frame) and len(vis):
+            if k < int((1 - FP_RATE) * per_frame) and len(vis):
                 c = uv[rng.choice(vis)] + rng.normal(0, 1.0, 2)
-            else:
-                c = rng.uniform([4, 4], [155, 115])  # scattered false positive
-            per.append(
-                Detection(
-                    BBox(c[0] - 3, c[1] - 3, c[0] + 3, c[1] + 3), float(rng.uniform(0.2, 1.0))
-                )
-            )
+                score = float(rng.uniform(0.5, 1.0))
+            else:  # a scattered false positive, usually with a low score
+                c = rng.uniform([4, 4], [155, 115])
+                score = float(rng.uniform(0.05, 0.6))
+            per.append(Detection(BBox(c[0] - 3, c[1] - 3, c[0] + 3, c[1] + 3), score))
         frames.append(frame)
         dets.append(per)
     n = sum(len(p) for p in dets)
     t0 = time.perf_counter()
     lifted = lift_detections(frames, dets)
-    t1 = time.perf_counter()
-    cands = cluster_detections(lifted, detections=dets)
-    t2 = time.perf_counter()
+    lift_s = time.perf_counter() - t0
+    rows = []
+    variants: dict[str, dict[str, Any]] = {
+        "single linkage 0.15 m (authors)": {"method": "single"},
+        "single linkage, min_score 0.7 (authors' conf filter)": {
+            "method": "single",
+            "_min_score": 0.7,
+        },
+        "DBSCAN eps 0.15 m, min_samples 5": {"method": "dbscan", "min_samples": 5},
+        "DBSCAN eps 0.15 m, min_samples 20": {"method": "dbscan", "min_samples": 20},
+    }
+    for name, kw in variants.items():
+        kw = dict(kw)
+        min_score = kw.pop("_min_score", 0.0)
+        t1 = time.perf_counter()
+        src = lifted
+        if min_score > 0:
+            src = lift_detections(frames, dets, min_score=min_score)
+        cands = cluster_detections(src, detections=dets, **kw)
+        t2 = time.perf_counter()
+        d = np.array([np.min(np.linalg.norm(elems - c.center, axis=1)) for c in cands])
+        found = {
+            int(np.argmin(np.linalg.norm(elems - c.center, axis=1)))
+            for c in cands
+            if np.min(np.linalg.norm(elems - c.center, axis=1)) < 0.03
+        }
+        rows.append(
+            {
+                "clustering": name,
+                "detections": n,
+                "lift_s": lift_s,
+                "cluster_s": t2 - t1,  # includes the re-lift for min_score
+                "total_s": lift_s + (t2 - t1),
+                "candidates": len(cands),
+                "elements_found_3cm": f"{len(found)}/{len(elems)}",
+                "spurious_candidates": int((d >= 0.03).sum()),
+            }
+        )
     sub = lifted.points_world[:5000]
     from scipy.cluster.hierarchy import fclusterdata
 
@@ -470,19 +518,11 @@ def bench_lifting(quick: bool) -> dict[str, Any]:
     t4 = time.perf_counter()
     cluster_single_linkage(sub)
     t5 = time.perf_counter()
-    big = [c for c in cands if c.n_members >= 50]
-    matched = sum(1 for c in big if np.min(np.linalg.norm(elems - c.center, axis=1)) < 0.03)
     return {
-        "detections": n,
         "frames": n_frames,
-        "lift_s": t1 - t0,
-        "cluster_s": t2 - t1,
-        "total_s": t2 - t0,
-        "candidates": len(cands),
-        "candidates_with_50+_members": len(big),
-        "of_which_within_3cm_of_an_element": matched,
+        "rows": rows,
         "scipy_fclusterdata_5k_s": t4 - t3,
-        "ours_5k_s": t5 - t4,
+        "ours_single_linkage_5k_s": t5 - t4,
     }
 
 
@@ -547,7 +587,11 @@ def main(argv: list[str] | None = None) -> int:
         figures["accuracy"] = acc
     if "lifting" in sections:
         lift = bench_lifting(args.quick)
-        print_table([lift], title="lifting + clustering")
+        print_table(lift["rows"], title=f"lifting + clustering ({lift['frames']} frames)")
+        print(
+            f"single linkage on 5k points: scipy fclusterdata {lift['scipy_fclusterdata_5k_s']:.3f} s, "
+            f"ours {lift['ours_single_linkage_5k_s']:.3f} s"
+        )
         figures["lifting"] = lift
     figures["loadavg_1m_at_end"] = os.getloadavg()[0]
     path = write_result("pose", figures)

@@ -82,3 +82,18 @@ def test_errors() -> None:
         average_poses([TRUTH, TRUTH], method="robust", weights=[1.0, -1.0])
     with pytest.raises(InvalidInputError, match="poses"):
         average_poses([TRUTH.center])  # type: ignore[list-item]
+
+
+def test_reference_pose_makes_two_views_robust() -> None:
+    good = _tilted(0.3)
+    bad = _tilted(0.2, shift=0.03)  # a bad box: the centre is 3 cm off, the normal fine
+    coarse = _tilted(1.0, shift=0.004)
+    plain = average_poses([good, bad], method="robust")
+    assert plain.distance_to(TRUTH) == pytest.approx(0.015, abs=1e-6)  # no way to tell: the mean
+    fused = average_poses([good, bad], method="robust", reference=coarse)
+    assert fused == good
+    # the reference votes but is not averaged in
+    three = average_poses([good, _tilted(-0.3)], method="robust", reference=coarse)
+    np.testing.assert_allclose(three.center, TRUTH.center)
+    with pytest.raises(InvalidInputError, match="reference"):
+        average_poses([good, bad], method="robust", reference=TRUTH.center)  # type: ignore[arg-type]

@@ -76,6 +76,7 @@ def average_poses(
     weights: Sequence[float] | None = None,
     max_angle_deg: float = 8.0,
     max_distance: float = 0.015,
+    reference: ElementPose | None = None,
 ) -> ElementPose:
     """Fuse single-view poses of one element into one pose (world frame).
 
@@ -85,7 +86,9 @@ def average_poses(
     views whose normal deviates more than ``max_angle_deg`` from the reference or whose centre
     lies farther than ``max_distance`` from it, and return the weighted mean of the rest. With
     two views only the normal test applies (the better-weighted view is the reference), and
-    with two equal weights the result is the mean.
+    with two equal weights the result is the mean. A ``reference`` pose (the coarse estimate
+    the views refine) takes part in choosing the reference normal and centre, not in the mean,
+    which makes two views robust too.
     With :class:`~spotlight.pose.PoseEstimate` inputs and no ``weights``, each view is weighted
     by :func:`quality_weight`.
 
@@ -95,6 +98,7 @@ def average_poses(
         weights: Optional non-negative weight per pose (robust only).
         max_angle_deg: Robust: normal deviation that rejects a view, degrees.
         max_distance: Robust: centre distance that rejects a view, metres.
+        reference: Robust: an extra vote for the reference (e.g. the coarse pose).
 
     Returns:
         The fused :class:`~spotlight.types.ElementPose`.
@@ -116,21 +120,35 @@ def average_poses(
         return _weighted_mean(centers, normals, np.ones(len(items)))
     if len(items) == 1:
         return items[0]
-    ang = np.arccos(np.clip(normals @ normals.T, -1.0, 1.0))  # (n, n)
+    if reference is not None and not isinstance(reference, ElementPose):
+        raise InvalidInputError(
+            f"reference: expected an ElementPose, got {type(reference).__name__}",
+            argument="reference",
+        )
+    vote_c, vote_n = centers, normals
+    if reference is not None:  # the coarse pose votes on the reference, not in the mean
+        vote_c = np.vstack([centers, reference.center])
+        vote_n = np.vstack([normals, reference.normal])
+    n_votes = len(vote_c)
+    ang = np.arccos(np.clip(normals @ vote_n.T, -1.0, 1.0))  # (n, votes)
     score = ang.sum(axis=1) - 1e-9 * w  # medoid; weight breaks ties
-    if len(items) == 2:
-        if w[0] == w[1]:
+    if n_votes == 2:
+        if w[0] == w[-1] and reference is None:
             return _weighted_mean(centers, normals, w)
         score = -w  # two views: a medoid is a tie, trust the better-weighted one
     ref = int(np.argmin(score))
-    if len(items) == 2:
+    normal_ok = ang[ref, : len(items)] <= max_angle
+    normal_ok[ref] = True
+    if n_votes == 2:
         # two views: a centre disagreement cannot say which is right (the mean is the best
         # guess), a normal disagreement beyond max_angle is settled by the weights
-        keep = ang[ref] <= max_angle
+        keep = normal_ok
     else:
-        center_ref = np.median(centers, axis=0)
-        keep = (ang[ref] <= max_angle) & (np.linalg.norm(centers - center_ref, axis=1) <= max_dist)
-    keep[ref] = True
+        dist = np.linalg.norm(centers - np.median(vote_c, axis=0), axis=1)
+        keep = normal_ok & (dist <= max_dist)
+        if not keep.any():
+            keep = np.zeros(len(items), dtype=bool)
+            keep[int(np.argmin(np.where(normal_ok, dist, np.inf)))] = True
     if not keep.all():
         logger.debug("robust average: dropped %d of %d views", int((~keep).sum()), len(items))
     return _weighted_mean(centers[keep], normals[keep], w[keep])
