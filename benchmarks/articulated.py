@@ -9,7 +9,8 @@ inside the image, the camera is in free space and ≥ 80 % of the front's pixels
 (no occlusion); otherwise another random view is drawn. Boxes: the front box is the projection
 of the leaf's / drawer front's corners (:func:`spotlight.sim.front_bbox`), the handle box the
 renderer's occlusion-aware ground truth; in the ``perturbed`` condition every side of both boxes
-moves by N(0, ``--box-sigma`` px).
+moves by N(0, ``--box-sigma`` px) (default 2), in the ``stress`` condition by N(0,
+``--stress-sigma`` px) (default 5; a door handle's box is only ≈ 4 px tall at 2.8 m).
 
 Per case: :func:`spotlight.articulated.estimate_articulation` → type right?; for doors the angle
 between the estimated and the true hinge axis (both oriented so that a positive rotation opens),
@@ -283,6 +284,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--views", type=int, default=5, help="viewpoints per door/drawer")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--box-sigma", type=float, default=2.0, help="box side noise, px")
+    ap.add_argument(
+        "--stress-sigma", type=float, default=5.0, help="box side noise of the stress condition"
+    )
     args = ap.parse_args(argv)
     load = os.getloadavg()[0]
     print(f"load average (1 min) at start: {load:.2f} on {os.cpu_count()} CPUs")
@@ -297,6 +301,7 @@ def main(argv: list[str] | None = None) -> int:
         "views_per_front": args.views,
         "seed": args.seed,
         "box_sigma_px": args.box_sigma,
+        "stress_sigma_px": args.stress_sigma,
         "render_s": render_s,
         "targets": {
             "type_accuracy": ">= 0.95",
@@ -306,7 +311,12 @@ def main(argv: list[str] | None = None) -> int:
         },
     }
     summary_rows = []
-    for cond, sigma in (("ground-truth boxes", 0.0), ("perturbed boxes", args.box_sigma)):
+    conditions = (
+        ("ground-truth boxes", 0.0),
+        ("perturbed boxes", args.box_sigma),
+        ("stress boxes", args.stress_sigma),
+    )
+    for cond, sigma in conditions:
         rows = evaluate(world, cases, sigma, args.seed)
         summ = summarise(rows)
         ecc = eccentricity_study(rows)
@@ -315,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
             "eccentricity": ecc,
             "cases": rows,
         }
-        summary_rows.append({"condition": cond, **{k: v for k, v in summ.items()}})
+        summary_rows.append({"condition": f"{cond} ({sigma:g} px)", **summ})
         print_table(
             [
                 {

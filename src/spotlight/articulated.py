@@ -253,8 +253,11 @@ def _edge_point(frame: RGBDFrame, u: float, v: float, normal: Vec3, offset: floa
 
 def _front_plane(
     frame: RGBDFrame, front: BBox, handle: BBox, rng: np.random.Generator, threshold: float
-) -> tuple[Vec3, float, float, int]:
-    """Plane of the front's points outside the handle box, normal towards the camera."""
+) -> tuple[Vec3, float, float, int, float]:
+    """Plane of the front's points outside the handle box, normal towards the camera.
+
+    Returns (normal, offset, inlier ratio, points, depth noise σ around the handle in m).
+    """
     fp = frame.points(bbox=front)
     keep = ~(
         (fp.uv[:, 0] >= handle.x1)
@@ -273,7 +276,58 @@ def _front_plane(
     n = fit.normal
     if n @ (frame.T_world_camera.translation - pts.mean(axis=0)) < 0:
         n = -n
-    return n, float(-n @ pts[fit.inlier_mask].mean(axis=0)), fit.inlier_ratio, len(pts)
+    d = float(-n @ pts[fit.inlier_mask].mean(axis=0))
+    # robust noise of the front around the handle (the box grown by its own size)
+    gw, gh = handle.x2 - handle.x1, handle.y2 - handle.y1
+    uv = fp.uv[keep]
+    near = (
+        (uv[:, 0] >= handle.x1 - gw)
+        & (uv[:, 0] <= handle.x2 + gw)
+        & (uv[:, 1] >= handle.y1 - gh)
+        & (uv[:, 1] <= handle.y2 + gh)
+    )
+    res = pts[near] @ n + d if near.sum() >= 20 else pts[fit.inlier_mask] @ n + d
+    sigma = float(1.4826 * np.median(np.abs(res - np.median(res))))
+    return n, d, fit.inlier_ratio, len(pts), sigma
+
+
+def _bar_points(
+    pts: np.ndarray, height: np.ndarray, sigma: float, plane_threshold: float
+) -> tuple[np.ndarray, float]:
+    """The handle's bar points and its protrusion (m) from the heights of the box's points.
+
+    The heights are a mixture of the front (mean 0) and the bar (mean ``H``), both with the
+    depth noise ``sigma``: ``H`` and the mixing weight by EM (a plain cut would bias ``H`` towards
+    the camera by selecting the points with positive noise). Points more likely bar than front
+    are the bar; with too few, the points above ``plane_threshold / 2``, else all.
+    """
+    s = max(sigma, 1e-3)
+    above = height[height > max(2.5 * s, 0.5 * plane_threshold)]
+    if len(above) < MIN_HANDLE_POINTS:
+        return _above(pts, height, 0.5 * plane_threshold)
+    H, w = float(np.median(above)), 0.5
+    for _ in range(30):
+        lb = w * np.exp(-0.5 * ((height - H) / s) ** 2)
+        lf = (1 - w) * np.exp(-0.5 * (height / s) ** 2)
+        r = lb / np.maximum(lb + lf, 1e-300)
+        if r.sum() < 1e-9:
+            break
+        H_new, w = float(r @ height / r.sum()), float(np.clip(r.mean(), 1e-3, 1 - 1e-3))
+        if abs(H_new - H) < 1e-5:
+            H = H_new
+            break
+        H = H_new
+    keep = r > 0.5
+    if keep.sum() < MIN_HANDLE_POINTS:
+        return _above(pts, height, 0.5 * plane_threshold)
+    return pts[keep], H
+
+
+def _above(pts: np.ndarray, height: np.ndarray, cut: float) -> tuple[np.ndarray, float]:
+    sel = height > cut
+    if sel.sum() < MIN_HANDLE_POINTS:
+        sel = np.ones(len(pts), dtype=bool)
+    return pts[sel], float(np.median(height[sel]))
 
 
 def estimate_articulation(
@@ -293,8 +347,9 @@ def estimate_articulation(
         front_bbox: Box of the door leaf / drawer front, pixels.
         handle_bbox: Box of its handle, pixels; must lie inside ``front_bbox``.
         eccentricity_threshold: ``|lateral handle offset| / front width`` above which the front is
-            a door hinged at the far edge; at or below, a drawer. 0.2 separates the simulator's
-            doors (≈ 0.4) from its drawers (≈ 0) with margin on both sides.
+            a door hinged at the far edge; at or below, a drawer. Measured in the simulated
+            apartment (``benchmarks/articulated.py``, 100 views, boxes ± 5 px): doors |e| ≥ 0.30,
+            drawers |e| ≤ 0.12; 0.2 sits in the gap.
         plane_threshold: RANSAC inlier distance of the front plane, m.
         up: World up (hinge axes of doors are near it).
         rng: Seed or generator of the RANSAC.
@@ -320,14 +375,13 @@ def estimate_articulation(
         raise PoseError(
             f"estimate_articulation: too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})"
         )
-    normal, offset, inlier_ratio, n_front = _front_plane(
+    normal, offset, inlier_ratio, n_front, sigma = _front_plane(
         frame, front_bbox, handle_bbox, gen, plane_threshold
     )
-    # the handle protrudes: keep the points in front of the plane, then take their median
+    # the handle protrudes: separate bar from front points in height above the plane
     height = handle_pts @ normal + offset
-    bar = handle_pts[height > 0.5 * plane_threshold]
-    bar = bar if len(bar) >= MIN_HANDLE_POINTS else handle_pts
-    center = np.median(bar, axis=0)
+    bar, protrusion = _bar_points(handle_pts, height, sigma, plane_threshold)
+    center = np.median(bar - np.outer(bar @ normal + offset, normal), axis=0) + protrusion * normal
     axis_info = handle_axis(bar, up=u)
 
     # the front's lateral edges, in the plane's (lateral, vertical) frame with vertical = up
