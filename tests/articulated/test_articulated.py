@@ -280,3 +280,17 @@ def test_any_handle_box_gives_an_articulation_or_a_named_error(
 
 
 _SCENE = _front_scene(-0.3)
+
+
+def test_noisy_depth_and_a_loose_box_keep_the_handle_centre_on_the_bar(
+    rng: np.random.Generator,
+) -> None:
+    frame, front, handle, centre = _front_scene(-0.3, handle_len=0.3)
+    noisy = frame.depth + rng.normal(0.0, 0.012, frame.depth.shape).astype(np.float32)
+    loose = handle.expand(margin=8.0)  # mostly front pixels: a fixed 5 mm cut is 3 cm off
+    art = estimate_articulation(
+        RGBDFrame(frame.rgb, noisy, frame.intrinsics, frame.T_world_camera), front, loose
+    )
+    assert abs(float((art.handle_center - centre) @ art.normal)) < 0.01
+    assert float(np.linalg.norm(art.handle_center - centre)) < 0.015
+    assert art.kind is ArticulationKind.DOOR
