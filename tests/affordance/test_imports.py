@@ -44,7 +44,7 @@ def test_import_is_light() -> None:
     assert out.stdout.strip() == "[]"
 
 
-def test_all_sorted_and_complete() -> None:
-    assert aff.__all__ == sorted(aff.__all__)
+def test_all_complete() -> None:
+    """(The order of ``__all__`` is checked for every module by tests/test_package.py.)"""
     for name in aff.__all__:
         assert hasattr(aff, name), name

@@ -246,11 +246,11 @@ def test_reach_violations() -> None:
     ["", "._builders", "._config", "._feedback", "._images", "._plan", "._robot", "._sdk"],
     ids=lambda m: m or "spot",
 )
-def test_all_is_sorted_and_resolves(module: str) -> None:
+def test_all_resolves(module: str) -> None:
+    """(The order of ``__all__`` is checked for every module by tests/test_package.py.)"""
     import importlib
 
     mod = importlib.import_module("spotlight.robot.spot" + module)
-    assert list(mod.__all__) == sorted(mod.__all__)
     for name in mod.__all__:
         assert hasattr(mod, name), name
 
