@@ -208,7 +208,7 @@ def _shade(
         L = lp.astype(np.float32) - p
         d2 = np.einsum("ij,ij->i", L, L)
         cos = np.einsum("ij,ij->i", L, nrm) / np.sqrt(d2 + 1e-9)
-        w = np.maximum(cos, 0.0) * (1.3 / (1.0 + d2))
+        w = np.maximum(cos, 0.0) * (0.9 / (1.0 + 2.0 * d2))
         irr += w[:, None] * rgb[None, :]
     return albedo, irr
 

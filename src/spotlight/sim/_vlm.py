@@ -82,7 +82,7 @@ def crop_features(crop: np.ndarray) -> np.ndarray:
     c = cv2.resize(crop[y0:y1, x0:x1], (8, 8), interpolation=cv2.INTER_AREA).astype(np.float32)
     chroma = (c.max(axis=2) - c.min(axis=2)).ravel() / 255.0
     aspect = np.array([np.log(max(w, 1) / max(h, 1))], np.float32)
-    f = np.concatenate([hog, 0.7 * inten, hog_c, 0.7 * inten_c, 1.5 * chroma, 0.8 * aspect]).astype(
+    f = np.concatenate([hog, 0.7 * inten, hog_c, 0.7 * inten_c, 3.0 * chroma, 0.8 * aspect]).astype(
         np.float32
     )
     out: np.ndarray = f / (np.linalg.norm(f) + 1e-6)
