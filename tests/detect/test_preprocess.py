@@ -25,7 +25,7 @@ def test_letterbox_matches_ultralytics(
     assert list(out.shape) == c["letterbox"]["letterboxed_shape_hwc"]
     assert tuple(c["model_input_shape"][2:]) == info.input_shape
     top, bottom, left, right = c["letterbox"]["pad_top_bottom_left_right"]
-    assert out.shape[0] == info.input_shape[0] == bottom + top + out.shape[0] - top - bottom
+    assert top + bottom + round(rgb.shape[0] * info.ratio) == out.shape[0]
     assert (left + right) + round(rgb.shape[1] * info.ratio) == out.shape[1]
     assert info.pad == (left, top)
     assert info.ratio == pytest.approx(c["letterbox"]["ratio_wh"][0])

@@ -51,16 +51,18 @@ def xywh2xyxy(x: Tensor) -> Tensor:
 def box_iou(a: Tensor, b: Tensor) -> Tensor:
     """Pairwise IoU of ``(N, 4)`` and ``(M, 4)`` ``xyxy`` boxes → ``(N, M)``.
 
-    Uses torchvision's formula ``inter / (area_a + area_b - inter)``; degenerate pairs give 0.
+    Uses torchvision's formula ``inter / (area_a + area_b - inter)``; pairs of zero-area boxes give
+    NaN (which compares False against any threshold) — use :func:`torch.nan_to_num` to display.
     """
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    lt = torch.maximum(a[:, None, :2], b[None, :, :2])
-    rb = torch.minimum(a[:, None, 2:], b[None, :, 2:])
-    wh = (rb - lt).clamp_(min=0)
-    inter = wh[..., 0] * wh[..., 1]
-    union = area_a[:, None] + area_b[None, :] - inter
-    return torch.where(union > 0, inter / union, torch.zeros_like(inter))
+    ax1, ay1, ax2, ay2 = (a[:, k : k + 1] for k in range(4))
+    bx1, by1, bx2, by2 = (b[:, k] for k in range(4))
+    w = torch.minimum(ax2, bx2).sub_(torch.maximum(ax1, bx1)).clamp_(min=0)
+    h = torch.minimum(ay2, by2).sub_(torch.maximum(ay1, by1)).clamp_(min=0)
+    inter = w.mul_(h)
+    area_a = (ax2 - ax1) * (ay2 - ay1)
+    area_b = (bx2 - bx1) * (by2 - by1)
+    union = (area_a + area_b).sub_(inter)
+    return inter.div_(union)
 
 
 def _overlaps(a: Tensor, b: Tensor, thr: float, ca: Tensor | None, cb: Tensor | None) -> Tensor:
@@ -91,7 +93,8 @@ def nms(
     *,
     classes: Tensor | None = None,
     max_keep: int | None = None,
-    block: int = 512,
+    block: int = 128,
+    presorted: bool = False,
 ) -> Tensor:
     """Exact greedy NMS.
 
@@ -102,7 +105,8 @@ def nms(
         classes: (N,) class ids; when given, boxes only suppress boxes of the same class.
         max_keep: Stop after this many kept boxes (exact: these are the first ``max_keep`` of the
             full result).
-        block: Candidates resolved per vectorised step.
+        block: Largest number of candidates resolved per vectorised step.
+        presorted: ``boxes`` are already in descending score order (ties by index).
 
     Returns:
         (K,) int64 indices into ``boxes``, in descending score order (ties: lower index first).
@@ -110,23 +114,27 @@ def nms(
     n = int(boxes.shape[0])
     if n == 0 or (max_keep is not None and max_keep <= 0):
         return torch.empty(0, dtype=torch.long, device=boxes.device)
-    order = torch.sort(scores, descending=True, stable=True).indices
-    b = boxes[order].float()
-    c = classes[order] if classes is not None else None
-    kept_idx: list[Tensor] = []
+    if presorted:
+        order = torch.arange(n, device=boxes.device)
+        b = boxes.float()
+        c = classes
+    else:
+        order = torch.sort(scores, descending=True, stable=True).indices
+        b = boxes[order].float()
+        c = classes[order] if classes is not None else None
+    limit = n if max_keep is None else int(max_keep)
+    kept_pos: list[Tensor] = []
     kept_boxes = b[:0]
     kept_cls = c[:0] if c is not None else None
     n_kept = 0
-    limit = n if max_keep is None else int(max_keep)
-    # Small first block: high-score boxes suppress most of the rest early.
-    start, size = 0, min(block, 128)
+    start, size = 0, min(block, 64)  # small first block: the top boxes suppress most of the rest
     while start < n and n_kept < limit:
         stop = min(start + size, n)
         blk = b[start:stop]
         blk_cls = c[start:stop] if c is not None else None
-        if n_kept:
-            alive = ~_overlaps(kept_boxes, blk, iou_threshold, kept_cls, blk_cls).any(0)
-            sel = alive.nonzero().squeeze(1)
+        if n_kept:  # against everything kept so far
+            hit = _overlaps(kept_boxes, blk, iou_threshold, kept_cls, blk_cls).any(0)
+            sel = (~hit).nonzero().squeeze(1)
         else:
             sel = torch.arange(stop - start, device=b.device)
         if sel.numel():
@@ -135,15 +143,15 @@ def nms(
             keep = _resolve_block(_overlaps(cand, cand, iou_threshold, cand_cls, cand_cls))
             new = sel[keep][: limit - n_kept]
             if new.numel():
-                kept_idx.append(new + start)
+                kept_pos.append(new + start)
                 kept_boxes = torch.cat((kept_boxes, blk[new]))
                 if kept_cls is not None and blk_cls is not None:
                     kept_cls = torch.cat((kept_cls, blk_cls[new]))
                 n_kept += int(new.numel())
-        start, size = stop, block
-    if not kept_idx:
+        start, size = stop, min(size * 2, block)
+    if not kept_pos:
         return torch.empty(0, dtype=torch.long, device=boxes.device)
-    return order[torch.cat(kept_idx)]
+    return order[torch.cat(kept_pos)]
 
 
 class NmsResult(NamedTuple):
@@ -211,9 +219,16 @@ def non_max_suppression(
             box, score, cls, index = box[keep], score[keep], cls[keep], index[keep]
         if score.numel() > max_nms:
             logger.info("NMS: %d candidates, keeping the top %d (max_nms)", score.numel(), max_nms)
-            top = torch.sort(score, descending=True, stable=True).indices[:max_nms]
-            box, score, cls, index = box[top], score[top], cls[top], index[top]
-        k = nms(box, score, iou, classes=None if agnostic or nc == 1 else cls, max_keep=max_det)
+        top = torch.sort(score, descending=True, stable=True).indices[:max_nms]
+        box, score, cls, index = box[top], score[top], cls[top], index[top]
+        k = nms(
+            box,
+            score,
+            iou,
+            classes=None if agnostic or nc == 1 else cls,
+            max_keep=max_det,
+            presorted=True,
+        )
         det = torch.cat((box[k], score[k, None], cls[k, None]), 1)
         out.append(NmsResult(det, index[k]))
     return out
