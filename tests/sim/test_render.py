@@ -206,3 +206,44 @@ def test_apartment_renders_from_random_poses(apartment: sim.World) -> None:
         assert np.all(np.isfinite(out.frame.depth))
         seen += len(out.truth)
     assert seen > 0
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    text=st.one_of(
+        st.text(max_size=200), st.dictionaries(st.text(max_size=10), st.integers()).map(json.dumps)
+    )
+)
+def test_world_from_json_rejects_garbage(text: str) -> None:
+    if not text.lstrip().startswith("{"):
+        text = "{" + text  # keep it a JSON attempt, not a path
+    with pytest.raises(InvalidInputError):
+        sim.World.from_json(text)
+
+
+def test_sensor_depth_sigma_grows_quadratically() -> None:
+    s = sim.SensorModel()
+    assert s.depth_sigma(0.0) == pytest.approx(s.depth_sigma_a)
+    assert s.depth_sigma(2.0) - s.depth_sigma_a == pytest.approx(
+        4 * (s.depth_sigma(1.0) - s.depth_sigma_a)
+    )
+
+
+def test_door_and_drawer_geometry_follow_state(apartment: sim.World) -> None:
+    w = apartment.copy_world()
+    d = w.door("door_kitchen")
+    h0 = np.asarray(w.element(d.handle_id).center)
+    w.set_door_angle(d.door_id, np.pi / 2)
+    h1 = np.asarray(w.element(d.handle_id).center)
+    # the handle swings about the hinge: same distance from the hinge axis, towards the front
+    r0 = np.linalg.norm((h0 - d.hinge_origin)[:2])
+    r1 = np.linalg.norm((h1 - d.hinge_origin)[:2])
+    assert r0 == pytest.approx(r1, abs=1e-9)
+    assert (h1 - h0) @ np.asarray(d.front_normal) > 0.5
+    w.set_drawer_extension("drawer_dresser", 10.0)  # clipped to max_extension
+    dr = w.drawer("drawer_dresser")
+    assert dr.extension == pytest.approx(dr.max_extension)

@@ -530,5 +530,8 @@ class World(BaseModel):
             raise InvalidInputError(f"source: not a valid world: {exc}", argument="source") from exc
 
     def copy_world(self) -> World:
-        """A deep, independent copy (state included)."""
-        return self.model_copy(deep=True)
+        """A deep, independent copy (state included; render caches are not copied)."""
+        return type(self).model_validate(self.model_dump())
+
+    def __deepcopy__(self, memo: dict[int, Any] | None = None) -> World:
+        return self.copy_world()
