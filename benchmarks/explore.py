@@ -209,7 +209,9 @@ def _robot_kwargs(resolution: tuple[int, int]) -> dict[str, Any]:
 
     params = inspect.signature(sim.SimulatedRobot).parameters
     out: dict[str, Any] = {}
-    if "intrinsics" in params:
+    if "image_size" in params:
+        out["image_size"] = resolution
+    elif "intrinsics" in params:
         out["intrinsics"] = sim.default_intrinsics(*resolution)
     elif "resolution" in params:
         out["resolution"] = resolution

@@ -18,6 +18,7 @@ interrupted by a robot failure resumes from it without repeating any interaction
 from __future__ import annotations
 
 from spotlight.explore._discover import discover_wiring
+from spotlight.explore._operate import SwitchOperator, locate_switch, shift_primitive
 from spotlight.explore._records import (
     JOURNAL_VERSION,
     InteractionRecord,
@@ -36,10 +37,13 @@ __all__ = [
     "LampView",
     "OperateFn",
     "Strategy",
+    "SwitchOperator",
     "Verdict",
     "WiringReport",
     "default_operate",
     "discover_wiring",
+    "locate_switch",
     "plan_lamp_views",
+    "shift_primitive",
     "wiring_scores",
 ]

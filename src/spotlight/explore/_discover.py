@@ -11,6 +11,7 @@ from spotlight._checks import check_positive
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.explore._explorer import _CHANGED, _Explorer, _NoViewError
+from spotlight.explore._operate import SwitchOperator
 from spotlight.explore._records import (
     _VLM,
     JOURNAL_VERSION,
@@ -19,7 +20,7 @@ from spotlight.explore._records import (
     Strategy,
     WiringReport,
 )
-from spotlight.explore._robot import _Journal, default_operate, plan_lamp_views
+from spotlight.explore._robot import _Journal, plan_lamp_views
 from spotlight.robot import Robot
 from spotlight.scene_graph import ControlEvidence, NodeKind, RelationKind, SceneGraph, SceneNode
 
@@ -56,7 +57,8 @@ def discover_wiring(
         graph: Scene graph with switch nodes (with poses and motion primitives) and lamp nodes.
         vlm: A VLM client with ``complete(prompt, images) -> str``.
         operate: ``operate(robot, switch, primitive) -> InteractionOutcome``; default
-            :func:`default_operate` (drive in front, execute, stow). It gets a counting wrapper of
+            ``SwitchOperator.for_graph(graph)`` (base-pose search around the graph's furniture,
+            re-localisation of the switch before executing, stow). It gets a counting wrapper of
             ``robot``, so its commands are counted.
         strategy: ``"single"`` (ask once per primitive and lamp) or ``"verify"`` (re-toggle until
             the votes for each (primitive, lamp) differ by ``margin``).
@@ -153,7 +155,7 @@ def discover_wiring(
         robot,
         graph,
         vlm,
-        operate=operate or default_operate,
+        operate=operate or SwitchOperator.for_graph(graph),
         strategy=strategy,
         margin=margin,
         max_cycles=max_cycles,

@@ -11,6 +11,7 @@ import numpy as np
 
 from spotlight._typing import ImageU8
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
+from spotlight.explore._operate import DriftCorrection, _CorrectedRobot
 from spotlight.explore._records import (
     _VLM,
     InteractionRecord,
@@ -58,13 +59,15 @@ class _Explorer:
         prompt: str,
         switches: list[SceneNode],
         lamps: list[str],
+        correct_drift: bool = True,
     ) -> None:
         self.graph, self.operate, self.strategy = graph, operate, strategy
         self.margin, self.max_cycles, self.max_attempts = margin, max_cycles, max_attempts
         self.journal, self.views, self.prompt = journal, dict(views), prompt
         self.crop_size_m, self.min_crop_px = crop_size_m, min_crop_px
         self.switches, self.lamps = switches, lamps
-        self.c = _Counter(robot, vlm)
+        self.drift = DriftCorrection()
+        self.c = _Counter(_CorrectedRobot(robot, self.drift) if correct_drift else robot, vlm)
         self.counting_robot = _CountingRobot(self.c)
         self.obs: dict[str, _Obs] = {}
         self.view_ok: dict[str, LampView] = {}
@@ -128,11 +131,10 @@ class _Explorer:
 
     def observe(self, lamp_id: str) -> _Obs:
         lamp = self.graph.node(lamp_id)
-        candidates = (
-            [self.view_ok[lamp_id]]
-            if lamp_id in self.view_ok
-            else list(self.views.get(lamp_id, ()))
-        )
+        known = self.view_ok.get(lamp_id)
+        candidates = list(self.views.get(lamp_id, ()))
+        if known is not None:  # the view that worked before first, then the others
+            candidates = [known] + [v for v in candidates if v is not known]
         if not candidates:
             raise InvalidInputError(f"views: no view of lamp {lamp_id!r}", argument="views")
         frame: RGBDFrame | None = None
@@ -142,7 +144,7 @@ class _Explorer:
             if not self.c.move_camera(view.T_world_camera).ok:
                 continue
             frame = self.c.capture()
-            if lamp_id in self.view_ok or self._view_ok(frame, lamp):
+            if (view is known and lamp_id in self.view_ok) or self._view_ok(frame, lamp):
                 self.view_ok[lamp_id] = view
                 break
             frame = None

@@ -17,7 +17,7 @@ from spotlight._typing import ImageU8
 from spotlight.errors import InvalidInputError
 from spotlight.explore._records import _VLM, JOURNAL_VERSION, LampView
 from spotlight.geometry import HAND_CAMERA, Transform, look_at
-from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
+from spotlight.robot import InteractionOutcome, Robot, SE2Pose
 from spotlight.scene_graph import SceneGraph, SceneNode
 from spotlight.types import MotionPrimitive, RGBDFrame
 
@@ -63,6 +63,11 @@ class _CountingRobot:
     def __init__(self, counter: _Counter) -> None:
         self._c = counter
 
+    @property
+    def drift(self) -> Any:
+        """The drift correction of the wrapped robot, if any."""
+        return getattr(self._c.robot, "drift", None)
+
     def capture(self, camera: str) -> RGBDFrame:
         self._c.captures += 1
         return self._c.robot.capture(camera)
@@ -101,42 +106,24 @@ def _standoff_base(point: np.ndarray, normal: np.ndarray, distance: float) -> SE
 def default_operate(
     robot: Robot, switch: SceneNode, primitive: MotionPrimitive, *, standoff: float = 0.75
 ) -> InteractionOutcome:
-    """Drive in front of the switch and execute one of its primitives, then stow.
+    """Drive in front of the switch, re-find it with the hand camera and execute one primitive.
 
-    Base poses tried in turn: ``standoff`` m in front, 0.8× that, then 0.3-0.4 m to either side,
-    until one is free.
+    A stateless :class:`~spotlight.explore.SwitchOperator` (no obstacle map, no remembered base
+    poses); :func:`~spotlight.explore.discover_wiring` uses ``SwitchOperator.for_graph(graph)``
+    by default, which also avoids the graph's furniture.
 
     Args:
         robot: The robot.
         switch: A switch node with a pose.
         primitive: One of its motion primitives (world frame).
-        standoff: Base distance from the switch along its normal, metres.
+        standoff: Preferred base distance from the switch along its normal, metres.
 
     Returns:
-        The outcome of ``execute`` (or of ``move_base`` when that failed).
+        The outcome of ``execute`` (or of the last ``move_base`` when none succeeded).
     """
-    if switch.pose is None:
-        return InteractionOutcome(OutcomeStatus.FAILED, f"switch {switch.id!r} has no pose")
-    moved = InteractionOutcome(OutcomeStatus.FAILED, "no base pose tried")
-    lateral = np.cross([0.0, 0.0, 1.0], switch.pose.normal)
-    for dist, side in (
-        (standoff, 0.0),
-        (0.8 * standoff, 0.0),
-        (standoff, 0.3),
-        (standoff, -0.3),
-        (0.8 * standoff, 0.4),
-        (0.8 * standoff, -0.4),
-    ):
-        moved = robot.move_base(
-            _standoff_base(switch.pose.center + side * lateral, switch.pose.normal, dist)
-        )
-        if moved.ok:
-            break
-    if not moved.ok:
-        return moved
-    out = robot.execute(primitive, at=switch.pose)
-    robot.stow()
-    return out
+    from spotlight.explore._operate import SwitchOperator
+
+    return SwitchOperator(standoff=standoff)(robot, switch, primitive)
 
 
 def plan_lamp_views(
