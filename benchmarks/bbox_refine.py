@@ -46,20 +46,25 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
     "paper": {"method": "paper"},
     "whole image (no crop)": {"crop": False},
-    "native resolution (no rescale)": {"work_size": 0},
+    "native resolution (no downscale)": {"work_size": 0},
     "fixed Canny 50/150": {"edges": "fixed"},
-    "fixed Hough 30/50/10": {"scaled_hough": False},
-    "Canny edges instead of Hough": {"lines": "edges"},
-    "no angle filter": {"angle_tol": 90.0},
+    "Hough segments, scaled": {"lines": "hough", "min_line": 0.25},
+    "Hough segments, fixed 30/50/10": {"lines": "hough", "scaled_hough": False},
+    "raw Canny edge pixels": {"lines": "edges"},
     "min-max D (no truncation)": {"truncate": 0.0},
     "nearest sampling": {"sampling": "nearest"},
     "unbounded search": {"search": 0.0},
-    "plain minimisation (not outermost)": {"select": "best"},
-    "plain minimisation, Nelder-Mead": {"select": "best", "optimizer": "nelder-mead"},
+    "search ±25 %": {"search": 0.25},
+    "plain minimisation (coordinate)": {"select": "best"},
+    "plain minimisation (Nelder-Mead)": {"select": "best", "optimizer": "nelder-mead"},
+    "lowest supported minimum": {"select": "supported"},
+    "no casing test": {"plate_tol": 0.0},
     "no slant snap": {"snap": False},
     "square prior (paper's L_rect)": {"rect_prior": "square"},
     "no shape prior": {"rect_prior": "none"},
     "no per-side fallback": {"side_tol": 1.0},
+    "per-side tolerance 0.35": {"side_tol": 0.35},
+    "any supported side suffices": {"min_sides": 1},
 }
 
 
@@ -152,11 +157,12 @@ def sim_cases(n: int, seed: int, *, width: int = 1280, height: int = 720) -> lis
 def evaluate(
     cases: list[Case], boxes: list[BBox], kwargs: dict[str, Any]
 ) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
-    before, after, times, fell = [], [], [], 0
+    before, after, times, cpu, fell = [], [], [], [], 0
     for case, box in zip(cases, boxes, strict=True):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = refine_bbox_detailed(case.image, box, **kwargs)
         times.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.process_time() - c0) * 1e3)
         before.append(case.truth.iou(res.input_box))
         after.append(case.truth.iou(res.box))
         fell += res.fell_back
@@ -170,6 +176,7 @@ def evaluate(
         "better": float(np.mean(a > b + WORSE)),
         "fell_back": fell / n,
         "median_ms": float(np.median(times)),
+        "median_cpu_ms": float(np.median(cpu)),
     }
     return row, b, a
 
@@ -232,6 +239,7 @@ def main(argv: list[str] | None = None) -> int:
                             "worse": float(np.mean(a[idx] < b[idx] - WORSE)) if idx.any() else None,
                         }
                 figures["per_group"].setdefault(set_name, {})[name] = groups
+    figures["loadavg_at_end"] = os.getloadavg()[0]
     print_table(rows, title=f"bbox refinement (σ = {SIGMA:.0%} per side, load {load:.2f})")
     res = figures["results"]
     if "sim" in res and "real" in res:
@@ -244,7 +252,11 @@ def main(argv: list[str] | None = None) -> int:
             "default>paper_sim": d_sim["iou_after"] > res["sim"]["paper"]["iou_after"],
             "default>paper_real": d_real["iou_after"] > res["real"]["paper"]["iou_after"],
             "default_median_ms<=3_on_1280x720": d_sim["median_ms"] <= 3.0,
+            "default_median_cpu_ms<=3_on_1280x720": d_sim["median_cpu_ms"] <= 3.0,
         }
+        figures["paper_over_default_time_sim"] = (
+            res["sim"]["paper"]["median_ms"] / d_sim["median_ms"]
+        )
         print_table([{"target": k, "met": v} for k, v in figures["targets"].items()])
     path = write_result("bbox_refine", figures)
     print(f"wrote {path}")

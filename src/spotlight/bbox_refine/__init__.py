@@ -33,7 +33,7 @@ Example:
     >>> truth = BBox(49.5, 29.5, 110.5, 90.5)
     >>> detector = BBox(45.0, 36.0, 116.0, 86.0)
     >>> round(detector.iou(truth), 2), round(refine_bbox(img, detector).iou(truth), 2)
-    (0.72, 0.99)
+    (0.72, 0.97)
 """
 
 from __future__ import annotations

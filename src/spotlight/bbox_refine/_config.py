@@ -50,32 +50,37 @@ class RefineConfig(BaseModel):
             ``"none"``.
         crop: Work on a crop around the box (True) or on the whole image (False).
         margin: Crop margin on each side, as a fraction of the box's longer side.
-        work_size: The crop is resized so that the box's longer side is this many pixels;
-            0 keeps the native resolution.
+        work_size: The crop is downscaled (never upscaled) so that the box's longer side is
+            at most this many pixels; 0 keeps the native resolution.
         edges: ``"auto"``: Canny thresholds from the crop's gradient percentiles;
             ``"fixed"``: the paper's 50/150.
-        lines: ``"hough"``: distance to probabilistic Hough segments; ``"edges"``: distance
-            to the Canny edge pixels themselves.
+        lines: What ``D`` measures the distance to: ``"contours"``: Canny edge chains whose
+            extent is at least ``min_line`` × the box's shorter side; ``"hough"``:
+            probabilistic Hough segments (the paper's step, parameters scaled with the box
+            when ``scaled_hough``); ``"edges"``: every Canny edge pixel.
         scaled_hough: Scale Hough threshold, minimum length and gap with the box size (True)
             or use the paper's fixed 30/50/10 px at working resolution (False).
-        min_line: Minimum Hough segment length as a fraction of the box's shorter side.
-        angle_tol: Keep only segments within this many degrees of horizontal or vertical
-            (90 keeps all).
+        min_line: Minimum contour extent / Hough segment length, as a fraction of the box's
+            shorter side.
+        angle_tol: With ``lines="hough"``, keep only segments within this many degrees of
+            horizontal or vertical (90 keeps all).
         truncate: ``D`` = distance / (``truncate`` × box size), clipped to 1. 0 uses the
             paper's min-max normalisation over the (cropped) map instead.
         sampling: How ``D`` is read along the sides: ``"bilinear"`` or ``"nearest"``.
         search: Each side may move at most this fraction of the box's width (x sides) or
             height (y sides); 0 lets it move anywhere inside the crop.
-        optimizer: ``"coordinate"`` (vectorised coordinate search on a half-pixel grid) or
-            ``"nelder-mead"`` (scipy, bounded).
+        optimizer: For ``select="best"``: ``"coordinate"`` (vectorised coordinate search on
+            a 1-px grid) or ``"nelder-mead"`` (scipy, bounded).
         select: ``"outermost"``: each side goes to the outermost supported local minimum
-            of the loss (see ``side_tol``); ``"best"``: plain minimisation with ``optimizer``.
-        snap: Move each side out to the extreme end of the slanted segments supporting it
-            (perspective, rotated plates).
+            of the loss (see ``side_tol``, ``plate_tol``); ``"supported"``: the lowest
+            supported local minimum; ``"best"``: plain minimisation with ``optimizer``.
+        snap: After the search, move each supported side to the extreme end of a line
+            fitted to its outermost edge pixels (slanted edges: perspective, rotated plates).
         stay: Weight of a small penalty on moving away from the detector box (per side,
             as a fraction of the box size); breaks ties in favour of the input.
-        side_tol: A refined side whose mean ``D`` is above this keeps its input position
-            (1 turns the per-side fallback off).
+        side_tol: A side position is *supported* when the mean ``D`` along it is at most
+            this; a refined side that is not supported keeps its input position (1 turns the
+            per-side fallback off).
         min_gain: The input box is returned (``fell_back``) unless the loss drops by more
             than this.
         plate_tol: A side position counts as supported only if the strip just inside it is

@@ -51,7 +51,7 @@ def _refine_default(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementRes
         x0, y0, x1, y1 = 0, 0, W, H
     patch = rgb[y0:y1, x0:x1]
     gray = cv2.cvtColor(patch, cv2.COLOR_RGB2GRAY)
-    s = cfg.work_size / longer if cfg.work_size > 0 else 1.0
+    s = min(cfg.work_size / longer, 1.0) if cfg.work_size > 0 else 1.0  # never upscale
     if abs(s - 1.0) > 1e-3:
         interp = cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR
         gray = cv2.resize(gray, None, fx=s, fy=s, interpolation=interp)

@@ -159,8 +159,10 @@ class _Integrals:
         fr = p - r0
         r1 = np.minimum(r0 + 1, m - 1)
         length = np.maximum(t2 - t1, 1e-9)
-        s0 = self._along(a, pre, r0, t2) - self._along(a, pre, r0, t1)
-        s1 = self._along(a, pre, r1, t2) - self._along(a, pre, r1, t1)
+        k = p.size
+        v = self._along(a, pre, np.concatenate([r0, r0, r1, r1]), np.concatenate([t2, t1, t2, t1]))
+        s0 = v[:k] - v[k : 2 * k]
+        s1 = v[2 * k : 3 * k] - v[3 * k :]
         # where the side is clamped (outside the map) fall back to the value at the end
         out = ((1 - fr) * s0 + fr * s1) / length
         hi = a.shape[1] - 1.0
@@ -184,11 +186,12 @@ class _Integrals:
     def edge_means(self, boxes: FloatArray, mode: Sampling = "bilinear") -> FloatArray:
         """(K, 4) mean ``D`` along the top, bottom, left and right sides of (K, 4) boxes."""
         x1, y1, x2, y2 = boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3]
-        top = self._mean(self.D, self.rows, y1, x1, x2, mode)
-        bottom = self._mean(self.D, self.rows, y2, x1, x2, mode)
-        left = self._mean(self.DT, self.cols, x1, y1, y2, mode)
-        right = self._mean(self.DT, self.cols, x2, y1, y2, mode)
-        return np.stack([top, bottom, left, right], axis=1)
+        k = len(boxes)
+        xs1, xs2 = np.concatenate([x1, x1]), np.concatenate([x2, x2])
+        ys1, ys2 = np.concatenate([y1, y1]), np.concatenate([y2, y2])
+        tb = self._mean(self.D, self.rows, np.concatenate([y1, y2]), xs1, xs2, mode)
+        lr = self._mean(self.DT, self.cols, np.concatenate([x1, x2]), ys1, ys2, mode)
+        return np.stack([tb[:k], tb[k:], lr[:k], lr[k:]], axis=1)
 
 
 def _rect_loss(boxes: FloatArray, prior: RectPrior, aspect0: float) -> FloatArray:

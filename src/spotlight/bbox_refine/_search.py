@@ -31,10 +31,10 @@ def _plate_test(gray: npt.NDArray[Any], b0: FloatArray, tol: float) -> Any:
 
     def region(f: float) -> tuple[int, int, int, int]:
         return (
-            int(np.clip(round(b0[0] + f * bw), 0, w)),
-            int(np.clip(round(b0[1] + f * bh), 0, h)),
-            int(np.clip(round(b0[2] - f * bw), 0, w)),
-            int(np.clip(round(b0[3] - f * bh), 0, h)),
+            min(max(round(b0[0] + f * bw), 0), w),
+            min(max(round(b0[1] + f * bh), 0), h),
+            min(max(round(b0[2] - f * bw), 0), w),
+            min(max(round(b0[3] - f * bh), 0), h),
         )
 
     if _CASING == "mode":
@@ -57,10 +57,10 @@ def _plate_test(gray: npt.NDArray[Any], b0: FloatArray, tol: float) -> Any:
     t = max(2, round(0.04 * max(bw, bh)))
 
     def rect_mean(r0: Any, r1: Any, c0: Any, c1: Any) -> FloatArray:
-        r0 = np.clip(r0, 0, h)
-        r1 = np.clip(r1, 0, h)
-        c0 = np.clip(c0, 0, w)
-        c1 = np.clip(c1, 0, w)
+        r0 = np.minimum(np.maximum(r0, 0), h)
+        r1 = np.minimum(np.maximum(r1, 0), h)
+        c0 = np.minimum(np.maximum(c0, 0), w)
+        c1 = np.minimum(np.maximum(c1, 0), w)
         area = np.maximum((r1 - r0) * (c1 - c0), 1)
         total = ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
         out: FloatArray = np.where((r1 > r0) & (c1 > c0), total / area, casing)
@@ -129,9 +129,9 @@ def _outermost_search(
             sup = (em[sl, _SIDE_OF[k]] < side_tol) & ok[sl]
             if accept is not None:
                 sup &= accept(k, cand[sl])
-            left = np.append(np.inf, f[:-1])
-            right = np.append(f[1:], np.inf)
-            minima = sup & (f <= left) & (f <= right)
+            minima = sup.copy()
+            minima[1:] &= f[1:] <= f[:-1]
+            minima[:-1] &= f[:-1] <= f[1:]
             idx = np.flatnonzero(minima)
             if not idx.size:
                 continue
@@ -142,6 +142,15 @@ def _outermost_search(
             break
         b = new
     return b, it
+
+
+def _line_fit(x: FloatArray, y: FloatArray) -> tuple[float, float]:
+    """Least-squares ``y = slope * x + intercept`` (slope 0 for a single x value)."""
+    mx, my = float(x.mean()), float(y.mean())
+    dx = x - mx
+    var = float(dx @ dx)
+    slope = float(dx @ (y - my)) / var if var > 1e-12 else 0.0
+    return slope, my - slope * mx
 
 
 def _snap_to_mask(
@@ -179,14 +188,15 @@ def _snap_to_mask(
             idx = sub.shape[0] - 1 - np.argmax(sub[::-1], axis=0)
         pos = (idx + r0).astype(np.float64)[has]
         along = np.arange(c0, c1, dtype=np.float64)[has]
-        fit = np.polyfit(along, pos, 1)
-        resid = np.abs(np.polyval(fit, along) - pos)
+        slope, icpt = _line_fit(along, pos)
+        resid = np.abs(slope * along + icpt - pos)
         keep = resid <= max(2.0, 2.0 * float(np.median(resid)))
-        if keep.sum() >= 3 and keep.sum() < keep.size:
-            fit = np.polyfit(along[keep], pos[keep], 1)
-        ends = np.polyval(fit, np.array([a_lo, a_hi]))
-        ext = float(ends.min() if outer_first else ends.max())
-        out[k] = float(np.clip(ext, lo[k], hi[k]))
+        n_keep = int(keep.sum())
+        if 3 <= n_keep < keep.size:
+            slope, icpt = _line_fit(along[keep], pos[keep])
+        e1, e2 = slope * a_lo + icpt, slope * a_hi + icpt
+        ext = min(e1, e2) if outer_first else max(e1, e2)
+        out[k] = min(max(ext, float(lo[k])), float(hi[k]))
     return out
 
 
