@@ -108,6 +108,17 @@ def _noisy(T: Transform, rng: np.random.Generator, sigma_t: float, sigma_deg: fl
     return Transform(M, T.parent, T.child)
 
 
+def _cpu_ms(fn: Any, repeats: int) -> float:
+    """Median process CPU time of ``fn()`` in ms: less sensitive than wall time to other jobs
+    on a shared machine (for multi-threaded code such as open3d it sums over threads)."""
+    samples = []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        fn()
+        samples.append((time.process_time() - c0) * 1e3)
+    return float(np.median(samples))
+
+
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
 
@@ -200,7 +211,8 @@ def bench_ransac(quick: bool) -> tuple[list[dict[str, Any]], list[dict[str, Any]
                     "points": n,
                     "method": name,
                     "median_ms": t["median_ms"],
-                    "p90_ms": t["p90_ms"],
+                    "p10_ms": t["p10_ms"],
+                    "cpu_median_ms": _cpu_ms(fn, repeats),
                     "normal_err_deg": min(_angle_deg(a, normal), _angle_deg(-a, normal)),
                     "same_result_twice": bool(np.array_equal(a, b)),
                 }
@@ -241,7 +253,9 @@ def bench_estimate(quick: bool) -> dict[str, Any]:
         "box_px": "100x100",
         "valid_points": est.quality.n_valid,
         "median_ms": t["median_ms"],
+        "p10_ms": t["p10_ms"],
         "p90_ms": t["p90_ms"],
+        "cpu_median_ms": _cpu_ms(lambda: estimate_pose(out.frame, box), 30 if quick else 60),
     }
 
 
@@ -428,6 +442,7 @@ def _summarise(records: list[dict[str, Any]], key: tuple[str, ...]) -> list[dict
 
 
 FP_RATE = 0.01
+ALL_SECTIONS = {"ransac", "estimate", "accuracy", "lifting"}
 
 
 def bench_lifting(quick: bool) -> dict[str, Any]:
@@ -534,7 +549,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=4, help="test-rig worlds (9 switches each)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, 1 trial, smaller lifting")
-    ap.add_argument("--sections", default="ransac,estimate,accuracy,lifting")
+    ap.add_argument("--sections", default=",".join(sorted(ALL_SECTIONS)))
     args = ap.parse_args(argv)
     sections = set(args.sections.split(","))
     load = os.getloadavg()[0]
@@ -594,6 +609,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         figures["lifting"] = lift
     figures["loadavg_1m_at_end"] = os.getloadavg()[0]
+    if sections != ALL_SECTIONS:  # a partial run updates only its sections of the last result
+        old = Path(__file__).resolve().parent / "results" / "pose.json"
+        if old.exists():
+            previous = json.loads(old.read_text()).get("figures", {})
+            figures = {**previous, **figures}
     path = write_result("pose", figures)
     print(f"\nwrote {path}")
     return 0
