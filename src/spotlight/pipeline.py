@@ -73,6 +73,7 @@ class PipelineConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     camera: str = HAND_CAMERA
+    locate_detect: DetectConfig = DetectConfig()
     detect: DetectConfig = DetectConfig()
     refine_boxes: bool = True
     refine: RefineConfig = RefineConfig()
@@ -236,9 +237,14 @@ class Pipeline:
 
         return cls(config or PipelineConfig(), YoloDetector.default(), vlm)
 
-    def observe(self, frame: RGBDFrame) -> tuple[list[Detection], list[Candidate]]:
-        """Detect in one frame, refine each box (if configured) and estimate its pose."""
-        detections = self.detector.detect(frame.rgb, **self.config.detect.model_dump())
+    def observe(
+        self, frame: RGBDFrame, *, detect: DetectConfig | None = None
+    ) -> tuple[list[Detection], list[Candidate]]:
+        """Detect in one frame, refine each box (if configured) and estimate its pose.
+
+        ``detect`` overrides the close-up detection settings (``config.detect``).
+        """
+        detections = self.detector.detect(frame.rgb, **(detect or self.config.detect).model_dump())
         candidates = []
         for det in detections:
             box = self._refined(frame, det.bbox)
@@ -279,7 +285,7 @@ class Pipeline:
     def locate(self, robot: Robot) -> LocateResult:
         """Coarse detection from the robot's current camera view."""
         frame = robot.capture(self.config.camera)
-        detections, candidates = self.observe(frame)
+        detections, candidates = self.observe(frame, detect=self.config.locate_detect)
         logger.info("located %d candidates (%d detections)", len(candidates), len(detections))
         return LocateResult(frame, detections, candidates)
 
