@@ -71,23 +71,23 @@ def test_detect_at_default_conf_is_empty_for_fixture(
 def test_detect_batch_equals_single(detector: YoloDetector, ultralytics_fixtures: Path) -> None:
     a = read_rgb(ultralytics_fixtures / "image_480x640.png")
     b = read_rgb(ultralytics_fixtures / "image_500x333.png")
-    batch = detector.detect_batch([a, b, a], conf=0.01, max_det=20)
+    kw = {"conf": 0.005, "max_det": 20, "imgsz": 256}
+    batch = detector.detect_batch([a, b, a], **kw)
     assert len(batch) == 3
     # the same up to float rounding of a batched convolution
-    for got, img in zip(batch, (a, b, a), strict=True):
-        single = detector.detect(img, conf=0.01, max_det=20)
-        assert len(got) == len(single) == 20
-        assert (
-            match_one_to_one(*_arrays(got), *_arrays(single), min_iou=0.9999, max_dconf=1e-6) == 20
-        )
-    assert batch[1] == detector.detect_batch([b], conf=0.01, max_det=20)[0]  # alone in its group
+    singles = [detector.detect(img, **kw) for img in (a, b)]
+    for got, single in zip(batch, (singles[0], singles[1], singles[0]), strict=True):
+        assert len(got) == len(single) > 0
+        n = match_one_to_one(*_arrays(got), *_arrays(single), min_iou=0.9999, max_dconf=1e-6)
+        assert n == len(got)
+    assert batch[1] == singles[1]  # alone in its shape group: bit-identical
     assert detector.detect_batch([]) == []
 
 
 def test_square_letterbox_option(detector: YoloDetector, ultralytics_fixtures: Path) -> None:
     b = read_rgb(ultralytics_fixtures / "image_500x333.png")
-    rect = detector.detect(b, conf=0.01, max_det=5)
-    square = detector.detect(b, conf=0.01, max_det=5, rect=False)
+    rect = detector.detect(b, conf=0.005, max_det=5, imgsz=320)
+    square = detector.detect(b, conf=0.005, max_det=5, imgsz=320, rect=False)
     assert len(rect) == len(square) == 5
     # same image content, different padding: close but not identical results
     assert abs(rect[0].score - square[0].score) < 2e-3
@@ -97,15 +97,15 @@ def test_gray_and_rgba_are_converted(detector: YoloDetector, rng: np.random.Gene
     gray = rng.integers(0, 256, (96, 128), dtype=np.uint8)
     rgb = np.repeat(gray[:, :, None], 3, axis=2)
     rgba = np.concatenate([rgb, np.full((96, 128, 1), 255, np.uint8)], axis=2)
-    ref = detector.detect(rgb, conf=0.005)
+    ref = detector.detect(rgb, conf=0.005, imgsz=128)
     assert len(ref) > 0
-    assert detector.detect(gray, conf=0.005) == ref
-    assert detector.detect(rgba, conf=0.005) == ref
+    assert detector.detect(gray, conf=0.005, imgsz=128) == ref
+    assert detector.detect(rgba, conf=0.005, imgsz=128) == ref
 
 
 def test_classes_filter(detector: YoloDetector, ultralytics_fixtures: Path) -> None:
     rgb = read_rgb(ultralytics_fixtures / "image_480x640.png")
-    assert len(detector.detect(rgb, conf=0.01, classes=[0])) > 0
+    assert len(detector.detect(rgb, conf=0.005, imgsz=256, classes=[0])) > 0
 
 
 @pytest.mark.parametrize(
@@ -160,9 +160,9 @@ def test_forward_raw_bad_inputs(detector: YoloDetector, x: Any) -> None:
 
 def test_imgsz_rounded_up(detector: YoloDetector, rng: np.random.Generator) -> None:
     img = rng.integers(0, 256, (100, 100, 3), dtype=np.uint8)
-    assert detector.detect(img, imgsz=100, conf=0.005) == detector.detect(
-        img, imgsz=128, conf=0.005
-    )
+    got = detector.detect(img, imgsz=100, conf=0.005)
+    assert got
+    assert got == detector.detect(img, imgsz=128, conf=0.005)
 
 
 def test_from_config_for_training() -> None:

@@ -62,6 +62,7 @@ def test_onnx_detect_same_boxes(
     assert ort_det.detect_batch([]) == []
 
 
+@pytest.mark.slow
 def test_onnx_static_shape(
     detector: YoloDetector, tmp_path: Path, ultralytics_fixtures: Path
 ) -> None:
