@@ -18,7 +18,12 @@ interrupted by a robot failure resumes from it without repeating any interaction
 from __future__ import annotations
 
 from spotlight.explore._discover import discover_wiring
-from spotlight.explore._operate import SwitchOperator, locate_switch, shift_primitive
+from spotlight.explore._operate import (
+    DriftCorrection,
+    SwitchOperator,
+    locate_switch,
+    shift_primitive,
+)
 from spotlight.explore._records import (
     JOURNAL_VERSION,
     InteractionRecord,
@@ -33,6 +38,7 @@ from spotlight.explore._robot import default_operate, plan_lamp_views
 
 __all__ = [
     "JOURNAL_VERSION",
+    "DriftCorrection",
     "InteractionRecord",
     "LampView",
     "OperateFn",

@@ -7,7 +7,7 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from spotlight._checks import check_positive
+from spotlight._checks import check_in_range, check_positive
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.explore._explorer import _CHANGED, _Explorer, _NoViewError
@@ -45,7 +45,10 @@ def discover_wiring(
     views: Mapping[str, Sequence[LampView]] | None = None,
     restore_lamps: bool = False,
     update_graph: bool = True,
-    crop_size_m: float = 0.8,
+    crop_size_m: float | None = None,
+    crop_scale: float = 1.6,
+    precheck_threshold: float | None = 0.1,
+    correct_drift: bool = True,
     min_crop_px: int = 48,
     prompt: str | None = None,
     progress: bool = True,
@@ -76,7 +79,16 @@ def discover_wiring(
         restore_lamps: At the end, re-press primitives so that every lamp is back in its
             initial state (from the learned effects).
         update_graph: Add ``controls`` edges with evidence and set lamp states in ``graph``.
-        crop_size_m: Side of the square (metres at the lamp) cropped around the lamp for the VLM.
+        crop_size_m: Side of the square (metres at the lamp) cropped around the lamp for the VLM;
+            default ``crop_scale`` × the largest side of the lamp node's box (0.8 m without a
+            box): a tight crop shows one lamp, centred, with little of the wall it lights.
+        crop_scale: See ``crop_size_m``.
+        precheck_threshold: Threshold of :func:`spotlight.affordance.photometric_change` on
+            the lamp's box in the full before/after frames (exposure compensated): below it the
+            lamp counts as unchanged without a VLM call (verdict ``source="photometric"``).
+            ``None`` asks the VLM about every lamp.
+        correct_drift: Estimate the robot's localisation drift from the switches it re-finds
+            (:class:`DriftCorrection`) and command, and read frames, in the map frame.
         min_crop_px: Smallest crop side in pixels.
         prompt: State-change prompt (default: ``affordance.prompts.state_change_prompt()``).
         progress: Show a progress bar over the switches.
@@ -107,7 +119,11 @@ def discover_wiring(
             )
     if not isinstance(graph, SceneGraph):
         raise InvalidInputError("graph: expected a SceneGraph", argument="graph")
-    check_positive("crop_size_m", crop_size_m)
+    if crop_size_m is not None:
+        check_positive("crop_size_m", crop_size_m)
+    check_positive("crop_scale", crop_scale)
+    if precheck_threshold is not None:
+        check_in_range("precheck_threshold", precheck_threshold, 0.0, 1.0)
     lamps = [n.id for n in graph.lamps()] if lamp_ids is None else list(lamp_ids)
     for lid in lamps:
         if lid not in graph or graph.node(lid).kind is not NodeKind.LAMP:
@@ -163,6 +179,9 @@ def discover_wiring(
         journal=jr,
         views=views if views is not None else plan_lamp_views(graph, lamps),
         crop_size_m=crop_size_m,
+        crop_scale=crop_scale,
+        precheck_threshold=precheck_threshold,
+        correct_drift=correct_drift,
         min_crop_px=min_crop_px,
         prompt=prompt or state_change_prompt(),
         switches=switches,

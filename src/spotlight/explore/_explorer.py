@@ -22,10 +22,10 @@ from spotlight.explore._records import (
 )
 from spotlight.explore._robot import _Counter, _CountingRobot, _Journal
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
-from spotlight.scene_graph import SceneGraph, SceneNode
-from spotlight.types import RGBDFrame
+from spotlight.scene_graph import OrientedBox, SceneGraph, SceneNode
+from spotlight.types import BBox, RGBDFrame
 
-__all__ = ["_CHANGED", "_Explorer", "_NoViewError", "_Obs"]
+__all__ = ["_CHANGED", "_Explorer", "_NoViewError", "_Obs", "match_exposure"]
 
 logger = logging.getLogger(__name__)
 
@@ -38,6 +38,8 @@ class _Obs:
     frame_id: str
     image: ImageU8 | None  # None: known from the journal only (must be re-observed)
     fresh: bool
+    full: ImageU8 | None = None  # the whole frame (for the photometric pre-check)
+    region: BBox | None = None  # the lamp's box in ``full``
 
 
 class _Explorer:
@@ -54,17 +56,21 @@ class _Explorer:
         max_attempts: int,
         journal: _Journal,
         views: Mapping[str, Sequence[LampView]],
-        crop_size_m: float,
+        crop_size_m: float | None,
+        crop_scale: float,
         min_crop_px: int,
         prompt: str,
         switches: list[SceneNode],
         lamps: list[str],
         correct_drift: bool = True,
+        precheck_threshold: float | None = None,
     ) -> None:
+        self.precheck_threshold = precheck_threshold
+        self.photometric: list[tuple[float, float]] = []
         self.graph, self.operate, self.strategy = graph, operate, strategy
         self.margin, self.max_cycles, self.max_attempts = margin, max_cycles, max_attempts
         self.journal, self.views, self.prompt = journal, dict(views), prompt
-        self.crop_size_m, self.min_crop_px = crop_size_m, min_crop_px
+        self.crop_size_m, self.crop_scale, self.min_crop_px = crop_size_m, crop_scale, min_crop_px
         self.switches, self.lamps = switches, lamps
         self.drift = DriftCorrection()
         self.c = _Counter(_CorrectedRobot(robot, self.drift) if correct_drift else robot, vlm)
@@ -105,12 +111,52 @@ class _Explorer:
         if p_cam[2] <= 0.05:
             return frame.rgb
         uv = K.project(p_cam[None, :])[0]
-        half = max(self.min_crop_px / 2, K.fx * self.crop_size_m / 2 / p_cam[2])
+        side = self.crop_size_m
+        if side is None:
+            side = 0.8 if lamp.box is None else self.crop_scale * float(lamp.box.extent.max())
+        half = max(self.min_crop_px / 2, K.fx * side / 2 / p_cam[2])
         x0, x1 = int(max(0, uv[0] - half)), int(min(W, uv[0] + half + 1))
         y0, y1 = int(max(0, uv[1] - half)), int(min(H, uv[1] + half + 1))
         if x1 - x0 < 8 or y1 - y0 < 8:
             return frame.rgb
         return np.ascontiguousarray(frame.rgb[y0:y1, x0:x1])
+
+    def _lamp_region(self, frame: RGBDFrame, lamp: SceneNode) -> BBox | None:
+        """The lamp's box (grown by 10 cm for the residual drift) in the frame, or None."""
+        if lamp.box is None:
+            return None
+        b = lamp.box
+        pts = OrientedBox(b.center, b.extent + 0.2, b.R_world_box).corners()
+        p_cam = frame.T_world_camera.inverse().apply(pts)
+        if np.any(p_cam[:, 2] <= 0.05):
+            return None
+        uv = frame.intrinsics.project(p_cam)
+        H, W = frame.shape
+        x1, y1 = max(0.0, float(uv[:, 0].min())), max(0.0, float(uv[:, 1].min()))
+        x2, y2 = min(float(W), float(uv[:, 0].max())), min(float(H), float(uv[:, 1].max()))
+        if x2 - x1 < 2 or y2 - y1 < 2:
+            return None
+        return BBox(x1, y1, x2, y2)
+
+    def precheck(self, before: _Obs, after: _Obs) -> bool | None:
+        """False when the photometric pre-check finds no change (no VLM call needed)."""
+        from spotlight.affordance import photometric_change
+
+        if self.precheck_threshold is None or before.full is None or after.full is None:
+            return None
+        if before.full.shape != after.full.shape or after.region is None:
+            return None
+        region = after.region
+        if before.region is not None:
+            region = BBox(
+                min(region.x1, before.region.x1),
+                min(region.y1, before.region.y1),
+                max(region.x2, before.region.x2),
+                max(region.y2, before.region.y2),
+            )
+        pc = photometric_change(before.full, after.full, region, threshold=self.precheck_threshold)
+        self.photometric.append((pc.delta, pc.changed_fraction))
+        return bool(pc.changed)
 
     def _view_ok(self, frame: RGBDFrame, lamp: SceneNode) -> bool:
         """The lamp is in the image and nothing closer hides it (depth at its pixel)."""
@@ -123,10 +169,14 @@ class _Explorer:
         if not (0 <= u < W and 0 <= v < H):
             return False
         i, j = round(v), round(u)
+        r = max(8, int(K.fx * 0.3 / p_cam[2]))  # the view around the lamp must hold depth
+        around = frame.depth[max(0, i - r) : i + r + 1, max(0, j - r) : j + r + 1]
+        if np.mean(np.isfinite(around) & (around > 0)) < 0.3:
+            return False  # a camera inside geometry or facing nothing
         patch = frame.depth[max(0, i - 3) : i + 4, max(0, j - 3) : j + 4]
         good = patch[np.isfinite(patch) & (patch > 0)]
         if good.size == 0:
-            return True  # nothing measured in front (e.g. a bright shade): assume visible
+            return True  # nothing measured at the lamp itself (e.g. a bright shade)
         return bool(np.median(good) > p_cam[2] - 0.35)
 
     def observe(self, lamp_id: str) -> _Obs:
@@ -144,13 +194,19 @@ class _Explorer:
             if not self.c.move_camera(view.T_world_camera).ok:
                 continue
             frame = self.c.capture()
-            if (view is known and lamp_id in self.view_ok) or self._view_ok(frame, lamp):
+            if self._view_ok(frame, lamp):
                 self.view_ok[lamp_id] = view
                 break
             frame = None
         if frame is None:
             raise _NoViewError(lamp_id)
-        obs = _Obs(f"obs-{self.n_obs:04d}", self._lamp_crop(frame, lamp), True)
+        obs = _Obs(
+            f"obs-{self.n_obs:04d}",
+            self._lamp_crop(frame, lamp),
+            True,
+            frame.rgb,
+            self._lamp_region(frame, lamp),
+        )
         self.n_obs += 1
         self.obs[lamp_id] = obs
         self.journal.append(
@@ -161,6 +217,8 @@ class _Explorer:
 
     def ask(self, before: ImageU8, after: ImageU8) -> str:
         from spotlight.affordance import parse_state_change
+
+        before, after = match_exposure(before, after)
 
         for attempt in range(2):
             try:
@@ -234,7 +292,15 @@ class _Explorer:
                     o.fresh = False
             for v in vs:
                 self._record_verdict(
-                    s, j, rec.id, v["lamp"], v["change"], v["before"], v["after"], journal=False
+                    s,
+                    j,
+                    rec.id,
+                    v["lamp"],
+                    v["change"],
+                    v["before"],
+                    v["after"],
+                    journal=False,
+                    source=v.get("source", "vlm"),
                 )
                 self.obs[v["lamp"]] = _Obs(v["after"], None, False)
             self.timeline.append(
@@ -303,9 +369,12 @@ class _Explorer:
             b = before[lamp]
             assert b.image is not None  # observed in this run
             assert after.image is not None
-            change = self.ask(b.image, after.image)
+            if self.precheck(b, after) is False:
+                change, source = "no_change", "photometric"
+            else:
+                change, source = self.ask(b.image, after.image), "vlm"
             self._record_verdict(
-                s, j, op_id, lamp, change, b.frame_id, after.frame_id, journal=True
+                s, j, op_id, lamp, change, b.frame_id, after.frame_id, journal=True, source=source
             )
 
     def _record_verdict(
@@ -319,8 +388,9 @@ class _Explorer:
         after: str,
         *,
         journal: bool,
+        source: str = "vlm",
     ) -> None:
-        v = Verdict(op_id, s.id, j, lamp, change, before, after)
+        v = Verdict(op_id, s.id, j, lamp, change, before, after, source)
         self.verdicts.append(v)
         votes = self.votes.setdefault((s.id, j, lamp), [0, 0])
         if change in _CHANGED:
@@ -342,6 +412,7 @@ class _Explorer:
                     "change": change,
                     "before": before,
                     "after": after,
+                    "source": source,
                     "counts": self._counts(),
                 }
             )
@@ -363,6 +434,41 @@ class _Explorer:
                 if not watch:
                     continue
                 self.interact(s, j, cycle, watch)
+
+
+def _ring(image: ImageU8, width: float = 0.15) -> np.ndarray:
+    """Luminance of the crop's border ring (the background around a centred lamp)."""
+    lum = image.astype(np.float32).mean(axis=2)
+    h, w = lum.shape
+    bh, bw = max(1, int(h * width)), max(1, int(w * width))
+    mask = np.ones((h, w), bool)
+    mask[bh : h - bh, bw : w - bw] = False
+    vals = lum[mask]
+    out: np.ndarray = vals[vals < 235]  # clipped pixels carry no exposure information
+    return out
+
+
+def match_exposure(before: ImageU8, after: ImageU8) -> tuple[ImageU8, ImageU8]:
+    """Brighten the darker of two crops so that their backgrounds have the same exposure.
+
+    The gain is the ratio of the median luminance of the crops' border rings (the lamp sits in
+    the middle); only the darker image is scaled up, so pixels that glow in either image keep
+    glowing and nothing saturated is dimmed. Gains beyond 1.6 (a real change of the room's
+    light rather than exposure) are capped.
+    """
+    rb, ra = _ring(before), _ring(after)
+    if rb.size < 16 or ra.size < 16:
+        return before, after
+    mb, ma = float(np.median(rb)), float(np.median(ra))
+    if mb < 1.0 or ma < 1.0:
+        return before, after
+    gain = min(max(mb, ma) / min(mb, ma), 1.6)
+
+    def up(img: ImageU8) -> ImageU8:
+        out: ImageU8 = np.clip(img.astype(np.float32) * gain + 0.5, 0, 255).astype(np.uint8)
+        return out
+
+    return (up(before), after) if mb < ma else (before, up(after))
 
 
 class _NoViewError(Exception):

@@ -93,8 +93,31 @@ def locate_switch(
         size_tolerance: Relative tolerance on the patch's width and height.
 
     Returns:
-        The plate's box in continuous pixel coordinates, or ``None`` when nothing fits.
+        The plate's box in continuous pixel coordinates, or ``None`` when nothing fits (or the
+        best patch touches the image border, so its box would be cut).
     """
+    found = _locate(
+        frame,
+        expected,
+        plate_size,
+        search_m=search_m,
+        min_height=min_height,
+        max_height=max_height,
+        size_tolerance=size_tolerance,
+    )
+    return None if found is None else found[0]
+
+
+def _locate(
+    frame: RGBDFrame,
+    expected: ElementPose,
+    plate_size: tuple[float, float],
+    *,
+    search_m: float,
+    min_height: float = 0.003,
+    max_height: float = 0.08,
+    size_tolerance: float = 0.5,
+) -> tuple[BBox, np.ndarray] | None:
     from spotlight.pose import fit_plane_ransac
 
     K = frame.intrinsics
@@ -139,12 +162,17 @@ def locate_switch(
             and abs(hm - plate_size[1]) <= size_tolerance * plate_size[1]
         ):
             continue
+        if bx + x0 == 0 or by + y0 == 0 or bx + x0 + bw == W or by + y0 + bh == H:
+            continue  # cut by the image border
         cu, cv_ = bx + x0 + (bw - 1) / 2, by + y0 + (bh - 1) / 2
         dist = math.hypot(cu - u0, cv_ - v0)
         if best is None or dist < best[0]:
             box = BBox(bx + x0 - 0.5, by + y0 - 0.5, bx + x0 + bw - 0.5, by + y0 + bh - 0.5)
             best = (dist, box)
-    return None if best is None else best[1]
+    if best is None:
+        return None
+    wall_normal = frame.T_world_camera.matrix[:3, :3] @ n
+    return best[1], wall_normal
 
 
 def _box_blocks(box: OrientedBox, xy: np.ndarray, radius: float) -> bool:
@@ -165,10 +193,14 @@ class SwitchOperator:
     box, or that lie closer than ``footprint`` to the switch's wall, are skipped without
     moving. At most ``max_base_tries`` base motions are tried; the pose that worked is
     remembered per switch. With ``relocalize`` the hand camera then looks at the switch from
-    ``view_distance`` m, :func:`locate_switch` finds its plate again and
+    ``coarse_distance`` m, :func:`locate_switch` finds its plate again within ``search_m`` of
+    where the map puts it, a second look from ``view_distance`` m centred on it refines, and
     :func:`spotlight.pose.estimate_pose` re-estimates its pose; the primitive is moved by the
     offset (:func:`shift_primitive`) before :meth:`Robot.execute`. When the plate is not found
-    (or the offset exceeds ``max_offset``), the stored pose is used.
+    (or the offset exceeds ``max_offset``), the stored pose is used. A switch for which no base
+    pose worked is remembered as unreachable (``unreachable``) and not searched again. When the
+    robot carries a :class:`DriftCorrection` (as the one :func:`discover_wiring` passes does),
+    every re-found switch also corrects the drift estimate.
 
     Args:
         standoff: Preferred base distance from the switch along its normal, metres.
@@ -178,7 +210,8 @@ class SwitchOperator:
         obstacles: Boxes the base must not overlap (e.g. :meth:`for_graph`'s furniture).
         max_base_tries: Most base motions per operation.
         relocalize: Re-find the switch before executing.
-        view_distance: Camera distance from the switch for re-localisation, metres.
+        view_distance: Camera distance from the switch of the close look, metres.
+        coarse_distance: Camera distance of the first, wide look, metres.
         search_m: How far from its stored position the switch is searched, metres.
         max_offset: Largest accepted offset between stored and re-estimated centre, metres.
     """
@@ -191,13 +224,22 @@ class SwitchOperator:
     max_base_tries: int = 12
     relocalize: bool = True
     view_distance: float = 0.45
-    search_m: float = 0.3
+    coarse_distance: float = 0.9
+    search_m: float = 0.5
     max_offset: float = 0.4
     bases: dict[str, SE2Pose] = field(default_factory=dict, repr=False)
     last_offset: dict[str, float] = field(default_factory=dict, repr=False)
+    unreachable: dict[str, str] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("standoff", "max_distance", "footprint", "view_distance", "search_m"):
+        for name in (
+            "standoff",
+            "max_distance",
+            "footprint",
+            "view_distance",
+            "coarse_distance",
+            "search_m",
+        ):
             val = getattr(self, name)
             if not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
                 raise InvalidInputError(f"{name}: must be a positive number", argument=name)
@@ -249,13 +291,13 @@ class SwitchOperator:
                 out.append(p)
         return out
 
-    def _view(self, pose: ElementPose, base: SE2Pose) -> Any:
+    def _view(self, pose: ElementPose, base: SE2Pose, distance: float) -> Any:
         n = _xy_unit(pose.normal)
         to_base = np.array([base.x, base.y]) - pose.center[:2]
         to_base /= max(float(np.linalg.norm(to_base)), 1e-9)
         direction = n + to_base
         direction /= max(float(np.linalg.norm(direction)), 1e-9)
-        eye = pose.center + self.view_distance * np.array([direction[0], direction[1], 0.0])
+        eye = pose.center + distance * np.array([direction[0], direction[1], 0.0])
         return look_at(eye, pose.center)
 
     # -- the operation ------------------------------------------------------------------------
@@ -266,6 +308,10 @@ class SwitchOperator:
         if switch.pose is None:
             return InteractionOutcome(OutcomeStatus.FAILED, f"switch {switch.id!r} has no pose")
         pose = switch.pose
+        if switch.id in self.unreachable:
+            return InteractionOutcome(
+                OutcomeStatus.UNREACHABLE, f"{switch.id}: {self.unreachable[switch.id]} (before)"
+            )
         cands = self.base_candidates(pose)
         known = self.bases.get(switch.id)
         if known is not None:
@@ -297,38 +343,72 @@ class SwitchOperator:
                 continue
             self.bases[switch.id] = base
             return out
+        if known is None and last.status is OutcomeStatus.UNREACHABLE:
+            self.unreachable[switch.id] = last.reason
         return last
 
-    def _relocalize(self, robot: Robot, switch: SceneNode, base: SE2Pose) -> ElementPose | object:
+    def _look(
+        self,
+        robot: Robot,
+        switch: SceneNode,
+        expected: ElementPose,
+        base: SE2Pose,
+        distance: float,
+        search: float,
+    ) -> tuple[ElementPose, np.ndarray] | object | None:
+        """Aim the camera at ``expected`` from ``distance`` m and re-find the plate."""
         from spotlight.pose import estimate_pose
 
-        assert switch.pose is not None
-        if not robot.move_camera(self._view(switch.pose, base)).ok:
+        if not robot.move_camera(self._view(expected, base, distance)).ok:
             return _UNREACHABLE
         frame = robot.capture(HAND_CAMERA)
         size = (
-            (0.08, 0.08) if switch.box is None else tuple(float(x) for x in switch.box.extent[:2])
+            (0.08, 0.08)
+            if switch.box is None
+            else (float(switch.box.extent[0]), float(switch.box.extent[1]))
         )
-        box = locate_switch(frame, switch.pose, size, search_m=self.search_m)  # type: ignore[arg-type]
-        if box is None:
-            logger.info("re-localising %s: plate not found; using the stored pose", switch.id)
+        found = _locate(frame, expected, size, search_m=search)
+        if found is None:
             return None
         try:
-            seen = estimate_pose(frame, box)
+            return estimate_pose(frame, found[0]), found[1]
         except PoseError as exc:
-            logger.info("re-localising %s: %s; using the stored pose", switch.id, exc)
+            logger.info("re-localising %s: %s", switch.id, exc)
             return None
-        off = float(np.linalg.norm(seen.center - switch.pose.center))
+
+    def _relocalize(self, robot: Robot, switch: SceneNode, base: SE2Pose) -> ElementPose | object:
+        """The switch pose seen now: a wide look, then a close one centred on what it found."""
+        assert switch.pose is not None
+        stored = switch.pose
+        coarse = self._look(robot, switch, stored, base, self.coarse_distance, self.search_m)
+        if isinstance(coarse, tuple):
+            fine = self._look(
+                robot, switch, coarse[0], base, self.view_distance, 0.25 * self.search_m
+            )
+            seen_wall = fine if isinstance(fine, tuple) else coarse
+        else:
+            fine = self._look(robot, switch, stored, base, self.view_distance, self.search_m)
+            if not isinstance(fine, tuple):
+                if coarse is _UNREACHABLE and fine is _UNREACHABLE:
+                    return _UNREACHABLE
+                logger.info("re-localising %s: plate not found; using the stored pose", switch.id)
+                return None
+            seen_wall = fine
+        assert isinstance(seen_wall, tuple)
+        seen: ElementPose = seen_wall[0]
+        wall: np.ndarray = np.asarray(seen_wall[1], dtype=np.float64)
+        off = float(np.linalg.norm(seen.center - stored.center))
         self.last_offset[switch.id] = off
-        if off > self.max_offset or float(seen.normal @ switch.pose.normal) < math.cos(
-            math.radians(30)
-        ):
+        if off > self.max_offset or float(seen.normal @ stored.normal) < math.cos(math.radians(30)):
             logger.info("re-localising %s: implausible offset %.2f m; ignored", switch.id, off)
             return None
         logger.debug("re-localised %s: offset %.3f m", switch.id, off)
         drift = getattr(robot, "drift", None)
         if isinstance(drift, DriftCorrection):
-            C = drift.update(seen, switch.pose)  # the map frame moved: so does what we saw
+            if float(wall @ seen.normal) < 0:
+                wall = -wall
+            C = drift.update(ElementPose(seen.center, wall), stored)
+            # the map frame moved: so does what we saw
             seen = ElementPose(C[:3, :3] @ seen.center + C[:3, 3], C[:3, :3] @ seen.normal)
         return seen
 

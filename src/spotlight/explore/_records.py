@@ -85,6 +85,7 @@ class Verdict:
     change: str
     before_frame: str
     after_frame: str
+    source: str = "vlm"  # "vlm", or "photometric" when the pre-check found no change
 
 
 @dataclass(frozen=True)
