@@ -52,7 +52,8 @@ def _load_detector(weights: str | None) -> Any:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from spotlight.eval import run_demo
 
-    summary = run_demo(Path(args.out), seed=args.seed, progress=not args.quiet)
+    detector = None if args.weights is None else _load_detector(args.weights)
+    summary = run_demo(Path(args.out), seed=args.seed, detector=detector, progress=not args.quiet)
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -173,6 +174,9 @@ def _parser() -> argparse.ArgumentParser:
         "--out", default="spotlight-demo", help="output folder (default: %(default)s)"
     )
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument(
+        "--weights", default=None, help="detector weights (default: the packaged model)"
+    )
     demo.add_argument("--quiet", action="store_true", help="no progress output")
     demo.set_defaults(handler=_cmd_demo)
 

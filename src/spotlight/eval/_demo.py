@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from spotlight._progress import progress_iter
-from spotlight.pipeline import InteractionResult, Pipeline
+from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig
 
 __all__ = ["run_demo"]
 
@@ -47,11 +47,19 @@ def _operate_switches(
     return rows
 
 
-def run_demo(out: str | Path, *, seed: int = 0, progress: bool = True) -> dict[str, Any]:
+def run_demo(
+    out: str | Path, *, seed: int = 0, detector: Any = None, progress: bool = True
+) -> dict[str, Any]:
     """Locate and operate every switch of the simulated apartment, learn the wiring, write results.
 
-    Writes ``scene_graph.json``, ``summary.json`` and figures (when matplotlib is installed) to
-    ``out``. Returns the summary.
+    Args:
+        out: Output folder (created).
+        seed: World, robot and VLM seed.
+        detector: A detector (default: the packaged ``YoloDetector.default()``).
+        progress: Show progress bars.
+
+    Writes ``scene_graph.json``, ``summary.json`` and ``journal.jsonl`` to ``out`` (plus figures
+    when matplotlib is installed). Returns the summary.
     """
     from spotlight.explore import discover_wiring
     from spotlight.sim import SimulatedRobot, SimulatedVLM, initial_scene_graph, make_world
@@ -62,7 +70,9 @@ def run_demo(out: str | Path, *, seed: int = 0, progress: bool = True) -> dict[s
     world = make_world("apartment", seed=seed)
     robot = SimulatedRobot(world, seed=seed)
     vlm = SimulatedVLM(world, seed=seed)
-    pipe = Pipeline.default(vlm=vlm)
+    pipe = (
+        Pipeline.default(vlm=vlm) if detector is None else Pipeline(PipelineConfig(), detector, vlm)
+    )
     graph = initial_scene_graph(world, seed=seed, primitives=False)
     operated = _operate_switches(pipe, robot, graph, progress=progress)
     report = discover_wiring(

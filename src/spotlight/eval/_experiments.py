@@ -222,10 +222,10 @@ def _classify(
         normal_err = math.degrees(result.refine.pose.angle_to(truth))
     aff_ok = None
     if result.afford is not None:
-        truth = model_affordance(element.model)
+        expected = model_affordance(element.model)
         got = result.afford.affordance
         aff_ok = all(
-            getattr(got, k) == getattr(truth, k)
+            getattr(got, k) == getattr(expected, k)
             for k in ("switch_type", "button_count", "arrangement")
         )
     if result.failed_stage in (Stage.DETECTION, Stage.REFINEMENT):
