@@ -275,7 +275,7 @@ def write_yolo_dataset(
             blur_sigma=float(rng.uniform(0.3, 1.3)),
             depth_sigma_a=base_sensor.depth_sigma_a,
         )
-        out = render(world, T, K, rng=rng, sensor=sensor, min_pixels=min_pixels)
+        out = render(world, T, K, rng=rng, sensor=sensor, min_pixels=min_pixels, with_depth=False)
         lines = []
         for t in out.truth:
             if t.kind != "switch":

@@ -175,42 +175,63 @@ def _crop_noise(bank: np.ndarray, shape: tuple[int, ...], rng: np.random.Generat
 
 
 def _shade(
-    scene: Scene, attr: np.ndarray, p: np.ndarray, nrm: np.ndarray, tri: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Albedo and irradiance (both (M, 3) float32) of hit points ``p`` with normals ``nrm``."""
+    scene: Scene, attr: np.ndarray, px: tuple[np.ndarray, np.ndarray, np.ndarray], nrm: np.ndarray
+) -> np.ndarray:
+    """(M, 3) float32 reflected radiance (albedo × irradiance) of hit points.
+
+    ``px`` holds the (M,) x, y, z world coordinates of the points (1-D arrays: the hot path
+    avoids (M, 3) broadcasts, which are slow in numpy), ``nrm`` the (M, 3) unit normals.
+    """
+    p0, p1, p2 = px
     # procedural materials: tri-planar metric coordinates on the dominant normal axis
-    ax = np.abs(nrm).argmax(axis=1)
-    c1 = np.where(ax == 0, p[:, 1], p[:, 0])
-    c2 = np.where(ax == 2, p[:, 1], p[:, 2])
+    ax = attr[:, 12]  # dominant axis of the face normal
+    c1 = np.where(ax == 0, p1, p0)
+    c2 = np.where(ax == 2, p1, p2)
     sc = attr[:, 8]
     ti = (c1 * sc).astype(np.int32) & 255
     tj = (c2 * sc).astype(np.int32) & 255
     mult = 1.0 + attr[:, 7] * (scene.tiles[attr[:, 6].astype(np.int32), tj, ti] - 1.0)
-    albedo = attr[:, 0:3] * mult[:, None]
+    n_z = nrm[:, 2]
+    base = scene.ambient * (0.8 + 0.2 * n_z) + scene.key_strength * np.maximum(
+        cv2.transform(nrm.reshape(-1, 1, 3), scene.key_dir[None, :]).reshape(-1), 0.0
+    )
+    # lamps: coloured irradiance per channel
+    lamp_irr: list[np.ndarray] | None = None
+    if len(scene.lamp_pos):
+        n_x, n_y = nrm[:, 0], nrm[:, 1]
+        lamp_irr = [base.copy(), base.copy(), base.copy()]
+        for lp, rgb in zip(scene.lamp_pos.astype(np.float32), scene.lamp_rgb, strict=True):
+            lx, ly, lz = lp[0] - p0, lp[1] - p1, lp[2] - p2
+            d2 = lx * lx + ly * ly + lz * lz
+            cos = (lx * n_x + ly * n_y + lz * n_z) / np.sqrt(d2 + 1e-9)
+            w = np.maximum(cos, 0.0) * (0.9 / (1.0 + 2.0 * d2))
+            for k in range(3):
+                lamp_irr[k] += w * rgb[k]
+    out = np.empty((len(base), 3), np.float32)
+    if lamp_irr is None:
+        s = mult * base
+        for k in range(3):
+            out[:, k] = attr[:, k] * s
+    else:
+        for k in range(3):
+            out[:, k] = attr[:, k] * mult * lamp_irr[k]
     # textured faces (switch fronts, decor): exact face coordinates on the few pixels concerned
     sel = np.flatnonzero(attr[:, 11] >= 0)
     if len(sel):
         f = attr[sel, 11].astype(np.int64)
-        d = p[sel] - scene.origin[f]
-        s = np.einsum("ij,ij->i", d, scene.u[f])
-        t = np.einsum("ij,ij->i", d, scene.v[f])
+        d = np.stack([p0[sel], p1[sel], p2[sel]], axis=1) - scene.origin[f]
+        s_ = np.einsum("ij,ij->i", d, scene.u[f])
+        t_ = np.einsum("ij,ij->i", d, scene.v[f])
         rect = scene.tex_rect[f]
         ext = scene.extent[f]
-        col = rect[:, 0] + np.clip(s / np.maximum(ext[:, 0], 1e-6), 0, 1) * (rect[:, 2] - 1)
-        row = rect[:, 1] + np.clip(t / np.maximum(ext[:, 1], 1e-6), 0, 1) * (rect[:, 3] - 1)
-        albedo[sel] = scene.atlas[row.astype(np.int32), col.astype(np.int32)]
-    irr = np.empty_like(albedo)
-    base = scene.ambient * (0.8 + 0.2 * nrm[:, 2]) + scene.key_strength * np.maximum(
-        cv2.transform(nrm.reshape(-1, 1, 3), scene.key_dir[None, :]).reshape(-1), 0.0
-    )
-    irr[:] = base[:, None]
-    for lp, rgb in zip(scene.lamp_pos, scene.lamp_rgb, strict=True):
-        L = lp.astype(np.float32) - p
-        d2 = np.einsum("ij,ij->i", L, L)
-        cos = np.einsum("ij,ij->i", L, nrm) / np.sqrt(d2 + 1e-9)
-        w = np.maximum(cos, 0.0) * (0.9 / (1.0 + 2.0 * d2))
-        irr += w[:, None] * rgb[None, :]
-    return albedo, irr
+        col = rect[:, 0] + np.clip(s_ / np.maximum(ext[:, 0], 1e-6), 0, 1) * (rect[:, 2] - 1)
+        row = rect[:, 1] + np.clip(t_ / np.maximum(ext[:, 1], 1e-6), 0, 1) * (rect[:, 3] - 1)
+        tex = scene.atlas[row.astype(np.int32), col.astype(np.int32)]
+        if lamp_irr is None:
+            out[sel] = tex * base[sel, None]
+        else:
+            out[sel] = tex * np.stack([lamp_irr[k][sel] for k in range(3)], axis=1)
+    return out
 
 
 def render(
@@ -222,6 +243,7 @@ def render(
     sensor: SensorModel | None = None,
     min_pixels: int = 12,
     timestamp: float | None = None,
+    with_depth: bool = True,
 ) -> RenderedFrame:
     """Render an RGB-D frame of ``world`` seen from ``T_world_camera``.
 
@@ -234,6 +256,8 @@ def render(
         sensor: Noise model; default :class:`SensorModel` ``()``.
         min_pixels: An element needs at least this many visible pixels to appear in ``truth``.
         timestamp: Stored in the frame.
+        with_depth: ``False`` skips the depth sensor model (the frame's depth is all 0), for
+            RGB-only uses such as detector datasets.
 
     Returns:
         :class:`RenderedFrame`: the frame (rgb (H, W, 3) uint8, depth (H, W) float32 metres,
@@ -276,52 +300,62 @@ def render(
     back = (cos <= 0) & ~miss
     tri[back] = n_tri + 1
     z = np.where(miss | back, np.float32(0.0), t_hit)
-    p = origin[None, :] + d_world * z[:, None]
+    px = (
+        origin[0] + d_world[:, 0] * z,
+        origin[1] + d_world[:, 1] * z,
+        origin[2] + d_world[:, 2] * z,
+    )
     attr = np.take(scene.tri_attr, tri, axis=0)
-    albedo, irr = _shade(scene, attr, p, nrm, tri)
+    lin = _shade(scene, attr, px, nrm)
     gain = (
         float(sensor.exposure * np.exp(rng.normal(0.0, sensor.exposure_jitter)))
         if sensor.exposure_jitter > 0
         else sensor.exposure
     )
-    lin = albedo * irr
-    lin += attr[:, 3:6]
+    if scene.has_emission:
+        lin += attr[:, 3:6]
     x = cv2.min(cv2.max(lin * np.float32(gain), 0.0), 1.0)
-    rgb = cv2.convertScaleAbs(cv2.pow(x, 1 / 2.2), alpha=255.0).reshape(H, W, 3)
+    rgb: np.ndarray = cv2.convertScaleAbs(cv2.pow(x, 1 / 2.2), alpha=255.0).reshape(H, W, 3)
     if sensor.blur_sigma > 0:
         rgb = cv2.GaussianBlur(rgb, (0, 0), sensor.blur_sigma)
     if sensor.rgb_noise > 0:
         noise = _crop_noise(_noise_bank(world, (H, W, 3)), (H, W, 3), rng)
         rgb = cv2.add(rgb, noise * np.float32(sensor.rgb_noise), dtype=cv2.CV_8U)
     # depth
-    dimg = z.reshape(H, W)
-    valid = (dimg >= sensor.min_range) & (dimg <= sensor.max_range)
-    drop = np.zeros(H * W, bool)
-    if sensor.grazing_cos > 0:
-        drop |= cos < sensor.grazing_cos
-    if sensor.dark_dropout > 0:
-        dark = np.flatnonzero(lin.sum(axis=1) * np.float32(gain / 3) < sensor.dark_threshold)
-        drop[dark[rng.random(len(dark)) < sensor.dark_dropout]] = True
-    drop2 = drop.reshape(H, W)
-    if sensor.edge_dropout > 0:
-        k = np.ones((3, 3), np.uint8)
-        spread = cv2.dilate(dimg, k) - cv2.erode(dimg, k)
-        edge = spread > sensor.edge_threshold * (1 + dimg)
-        ey, ex = np.nonzero(edge & valid)
-        keep = rng.random(len(ey)) < sensor.edge_dropout
-        drop2[ey[keep], ex[keep]] = True
-    if sensor.depth_sigma_a > 0 or sensor.depth_sigma_b > 0:
-        nz = _crop_noise(_noise_bank(world, (H, W)), (H, W), rng)
-        dimg = (
-            dimg
-            + (np.float32(sensor.depth_sigma_a) + np.float32(sensor.depth_sigma_b) * dimg * dimg)
-            * nz
-        )
-    if sensor.depth_quantum > 0:
-        dimg = np.round(dimg * np.float32(1 / sensor.depth_quantum)) * np.float32(
-            sensor.depth_quantum
-        )
-    dimg = np.where(valid & ~drop2, dimg, np.float32(0.0)).astype(np.float32)
+    if not with_depth:
+        dimg = np.zeros((H, W), np.float32)
+    else:
+        dimg = z.reshape(H, W)
+        valid = (dimg >= sensor.min_range) & (dimg <= sensor.max_range)
+        drop = np.zeros(H * W, bool)
+        if sensor.grazing_cos > 0:
+            drop |= cos < sensor.grazing_cos
+        if sensor.dark_dropout > 0:
+            dark = np.flatnonzero(lin.sum(axis=1) * np.float32(gain / 3) < sensor.dark_threshold)
+            drop[dark[rng.random(len(dark)) < sensor.dark_dropout]] = True
+        drop2 = drop.reshape(H, W)
+        if sensor.edge_dropout > 0:
+            k = np.ones((3, 3), np.uint8)
+            spread = cv2.dilate(dimg, k) - cv2.erode(dimg, k)
+            edge = spread > sensor.edge_threshold * (1 + dimg)
+            ey, ex = np.nonzero(edge & valid)
+            keep = rng.random(len(ey)) < sensor.edge_dropout
+            drop2[ey[keep], ex[keep]] = True
+        if sensor.depth_sigma_a > 0 or sensor.depth_sigma_b > 0:
+            nz = _crop_noise(_noise_bank(world, (H, W)), (H, W), rng)
+            dimg = (
+                dimg
+                + (
+                    np.float32(sensor.depth_sigma_a)
+                    + np.float32(sensor.depth_sigma_b) * dimg * dimg
+                )
+                * nz
+            )
+        if sensor.depth_quantum > 0:
+            dimg = np.round(dimg * np.float32(1 / sensor.depth_quantum)) * np.float32(
+                sensor.depth_quantum
+            )
+        dimg = np.where(valid & ~drop2, dimg, np.float32(0.0)).astype(np.float32)
     # ground truth
     inst = attr[:, 9].astype(np.int32)
     labels = attr[:, 10].astype(np.int8)

@@ -63,10 +63,11 @@ class Scene:
     label: np.ndarray  # (F,) int8 LABEL_*
     atlas: np.ndarray  # (Ha, 2048, 3) float32
     tiles: np.ndarray  # (K, 256, 256) float32
-    tri_attr: np.ndarray  # (T + 2, 12) float32 per-triangle shading table (rows T, T+1: miss, back)
+    tri_attr: np.ndarray  # (T + 2, 13) float32 per-triangle shading table (rows T, T+1: miss, back)
     lamp_pos: np.ndarray  # (L, 3) float64 positions of lamps that are on
     lamp_rgb: np.ndarray  # (L, 3) float32 light colour × intensity
     ambient: float
+    has_emission: bool  # any emissive face (an on lamp) or a non-black sky
     key_dir: np.ndarray  # (3,) float32 unit direction towards the key light
     key_strength: float
 
@@ -271,7 +272,7 @@ class _Builder:
         tex_rect[has] = rects[tex_idx[has]]
         lamps_on = [lp for lp in world.lamps if lp.state]
         F = len(tex_idx)
-        face_attr = np.zeros((F, 12), np.float32)
+        face_attr = np.zeros((F, 13), np.float32)
         face_attr[:, 0:3] = np.array(cols[5], np.float32)
         face_attr[:, 3:6] = np.array(cols[6], np.float32)
         face_attr[:, 6] = np.array(cols[8], np.float32)
@@ -280,7 +281,8 @@ class _Builder:
         face_attr[:, 9] = np.array(cols[11], np.float32)
         face_attr[:, 10] = np.array(cols[12], np.float32)
         face_attr[:, 11] = np.where(has, np.arange(F), -1)
-        miss = np.zeros((2, 12), np.float32)
+        face_attr[:, 12] = np.abs(np.array(cols[3], np.float32)).argmax(axis=1)
+        miss = np.zeros((2, 13), np.float32)
         miss[0, 3:6] = np.asarray(world.sky_color, np.float32)
         miss[:, 9] = -1
         miss[:, 11] = -1
@@ -309,6 +311,7 @@ class _Builder:
                 [np.asarray(lp.light_color) * lp.intensity for lp in lamps_on], np.float32
             ).reshape(-1, 3),
             ambient=world.ambient,
+            has_emission=bool(np.any(tri_attr[:, 3:6] > 0)),
             key_dir=(np.asarray(world.key_light) / np.linalg.norm(world.key_light)).astype(
                 np.float32
             ),
