@@ -8,7 +8,10 @@
    precision over seeds with ``error_rate=0.1``; robot actions and VLM calls per edge per
    strategy.
 
-Run: ``python benchmarks/explore.py [--seeds 10] [--frames 2000] [--quick]``.
+The exploration runs with the simulated robot's default localisation noise (1 cm, 0.5° per
+base motion, accumulating as odometry drift) and 320×240 hand-camera frames.
+
+Run: ``python benchmarks/explore.py [--seeds 10] [--exact-seeds 3] [--frames 2000] [--quick]``.
 """
 
 from __future__ import annotations
@@ -164,14 +167,23 @@ def bench_register(
 def bench_explore(
     seeds: list[int], error_rate: float, strategies: list[str], *, resolution: tuple[int, int]
 ) -> list[dict[str, Any]]:
+    """``discover_wiring`` in the apartment with the robot's DEFAULT localisation noise.
+
+    Besides precision/recall over all hidden edges, reports them over the edges of switches the
+    robot could operate at least once ("reachable"), and how many lamp verdicts the photometric
+    pre-check settled without a VLM call.
+    """
     from spotlight import sim
     from spotlight.explore import discover_wiring
 
     rows = []
     for strategy in strategies:
         tp = fp = fn = 0
+        rtp = rfn = 0
         actions = calls = edges_true = 0
-        exact = 0
+        exact = exact_reachable = 0
+        unreachable: set[str] = set()
+        photometric = vlm_verdicts = 0
         t0 = time.perf_counter()
         for seed in seeds:
             world = sim.make_world("apartment", seed=seed)
@@ -181,10 +193,18 @@ def bench_explore(
             rep = discover_wiring(robot, graph, vlm, strategy=strategy, progress=False)  # type: ignore[arg-type]
             s = rep.scores(world.wiring)
             tp, fp, fn = tp + s["tp"], fp + s["fp"], fn + s["fn"]
+            operated = {r.switch_id for r in rep.interactions if r.ok}
+            unreachable |= {sw.element_id for sw in world.switches} - operated
+            reach_truth = {e for e in world.wiring if e[0] in operated}
+            rtp += len(rep.edges & reach_truth)
+            rfn += len(reach_truth - rep.edges)
             exact += rep.edges == world.wiring
+            exact_reachable += rep.edges == reach_truth
             actions += rep.robot_actions
             calls += rep.vlm_calls
             edges_true += len(world.wiring)
+            photometric += sum(v.source == "photometric" for v in rep.verdicts)
+            vlm_verdicts += sum(v.source == "vlm" for v in rep.verdicts)
         wall = time.perf_counter() - t0
         rows.append(
             {
@@ -193,9 +213,15 @@ def bench_explore(
                 "seeds": len(seeds),
                 "precision": tp / (tp + fp) if tp + fp else 1.0,
                 "recall": tp / (tp + fn) if tp + fn else 1.0,
+                "recall_reachable": rtp / (rtp + rfn) if rtp + rfn else 1.0,
+                "false_edges": fp,
                 "exact_worlds": exact,
+                "exact_reachable_worlds": exact_reachable,
+                "never_operated": ",".join(sorted(unreachable)) or "-",
                 "robot_actions_per_edge": actions / edges_true,
                 "vlm_calls_per_edge": calls / edges_true,
+                "photometric_verdicts": photometric,
+                "vlm_verdicts": vlm_verdicts,
                 "wall_s": wall,
             }
         )
@@ -222,9 +248,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--frames", type=int, default=2000)
-    ap.add_argument("--quick", action="store_true", help="3 seeds, 200 frames")
-    args = ap.parse_args(argv)
-    n_seeds, n_frames = (3, 200) if args.quick else (args.seeds, args.frames)
+    ap.add_argument(
+        "--exact-seeds", type=int, default=3, help="seeds of the error_rate=0 runs (default 3)"
+    )
+    ap.add_argument("--quick", action="store_true", help="2 seeds, 200 frames")
+    args, _ = ap.parse_known_args(argv)
+    n_seeds, n_frames = (2, 200) if args.quick else (args.seeds, args.frames)
+    n_exact = min(n_seeds, args.exact_seeds)
     load = os.getloadavg()[0]
     figures: dict[str, Any] = {"loadavg_start": load}
     js = bench_json()
@@ -237,10 +267,13 @@ def main(argv: list[str] | None = None) -> int:
 
     if hasattr(sim, "SimulatedRobot") and hasattr(sim, "SimulatedVLM"):
         res = (320, 240)
-        exact = bench_explore(list(range(n_seeds)), 0.0, ["single", "verify"], resolution=res)
+        exact = bench_explore(list(range(n_exact)), 0.0, ["single", "verify"], resolution=res)
         noisy = bench_explore(list(range(n_seeds)), 0.1, ["single", "verify"], resolution=res)
         figures["explore"] = exact + noisy
         figures["explore_resolution"] = list(res)
+        figures["explore_robot"] = (
+            "SimulatedRobot defaults (localization_noise 0.01 m, heading 0.5 deg)"
+        )
         print_table(exact + noisy, title="discover_wiring in the apartment")
     else:
         figures["explore"] = "not run: spotlight.sim has no SimulatedRobot/SimulatedVLM yet"

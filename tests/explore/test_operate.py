@@ -139,3 +139,27 @@ def test_discover_wiring_rejects_bad_precheck() -> None:
     robot = sim.SimulatedRobot(world, seed=0, image_size=(160, 120))
     with pytest.raises(InvalidInputError, match="precheck_threshold"):
         discover_wiring(robot, graph, sim.SimulatedVLM(world), precheck_threshold=2.0)
+
+
+def test_pair_crops_recentre_on_the_glow() -> None:
+    from types import SimpleNamespace
+
+    from spotlight.explore._explorer import _Explorer, _Obs
+    from spotlight.types import BBox
+
+    H, W = 120, 160
+    dark = np.full((H, W, 3), 90, np.uint8)
+    lit = dark.copy()
+    lit[50:62, 100:112] = 255  # the lamp glows 30 px right of where it was predicted
+    geo = (76.0, 56.0, 10.0)  # predicted centre (u, v) and half side
+    region = BBox(40, 20, 130, 100)
+    b = _Obs("b", _Explorer._cut(dark, *geo), True, dark, region, geo)
+    a = _Obs("a", _Explorer._cut(lit, *geo), True, lit, region, geo)
+    assert not (a.image >= 240).any()  # the predicted crop misses the lamp
+    cb, ca = _Explorer.pair_crops(SimpleNamespace(_cut=_Explorer._cut), b, a)  # type: ignore[arg-type]
+    assert cb.shape == ca.shape
+    assert (ca[8:12, 8:12] >= 240).all() and not (cb >= 240).any()
+    # no glow in either: the crops stay on the prediction
+    b2 = _Obs("b", _Explorer._cut(dark, *geo), True, dark, region, geo)
+    same = _Explorer.pair_crops(SimpleNamespace(_cut=_Explorer._cut), b2, b2)  # type: ignore[arg-type]
+    assert same[0] is b2.image

@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 
 from spotlight._typing import ImageU8
@@ -39,7 +40,8 @@ class _Obs:
     image: ImageU8 | None  # None: known from the journal only (must be re-observed)
     fresh: bool
     full: ImageU8 | None = None  # the whole frame (for the photometric pre-check)
-    region: BBox | None = None  # the lamp's box in ``full``
+    region: BBox | None = None  # the lamp's box in ``full``, grown by the search margin
+    geometry: tuple[float, float, float] | None = None  # predicted (u, v, half crop side)
 
 
 class _Explorer:
@@ -66,6 +68,7 @@ class _Explorer:
         precheck_threshold: float | None = None,
     ) -> None:
         self.precheck_threshold = precheck_threshold
+        self.search_margin = 0.25
         self.photometric: list[tuple[float, float]] = []
         self.graph, self.operate, self.strategy = graph, operate, strategy
         self.margin, self.max_cycles, self.max_attempts = margin, max_cycles, max_attempts
@@ -104,29 +107,85 @@ class _Explorer:
     def _counts(self) -> list[int]:
         return [self.c.actions, self.c.captures, self.c.calls]
 
-    def _lamp_crop(self, frame: RGBDFrame, lamp: SceneNode) -> ImageU8:
+    def _crop_geometry(
+        self, frame: RGBDFrame, lamp: SceneNode
+    ) -> tuple[float, float, float] | None:
+        """(u, v, half side) in pixels of the lamp crop, or None when the lamp is behind."""
         K = frame.intrinsics
         p_cam = frame.T_world_camera.inverse().apply(lamp.position)
-        H, W = frame.shape
         if p_cam[2] <= 0.05:
-            return frame.rgb
+            return None
         uv = K.project(p_cam[None, :])[0]
         side = self.crop_size_m
         if side is None:
             side = 0.8 if lamp.box is None else self.crop_scale * float(lamp.box.extent.max())
         half = max(self.min_crop_px / 2, K.fx * side / 2 / p_cam[2])
-        x0, x1 = int(max(0, uv[0] - half)), int(min(W, uv[0] + half + 1))
-        y0, y1 = int(max(0, uv[1] - half)), int(min(H, uv[1] + half + 1))
+        return float(uv[0]), float(uv[1]), float(half)
+
+    @staticmethod
+    def _cut(rgb: ImageU8, u: float, v: float, half: float) -> ImageU8:
+        H, W = rgb.shape[:2]
+        x0, x1 = int(max(0, u - half)), int(min(W, u + half + 1))
+        y0, y1 = int(max(0, v - half)), int(min(H, v + half + 1))
         if x1 - x0 < 8 or y1 - y0 < 8:
-            return frame.rgb
-        return np.ascontiguousarray(frame.rgb[y0:y1, x0:x1])
+            return rgb
+        return np.ascontiguousarray(rgb[y0:y1, x0:x1])
+
+    def _lamp_crop(self, frame: RGBDFrame, lamp: SceneNode) -> ImageU8:
+        geo = self._crop_geometry(frame, lamp)
+        return frame.rgb if geo is None else self._cut(frame.rgb, *geo)
+
+    def pair_crops(self, before: _Obs, after: _Obs) -> tuple[ImageU8, ImageU8]:
+        """Crops of one lamp before/after, re-centred on its glow when it glows in either.
+
+        The map (and the drift estimate) can put the lamp some centimetres off; a lamp that
+        is on is the saturated blob nearest its predicted place inside the search region, so
+        both crops are centred on that blob. Without glow (off in both: no change to see) the
+        crops stay centred on the prediction.
+        """
+        assert before.image is not None and after.image is not None
+        if (
+            before.full is None
+            or after.full is None
+            or before.full.shape != after.full.shape
+            or after.region is None
+            or after.geometry is None
+            or before.geometry is None
+        ):
+            return before.image, after.image
+        r = after.region
+        H, W = after.full.shape[:2]
+        x0, y0 = max(0, int(r.x1)), max(0, int(r.y1))
+        x1, y1 = min(W, int(np.ceil(r.x2))), min(H, int(np.ceil(r.y2)))
+        if x1 - x0 < 4 or y1 - y0 < 4:
+            return before.image, after.image
+        glow = (before.full[y0:y1, x0:x1].min(axis=2) >= 240) | (
+            after.full[y0:y1, x0:x1].min(axis=2) >= 240
+        )
+        count, labels, stats, cents = cv2.connectedComponentsWithStats(
+            glow.astype(np.uint8), connectivity=8
+        )
+        u0, v0, half = after.geometry
+        best: tuple[float, float, float] | None = None
+        for k in range(1, count):
+            if stats[k, cv2.CC_STAT_AREA] < 6:
+                continue
+            cu, cv_ = float(cents[k][0]) + x0, float(cents[k][1]) + y0
+            d = float(np.hypot(cu - u0, cv_ - v0))
+            if best is None or d < best[0]:
+                best = (d, cu, cv_)
+        if best is None:
+            return before.image, after.image
+        _, cu, cv_ = best
+        return self._cut(before.full, cu, cv_, half), self._cut(after.full, cu, cv_, half)
 
     def _lamp_region(self, frame: RGBDFrame, lamp: SceneNode) -> BBox | None:
-        """The lamp's box (grown by 10 cm for the residual drift) in the frame, or None."""
+        """The lamp's box, grown by ``search_margin`` m (the residual drift), in the frame."""
         if lamp.box is None:
             return None
         b = lamp.box
-        pts = OrientedBox(b.center, b.extent + 0.2, b.R_world_box).corners()
+        grow = 2 * self.search_margin
+        pts = OrientedBox(b.center, b.extent + grow, b.R_world_box).corners()
         p_cam = frame.T_world_camera.inverse().apply(pts)
         if np.any(p_cam[:, 2] <= 0.05):
             return None
@@ -206,6 +265,7 @@ class _Explorer:
             True,
             frame.rgb,
             self._lamp_region(frame, lamp),
+            self._crop_geometry(frame, lamp),
         )
         self.n_obs += 1
         self.obs[lamp_id] = obs
@@ -214,6 +274,18 @@ class _Explorer:
         )
         self.timeline.append({"event": "observe", "lamp": lamp_id, "frame": obs.frame_id})
         return obs
+
+    def _observe_or_skip(self, lamp_id: str) -> _Obs | None:
+        """Observe; a lamp seen before but not now (e.g. every view blocked) is skipped."""
+        try:
+            return self.observe(lamp_id)
+        except _NoViewError:
+            if lamp_id not in self.view_ok:
+                raise
+            logger.warning("lamp %s: no view works now; skipped for this interaction", lamp_id)
+            self.obs.pop(lamp_id, None)
+            self.timeline.append({"event": "observe_failed", "lamp": lamp_id})
+            return None
 
     def ask(self, before: ImageU8, after: ImageU8) -> str:
         from spotlight.affordance import parse_state_change
@@ -313,10 +385,14 @@ class _Explorer:
                 }
             )
             return
+        seen = []
         for lamp in watch:
             known = self.obs.get(lamp)
             if known is None or not known.fresh or known.image is None:
-                self.observe(lamp)
+                if self._observe_or_skip(lamp) is None:
+                    continue
+            seen.append(lamp)
+        watch = seen
         outcome = InteractionOutcome(OutcomeStatus.FAILED, "not attempted")
         attempts = 0
         for attempts in range(1, self.max_attempts + 1):
@@ -365,14 +441,17 @@ class _Explorer:
         for o in self.obs.values():
             o.fresh = False
         for lamp in watch:
-            after = self.observe(lamp)
+            got = self._observe_or_skip(lamp)
+            if got is None:
+                continue
+            after = got
             b = before[lamp]
             assert b.image is not None  # observed in this run
             assert after.image is not None
             if self.precheck(b, after) is False:
                 change, source = "no_change", "photometric"
             else:
-                change, source = self.ask(b.image, after.image), "vlm"
+                change, source = self.ask(*self.pair_crops(b, after)), "vlm"
             self._record_verdict(
                 s, j, op_id, lamp, change, b.frame_id, after.frame_id, journal=True, source=source
             )
