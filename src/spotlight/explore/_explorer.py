@@ -143,7 +143,8 @@ class _Explorer:
         both crops are centred on that blob. Without glow (off in both: no change to see) the
         crops stay centred on the prediction.
         """
-        assert before.image is not None and after.image is not None
+        assert before.image is not None
+        assert after.image is not None
         if (
             before.full is None
             or after.full is None
@@ -162,7 +163,7 @@ class _Explorer:
         glow = (before.full[y0:y1, x0:x1].min(axis=2) >= 240) | (
             after.full[y0:y1, x0:x1].min(axis=2) >= 240
         )
-        count, labels, stats, cents = cv2.connectedComponentsWithStats(
+        count, _, stats, cents = cv2.connectedComponentsWithStats(
             glow.astype(np.uint8), connectivity=8
         )
         u0, v0, half = after.geometry
@@ -388,9 +389,9 @@ class _Explorer:
         seen = []
         for lamp in watch:
             known = self.obs.get(lamp)
-            if known is None or not known.fresh or known.image is None:
-                if self._observe_or_skip(lamp) is None:
-                    continue
+            stale = known is None or not known.fresh or known.image is None
+            if stale and self._observe_or_skip(lamp) is None:
+                continue
             seen.append(lamp)
         watch = seen
         outcome = InteractionOutcome(OutcomeStatus.FAILED, "not attempted")
