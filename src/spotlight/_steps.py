@@ -16,6 +16,7 @@ from spotlight.robot import InteractionOutcome, Robot, SE2Pose
 from spotlight.types import BBox, ElementPose, MotionPrimitive
 
 __all__ = [
+    "base_pose_candidates",
     "crop_image",
     "execute_all",
     "gaze_pose",
@@ -72,8 +73,8 @@ def crop_image(image: ImageU8, bbox: BBox, *, margin: float = 0.25, min_size: in
     return np.ascontiguousarray(image[y1:y2, x1:x2])
 
 
-def stand_off_pose(pose: ElementPose, *, distance: float) -> SE2Pose:
-    """Base pose ``distance`` metres in front of an element along its normal, facing it.
+def stand_off_pose(pose: ElementPose, *, distance: float, angle: float = 0.0) -> SE2Pose:
+    """Base pose ``distance`` m from an element, ``angle`` rad off its normal (about +z), facing it.
 
     Raises:
         InvalidInputError: If the normal is (nearly) vertical, so "in front" has no direction.
@@ -85,9 +86,29 @@ def stand_off_pose(pose: ElementPose, *, distance: float) -> SE2Pose:
         raise InvalidInputError(
             "pose: normal is vertical; no stand-off direction on the floor", argument="pose"
         )
-    n_xy = n_xy / norm
+    c, s = math.cos(angle), math.sin(angle)
+    n_xy = np.array([c * n_xy[0] - s * n_xy[1], s * n_xy[0] + c * n_xy[1]]) / norm
     x, y = pose.center[:2] + d * n_xy
     return SE2Pose(float(x), float(y), math.atan2(-n_xy[1], -n_xy[0]))
+
+
+def base_pose_candidates(
+    pose: ElementPose,
+    *,
+    distance: float,
+    scales: Sequence[float] = (1.0, 0.8, 1.2, 0.6, 0.45, 0.33),
+    angles: Sequence[float] = (0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2),
+    min_distance: float = 0.45,
+) -> list[SE2Pose]:
+    """Base poses facing an element, best first, so a blocked spot (a bed in front of a switch) has alternatives.
+
+    Distances are ``distance × scales`` (at least ``min_distance``), angles off the normal in
+    radians; candidates are ordered by their relative distance change plus their angle.
+    """
+    d = check_positive("distance", distance)
+    pairs = {(max(min_distance, d * k), a) for k in scales for a in angles}
+    ranked = sorted(pairs, key=lambda p: (abs(p[0] - d) / d + abs(p[1]), p[1] < 0, p[0]))
+    return [stand_off_pose(pose, distance=r, angle=a) for r, a in ranked]
 
 
 def gaze_pose(base: SE2Pose, target: Any, *, height: float, forward: float) -> Transform:

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spotlight import affordance, bbox_refine, pose
 from spotlight._steps import (
+    base_pose_candidates,
     crop_image,
     execute_all,
     gaze_pose,
@@ -31,7 +32,7 @@ from spotlight.bbox_refine import RefineConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
 from spotlight.geometry import HAND_CAMERA
 from spotlight.pose import PoseConfig
-from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
 
 if TYPE_CHECKING:
@@ -270,8 +271,7 @@ class Pipeline:
             raise InvalidInputError(
                 "target: approach needs an ElementPose (centre and normal)", argument="target"
             )
-        base = stand_off_pose(element, distance=self.config.approach_distance)
-        moved = robot.move_base(base, timeout_s=self.config.timeout_s)
+        moved, base = self._drive_near(robot, element, self.config.approach_distance)
         if not moved.ok:
             return moved
         T = gaze_pose(
@@ -281,6 +281,18 @@ class Pipeline:
             forward=self.config.camera_forward,
         )
         return robot.move_camera(T, timeout_s=self.config.timeout_s)
+
+    def _drive_near(
+        self, robot: Robot, element: ElementPose, distance: float
+    ) -> tuple[InteractionOutcome, SE2Pose]:
+        """Move the base to the first reachable of :func:`base_pose_candidates` (the last outcome if none)."""
+        outcome = InteractionOutcome(OutcomeStatus.FAILED, "no base pose candidates")
+        base = stand_off_pose(element, distance=distance)
+        for base in base_pose_candidates(element, distance=distance):
+            outcome = robot.move_base(base, timeout_s=self.config.timeout_s)
+            if outcome.ok:
+                break
+        return outcome, base
 
     def locate(self, robot: Robot) -> LocateResult:
         """Coarse detection from the robot's current camera view."""
@@ -292,11 +304,7 @@ class Pipeline:
     def refine(self, robot: Robot, candidate: Candidate) -> RefineResult:
         """Close-up views around a candidate, gated by distance to it, then averaged."""
         cfg = self.config
-        _check(
-            robot.move_base(
-                stand_off_pose(candidate.pose, distance=cfg.stand_off), timeout_s=cfg.timeout_s
-            )
-        )
+        _check(self._drive_near(robot, candidate.pose, cfg.stand_off)[0])
         views: list[ViewResult] = []
         for _ in range(cfg.max_tries):
             views += [

@@ -1,0 +1,79 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spotlight._steps import (
+    base_pose_candidates,
+    crop_image,
+    gaze_pose,
+    nearest_index,
+    stand_off_pose,
+    target_point,
+)
+from spotlight.errors import InvalidInputError
+from spotlight.types import BBox, ElementPose
+
+WALL_SWITCH = ElementPose([0.0, 0.0, 1.1], [1.0, 0.0, 0.0])
+
+
+def test_stand_off_pose_faces_the_element() -> None:
+    base = stand_off_pose(WALL_SWITCH, distance=0.9)
+    assert (base.x, base.y) == pytest.approx((0.9, 0.0))
+    assert (math.cos(base.yaw), math.sin(base.yaw)) == pytest.approx((-1.0, 0.0))
+    side = stand_off_pose(WALL_SWITCH, distance=1.0, angle=math.pi / 4)
+    assert (side.x, side.y) == pytest.approx((math.sqrt(0.5), math.sqrt(0.5)))
+    facing = np.array([math.cos(side.yaw), math.sin(side.yaw)])
+    np.testing.assert_allclose(facing, -np.array([side.x, side.y]) / 1.0, atol=1e-12)
+    with pytest.raises(InvalidInputError, match="vertical"):
+        stand_off_pose(ElementPose([0, 0, 0], [0, 0, 1]), distance=1.0)
+    with pytest.raises(InvalidInputError, match="distance"):
+        stand_off_pose(WALL_SWITCH, distance=0.0)
+
+
+def test_base_pose_candidates_start_in_front_and_are_distinct() -> None:
+    cands = base_pose_candidates(WALL_SWITCH, distance=1.5)
+    assert (cands[0].x, cands[0].y) == pytest.approx((1.5, 0.0))
+    assert len({(round(c.x, 6), round(c.y, 6)) for c in cands}) == len(cands)
+    dists = [math.hypot(c.x, c.y) for c in cands]
+    assert min(dists) == pytest.approx(0.495, abs=1e-9)  # 1.5 × 0.33
+    assert all(c.x > 0 for c in cands)  # always in front of the wall
+
+
+def test_gaze_pose_looks_at_target_from_height() -> None:
+    base = stand_off_pose(WALL_SWITCH, distance=1.5)
+    T = gaze_pose(base, WALL_SWITCH.center, height=1.2, forward=0.4)
+    np.testing.assert_allclose(T.translation, [1.1, 0.0, 1.2], atol=1e-12)
+    d = WALL_SWITCH.center - T.translation
+    np.testing.assert_allclose(T.rotation[:, 2], d / np.linalg.norm(d), atol=1e-12)
+
+
+def test_nearest_index_respects_radius() -> None:
+    pts = [np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])]
+    assert nearest_index(pts, np.array([0.9, 0.0, 0.0]), radius=0.2) == 1
+    assert nearest_index(pts, np.array([0.5, 0.5, 0.0]), radius=0.2) is None
+    assert nearest_index([], np.zeros(3), radius=1.0) is None
+
+
+def test_target_point_accepts_poses_points_and_elements() -> None:
+    class Element:
+        pose = WALL_SWITCH
+
+    np.testing.assert_allclose(target_point(WALL_SWITCH), WALL_SWITCH.center)
+    np.testing.assert_allclose(target_point(Element()), WALL_SWITCH.center)
+    np.testing.assert_allclose(target_point([1, 2, 3]), [1, 2, 3])
+    with pytest.raises(InvalidInputError, match="target"):
+        target_point("switch 1")
+
+
+def test_crop_image_grows_and_clips() -> None:
+    img = np.arange(100 * 200 * 3, dtype=np.uint8).reshape(100, 200, 3)
+    crop = crop_image(img, BBox(50, 40, 70, 60), margin=0.5)
+    assert crop.shape == (41, 41, 3)  # centres 40..80 inclusive
+    edge = crop_image(img, BBox(0, 0, 10, 10), margin=1.0)
+    assert edge.shape[:2] == (21, 21)
+    tiny = crop_image(img, BBox(100, 50, 101, 51), margin=0.0, min_size=16)
+    assert min(tiny.shape[:2]) >= 16
+    assert crop.flags.c_contiguous
