@@ -60,6 +60,10 @@ ANCHOR: dict[str, float] = {
     "nms/8083/torchvision": 53.0,
     "nms/32963/torchnms": 1385.0,
     "nms/32963/torchvision": 562.0,
+    # 1 thread (ultralytics' own default here): predict() conf 0.25, and TorchNMS
+    "1t/n640/detect": 100.0,
+    "1t/nms/8083": 178.0,
+    "1t/nms/32963": 1589.0,
 }
 
 
@@ -246,6 +250,54 @@ def bench_nms(args: argparse.Namespace) -> list[dict[str, Any]]:
     return rows
 
 
+def bench_single_thread(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """1-thread wall and process-CPU time: CPU time barely depends on other processes' load.
+
+    A 1-thread run is never descheduled in an OpenMP barrier, so its CPU time approximates the
+    quiet-machine wall time even when the machine is busy (caches and SMT siblings still add some).
+    """
+    import torch
+
+    from spotlight.detect import YoloDetector, non_max_suppression
+
+    if not (FIXTURES / "yolov8n_nc1.pt").is_file():
+        return []
+    det = YoloDetector.from_checkpoint(FIXTURES / "yolov8n_nc1.pt")
+    img = synthetic_image(640)
+    cases: list[tuple[str, str, Callable[[], Any]]] = [
+        ("YOLOv8n 640 detect conf 0.25 (fused+cl)", "1t/n640/detect", lambda: det.detect(img)),
+    ]
+    if (FIXTURES / "raw_640.npy").is_file():
+        raw = torch.from_numpy(np.load(FIXTURES / "raw_640.npy"))
+        cases.append(
+            ("NMS 8083 candidates", "1t/nms/8083", lambda: non_max_suppression(raw, 0.001, 0.7))
+        )
+    rows = []
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for name, key, fn in cases:
+            for _ in range(args.warmup):
+                fn()
+            wall, cpu = [], []
+            with torch.inference_mode():
+                for _ in range(args.repeats):
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    fn()
+                    cpu.append((time.process_time() - c0) * 1e3)
+                    wall.append((time.perf_counter() - t0) * 1e3)
+            anchor = ANCHOR[key]
+            rows.append({
+                "case": name, "wall_median_ms": round(float(np.median(wall)), 2),
+                "cpu_median_ms": round(float(np.median(cpu)), 2),
+                "ultralytics_1thread_ms": anchor,
+                "cpu_ratio_vs_ultralytics": round(float(np.median(cpu)) / anchor, 3),
+            })  # fmt: skip
+    finally:
+        torch.set_num_threads(old)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=20)
@@ -254,6 +306,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-wait-s", type=float, default=60.0)
     parser.add_argument("--quiet-cores", type=float, default=0.2)
     parser.add_argument("--quick", action="store_true", help="5 repeats, n640 only, no 1280 NMS")
+    parser.add_argument("--tag", default="", help="write results/detect_<tag>.json instead")
+    parser.add_argument("--no-nms", action="store_true", help="skip the NMS and 1-thread sections")
     args = parser.parse_args(argv)
     if args.quick:
         args.repeats, args.warmup, args.models, args.max_wait_s = 5, 1, "n640", 5.0
@@ -265,9 +319,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as td:
         for key in args.models.split(","):
             rows += bench_model(key.strip(), args, Path(td))
-    nms_rows = bench_nms(args)
+    nms_rows = [] if args.no_nms else bench_nms(args)
+    single = [] if args.no_nms else bench_single_thread(args)
     print_table(rows, title=f"forward_raw / detect (conf 0.25), {THREADS} threads, ms")
     print_table(nms_rows, title="NMS alone, conf 0.001, iou 0.7, max_det 300, ms")
+    print_table(single, title="1 thread: wall and process-CPU time (load-robust), ms")
     best_torch = {
         r["model"]: min(
             q["median_ms"] for q in rows
@@ -289,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     others = [r["others_cores_during"] for r in rows + nms_rows]
     path = write_result(
-        "detect",
+        f"detect_{args.tag}" if args.tag else "detect",
         {
             "threads": THREADS,
             "repeats": args.repeats,
@@ -302,6 +358,7 @@ def main(argv: list[str] | None = None) -> int:
             "rows": rows,
             "nms": nms_rows,
             "onnx_vs_torch": summary,
+            "single_thread": single,
             "machine": machine_info(),
         },
     )

@@ -85,3 +85,19 @@ def test_build_model_bad_input(kwargs: dict, arg: str) -> None:
     with pytest.raises(InvalidInputError) as err:
         build_model(**kwargs)
     assert err.value.argument == arg
+
+
+def test_backward_in_train_mode() -> None:
+    torch.manual_seed(0)
+    m = build_model("n", nc=2, width=0.125, depth=0.2).train()
+    feats = m(torch.rand(2, 3, 64, 64))
+    loss = sum(f.float().pow(2).mean() for f in feats)
+    loss.backward()
+    grads = [p.grad for p in m.parameters() if p.requires_grad]
+    assert all(g is not None for g in grads)
+    assert any(float(g.abs().sum()) > 0 for g in grads)
+    assert m.head.dfl.conv.weight.grad is None  # the fixed DFL weights are frozen
+    # eval mode with autograd on (e.g. gradients w.r.t. the input) also works
+    x = torch.rand(1, 3, 64, 64, requires_grad=True)
+    m.eval()(x)[:, 4:].sum().backward()
+    assert x.grad is not None

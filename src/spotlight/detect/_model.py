@@ -156,8 +156,11 @@ class Conv(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         """(B, c1, H, W) → (B, c2, H / s, W / s)."""
-        y = self.bn(self.conv(x))
-        return functional.silu(y) if self.act else y
+        y: Tensor = self.bn(self.conv(x))
+        if not self.act:
+            return y
+        # in place when no graph is recorded (inference): one allocation less per layer
+        return functional.silu(y, inplace=not (torch.is_grad_enabled() and y.requires_grad))
 
     def fuse(self) -> None:
         """Fold ``bn`` into ``conv`` (inference only)."""
@@ -187,7 +190,9 @@ class Bottleneck(nn.Module):
     def forward(self, x: Tensor) -> Tensor:
         """(B, c1, H, W) → (B, c2, H, W)."""
         y: Tensor = self.cv2(self.cv1(x))
-        return x + y if self.add else y
+        if not self.add:
+            return y
+        return y.add_(x) if not (torch.is_grad_enabled() and y.requires_grad) else x + y
 
 
 class C2f(nn.Module):
