@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from spotlight.errors import InvalidInputError
+from spotlight.geometry import orthonormal_basis
 from spotlight.sim._catalog import make_switch
 from spotlight.sim._models import (
     RGB,
@@ -25,6 +26,10 @@ __all__ = ["WORLD_NAMES", "make_world"]
 
 WALL_H = 2.6
 WALL_T = 0.1
+
+
+def _tup3(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _jit(rng: np.random.Generator, color: RGB, amount: float = 0.03) -> RGB:
@@ -273,31 +278,31 @@ def _apartment(seed: int) -> World:
         StaticBox(name="table_leg", center=(2.2, 2.4, 0.35), size=(0.1, 0.1, 0.7), material=wood),
         StaticBox(
             name="kitchen_cabinet",
-            center=(6.8, 0.35, 0.45),
-            size=(1.6, 0.6, 0.9),
+            center=(7.65, 1.0, 0.45),
+            size=(0.6, 1.6, 0.9),
             material=Material(color=(0.92, 0.92, 0.9), texture="paint"),
         ),
         StaticBox(
             name="counter_top",
-            center=(6.8, 0.37, 0.915),
-            size=(1.65, 0.64, 0.03),
+            center=(7.63, 1.0, 0.915),
+            size=(0.64, 1.65, 0.03),
             material=Material(color=(0.3, 0.3, 0.32), texture="metal", texture_strength=0.05),
         ),
         StaticBox(
             name="backsplash",
-            center=(6.8, 0.06, 1.2),
-            size=(1.6, 0.02, 0.55),
+            center=(7.94, 1.0, 1.2),
+            size=(0.02, 1.6, 0.55),
             material=Material(color=(0.85, 0.88, 0.9), texture="tiles", texture_strength=0.1),
         ),
         StaticBox(
             name="bed",
-            center=(6.6, 4.0, 0.25),
-            size=(1.9, 1.5, 0.5),
+            center=(7.3, 3.9, 0.25),
+            size=(1.2, 1.9, 0.5),
             material=Material(
                 color=_jit(rng, (0.85, 0.85, 0.9)), texture="fabric", texture_strength=0.08
             ),
         ),
-        StaticBox(name="dresser", center=(5.0, 4.65, 0.4), size=(0.8, 0.5, 0.8), material=wood),
+        StaticBox(name="dresser", center=(5.3, 2.8, 0.4), size=(0.8, 0.5, 0.8), material=wood),
     ]
     ei = WALL_T / 2 + 0.0  # switch plates sit on the wall surface
     sw = [
@@ -311,21 +316,21 @@ def _apartment(seed: int) -> World:
         make_switch("sw_living_b", "rocker_arrows", (4.5 - ei - 0.01, 0.6, 1.1), (-1, 0, 0)),
         make_switch("sw_kitchen", "push_single", (4.5 + ei + 0.01, 0.7, 1.1), (1, 0, 0)),
         make_switch("sw_bedroom", "rotary_knob", (4.5 + ei + 0.01, 4.5, 1.1), (1, 0, 0)),
-        make_switch("sw_bed_side", "push_small", (X - ei - 0.01, 4.1, 0.75), (-1, 0, 0)),
+        make_switch("sw_bed_side", "push_small", (6.3, Y - ei - 0.01, 0.75), (0, -1, 0)),
         make_switch("sw_hall", "toggle_lever", (2.8, ei + 0.01, 1.1), (0, 1, 0)),
         make_switch("sw_spare", "push_double_stacked", (3.0, Y - ei - 0.01, 1.1), (0, -1, 0)),
     ]
     lamps = [
         Lamp(lamp_id="lamp_living_ceiling", kind="ceiling", position=(2.25, 2.5, 2.3)),
         Lamp(lamp_id="lamp_living_standing", kind="standing", position=(0.45, 4.5, 1.55)),
-        Lamp(lamp_id="lamp_reading", kind="standing", position=(3.9, 0.5, 1.45)),
+        Lamp(lamp_id="lamp_reading", kind="standing", position=(4.1, 2.6, 1.45)),
         Lamp(lamp_id="lamp_kitchen_1", kind="ceiling", position=(5.6, 1.25, 2.3)),
         Lamp(lamp_id="lamp_kitchen_2", kind="ceiling", position=(7.0, 1.25, 2.3)),
         Lamp(lamp_id="lamp_bedroom", kind="ceiling", position=(6.25, 3.75, 2.3)),
         Lamp(
             lamp_id="lamp_bedside",
             kind="standing",
-            position=(7.65, 4.65, 1.1),
+            position=(6.6, 4.72, 1.1),
             shade_radius=0.12,
             shade_height=0.14,
         ),
@@ -369,21 +374,21 @@ def _apartment(seed: int) -> World:
     drawers = [
         Drawer(
             drawer_id="drawer_kitchen_top",
-            closed_front_center=(6.5, 0.67, 0.75),
-            axis=(0, 1, 0),
+            closed_front_center=(7.33, 0.8, 0.75),
+            axis=(-1, 0, 0),
             handle_id="drawer_kitchen_top_handle",
         ),
         Drawer(
             drawer_id="drawer_kitchen_bottom",
-            closed_front_center=(6.5, 0.67, 0.45),
-            axis=(0, 1, 0),
+            closed_front_center=(7.33, 0.8, 0.45),
+            axis=(-1, 0, 0),
             front_size=(0.5, 0.3),
             handle_id="drawer_kitchen_bottom_handle",
         ),
         Drawer(
             drawer_id="drawer_dresser",
-            closed_front_center=(5.0, 4.38, 0.6),
-            axis=(0, -1, 0),
+            closed_front_center=(5.3, 3.07, 0.6),
+            axis=(0, 1, 0),
             front_size=(0.7, 0.22),
             body_depth=0.4,
             handle_id="drawer_dresser_handle",
@@ -413,7 +418,7 @@ def _apartment(seed: int) -> World:
                 articulation_id=dr.drawer_id,
                 center=c,
                 normal=n,
-                axis=(1.0, 0.0, 0.0),
+                axis=_tup3(orthonormal_basis(dr.axis)[0]),
                 length=0.16,
                 standoff=0.035,
                 color=(0.2, 0.2, 0.22),
@@ -463,8 +468,8 @@ def _apartment(seed: int) -> World:
         Decor(
             decor_id="socket_bed",
             kind="socket",
-            center=(X - ei - 0.01, 4.1, 0.3),
-            normal=(-1, 0, 0),
+            center=(6.0, Y - ei - 0.01, 0.3),
+            normal=(0, -1, 0),
             size=(0.085, 0.085),
         ),
     ]
