@@ -485,9 +485,6 @@ def bench_lifting(quick: bool) -> dict[str, Any]:
         frames.append(frame)
         dets.append(per)
     n = sum(len(p) for p in dets)
-    t0 = time.perf_counter()
-    lifted = lift_detections(frames, dets)
-    lift_s = time.perf_counter() - t0
     rows = []
     variants: dict[str, dict[str, Any]] = {
         "single linkage 0.15 m (authors)": {"method": "single"},
@@ -498,15 +495,15 @@ def bench_lifting(quick: bool) -> dict[str, Any]:
         "DBSCAN eps 0.15 m, min_samples 5": {"method": "dbscan", "min_samples": 5},
         "DBSCAN eps 0.15 m, min_samples 20": {"method": "dbscan", "min_samples": 20},
     }
+    lifted = lift_detections(frames, dets)
     for name, kw in variants.items():
         kw = dict(kw)
         min_score = kw.pop("_min_score", 0.0)
+        t0, c0 = time.perf_counter(), time.process_time()
+        src = lift_detections(frames, dets, min_score=min_score)
         t1 = time.perf_counter()
-        src = lifted
-        if min_score > 0:
-            src = lift_detections(frames, dets, min_score=min_score)
         cands = cluster_detections(src, detections=dets, **kw)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         d = np.array([np.min(np.linalg.norm(elems - c.center, axis=1)) for c in cands])
         found = {
             int(np.argmin(np.linalg.norm(elems - c.center, axis=1)))
@@ -517,9 +514,10 @@ def bench_lifting(quick: bool) -> dict[str, Any]:
             {
                 "clustering": name,
                 "detections": n,
-                "lift_s": lift_s,
-                "cluster_s": t2 - t1,  # includes the re-lift for min_score
-                "total_s": lift_s + (t2 - t1),
+                "lift_s": t1 - t0,
+                "cluster_s": t2 - t1,
+                "total_s": t2 - t0,
+                "total_cpu_s": c2 - c0,
                 "candidates": len(cands),
                 "elements_found_3cm": f"{len(found)}/{len(elems)}",
                 "spurious_candidates": int((d >= 0.03).sum()),

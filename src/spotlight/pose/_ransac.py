@@ -166,8 +166,7 @@ def fit_plane_ransac(
         rng: A ``numpy.random.Generator`` or seed; the result is deterministic for a given one.
             ``None`` means seed 0 (deterministic too).
         confidence: If set (in (0, 1)), stop once the standard RANSAC bound says a better plane is
-            found with less than ``1 - confidence`` probability (checked after blocks of 32, 64,
-            then 128 hypotheses).
+            found with less than ``1 - confidence`` probability (checked every 128 hypotheses).
         min_inliers: A plane needs at least this many inliers (>= 3).
         min_inlier_ratio: A plane needs at least this share of the finite points as inliers.
         max_score_points: Pre-emptive scoring: with more finite points than this, hypotheses are
@@ -250,8 +249,7 @@ def fit_plane_ransac(
     done = 0
     limit = iters
     while done < limit:
-        # with early stopping start small: a clean plane needs only tens of hypotheses
-        b = min(_BATCH if confidence is None else min(_BATCH, 32 << len(all_n)), limit - done)
+        b = min(_BATCH, limit - done)
         idx = _draw_samples(gen, n, b, s)
         nrm, off, valid = _hypotheses(local, idx, s)
         done += b
