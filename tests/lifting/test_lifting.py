@@ -265,3 +265,39 @@ def test_cluster_detections_dbscan_drops_noise() -> None:
     assert cands[0].n_members == 10
     with pytest.raises(InvalidInputError, match="method"):
         cluster_detections(lifted, method="kmeans")  # type: ignore[arg-type]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    boxes=arrays(
+        np.float64, st.tuples(st.integers(0, 30), st.just(4)), elements=st.floats(-300, 300)
+    ),
+    drop=st.floats(0, 1),
+    seed=st.integers(0, 50),
+)
+def test_lift_boxes_any_input(boxes: np.ndarray, drop: float, seed: int) -> None:
+    gen = np.random.default_rng(seed)
+    f = _wall_frame((0.8, 0.0, 1.0))
+    depth = f.depth.copy()
+    mask = gen.random(depth.shape) < drop
+    depth[mask] = gen.choice(np.array([0.0, np.nan, np.inf, -1.0], np.float32), int(mask.sum()))
+    frame = RGBDFrame(f.rgb, depth, K, f.T_world_camera)
+    n = len(boxes)
+    lifted = lift_boxes([frame], np.zeros(n, np.int64), boxes, gen.uniform(0, 1, n))
+    assert len(lifted) + lifted.n_no_depth + lifted.n_filtered == n
+    assert np.isfinite(lifted.points_world).all()
+    # every lifted point lies on the wall
+    np.testing.assert_allclose(lifted.points_world[:, 0], WALL_X, atol=1e-3)
+    cands = cluster_detections(lifted)
+    assert sum(c.n_members for c in cands) == len(lifted)
+
+
+def test_lift_and_cluster_pose_failure_keeps_candidate() -> None:
+    f = _wall_frame((0.8, 0.0, 1.0))
+    depth = np.zeros_like(f.depth)
+    depth[60, 70:90] = f.depth[60, 70:90]  # depth in one image row only
+    sparse = RGBDFrame(f.rgb, depth, K, f.T_world_camera)
+    det = Detection(BBox(75.5, 57.6, 84.5, 62.4), 0.9)
+    cands = lift_and_cluster([sparse], [[det]], estimate_poses=True)
+    assert len(cands) == 1  # lifted from the centre row
+    assert cands[0].pose is None  # but its points are collinear: no pose, candidate kept
