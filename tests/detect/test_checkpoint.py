@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pickle
@@ -9,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from spotlight.detect import YoloDetector, build_model, load_checkpoint, read_torch_pickle
 from spotlight.errors import CheckpointError, UnsafeCheckpointError
@@ -300,3 +303,27 @@ def test_default_weights() -> None:
     else:
         with pytest.raises(CheckpointError, match=r"default\.safetensors"):
             YoloDetector.default()
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(data=st.data())
+def test_fuzzed_pickles_only_raise_checkpoint_errors(
+    data: st.DataObject, tmp_path: Path, fixture_pt: Path
+) -> None:
+    with zipfile.ZipFile(fixture_pt) as zf:
+        pkl = bytearray(zf.read("last/data.pkl"))
+    n_edits = data.draw(st.integers(1, 8))
+    for _ in range(n_edits):
+        pos = data.draw(st.integers(0, len(pkl) - 1))
+        pkl[pos] = data.draw(st.integers(0, 255))
+    if data.draw(st.booleans()):
+        pkl = pkl[: data.draw(st.integers(0, len(pkl)))]
+    path = tmp_path / "fuzz.pt"
+    with zipfile.ZipFile(fixture_pt) as zin, zipfile.ZipFile(path, "w") as zout:
+        for info in zin.infolist():
+            body = bytes(pkl) if info.filename == "last/data.pkl" else zin.read(info.filename)
+            zout.writestr(info.filename, body)
+    with contextlib.suppress(CheckpointError):  # includes UnsafeCheckpointError
+        load_checkpoint(path)

@@ -229,6 +229,13 @@ class RestrictedUnpickler(pickle.Unpickler):
         ("pathlib", "WindowsPath"): _path_as_str,
         ("pathlib", "PurePosixPath"): _path_as_str,
         ("pathlib", "PureWindowsPath"): _path_as_str,
+        ("torch", "device"): _path_as_str,  # only the name is kept
+        ("builtins", "slice"): slice,
+        ("builtins", "range"): range,
+        ("builtins", "complex"): complex,
+        ("builtins", "bytearray"): bytearray,
+        ("__builtin__", "slice"): slice,
+        ("__builtin__", "bytearray"): bytearray,
     }
     _NUMPY_INERT: ClassVar[set[str]] = {"_reconstruct", "scalar", "dtype", "ndarray"}
 
@@ -538,6 +545,19 @@ def load_ultralytics_pt(path: str | Path) -> LoadedCheckpoint:
         UnsafeCheckpointError: If the pickle references a global outside the allow-list.
         CheckpointError: For a corrupt file, a non-detection task (naming it) or mismatching weights.
     """
+    try:
+        return _load_ultralytics_pt(path)
+    except CheckpointError:
+        raise
+    except (TypeError, AttributeError, ValueError, KeyError, IndexError, RuntimeError) as exc:
+        # a well-formed pickle whose contents do not have the expected structure
+        raise CheckpointError(
+            f"{path}: unexpected checkpoint structure ({type(exc).__name__}: {exc})"
+        ) from exc
+
+
+def _load_ultralytics_pt(path: str | Path) -> LoadedCheckpoint:
+    """Body of :func:`load_ultralytics_pt`."""
     p = Path(path)
     obj = read_torch_pickle(p)
     top: Mapping[str, Any] = obj if isinstance(obj, Mapping) else {"model": obj}
