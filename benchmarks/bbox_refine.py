@@ -157,6 +157,9 @@ def sim_cases(n: int, seed: int, *, width: int = 1280, height: int = 720) -> lis
 def evaluate(
     cases: list[Case], boxes: list[BBox], kwargs: dict[str, Any]
 ) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+    import cv2
+
+    cv2.setRNGSeed(0)  # HoughLinesP (the paper's method) draws from OpenCV's global RNG
     before, after, times, cpu, fell = [], [], [], [], 0
     for case, box in zip(cases, boxes, strict=True):
         t0, c0 = time.perf_counter(), time.process_time()
