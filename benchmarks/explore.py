@@ -93,7 +93,7 @@ def bench_json(n: int = 1000, repeats: int = 3) -> dict[str, Any]:
 
 
 def bench_register(
-    n_frames: int = 2000, unique: int = 60, detector_frames: int = 10
+    n_frames: int = 2000, unique: int = 60, detector_frames: int = 5
 ) -> dict[str, Any]:
     from spotlight import sim
     from spotlight.scene_graph import SceneGraph, register_switches
@@ -141,11 +141,14 @@ def bench_register(
     except Exception:  # noqa: BLE001 - weights not installed in this build
         det = YoloDetector.from_config(scale="n", nc=1, names=["light switch"], seed=0)
         which = "untrained YOLOv8n (packaged weights not installed)"
-    det.detect(frames[0].rgb, conf=0.7)  # warm-up
-    t0 = time.perf_counter()
-    for f in frames[:detector_frames]:
-        det.detect(f.rgb, conf=0.7)
-    per_frame = (time.perf_counter() - t0) / detector_frames
+    per_size: dict[int, float] = {}
+    for imgsz in (640, 320):
+        det.detect(frames[0].rgb, conf=0.7, imgsz=imgsz)  # warm-up
+        t0 = time.perf_counter()
+        for f in frames[:detector_frames]:
+            det.detect(f.rgb, conf=0.7, imgsz=imgsz)
+        per_size[imgsz] = (time.perf_counter() - t0) / detector_frames
+    per_frame = per_size[640]
     total = per_frame * n_frames + lift_s
     return {
         "frames": n_frames,
@@ -158,6 +161,9 @@ def bench_register(
         "max_position_error_m": max(err) if err else None,
         "detector": which,
         "detector_s_per_frame": per_frame,
+        "detector_s_per_frame_imgsz320": per_size[320],
+        "estimated_total_s_imgsz320": per_size[320] * n_frames + lift_s,
+        "torch_threads": _torch_threads(),
         "estimated_total_s": total,
         "target_s": 60.0,
         "met": total <= 60.0,
@@ -226,6 +232,12 @@ def bench_explore(
             }
         )
     return rows
+
+
+def _torch_threads() -> int:
+    import torch
+
+    return int(torch.get_num_threads())
 
 
 def _robot_kwargs(resolution: tuple[int, int]) -> dict[str, Any]:

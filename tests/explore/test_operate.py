@@ -156,10 +156,18 @@ def test_pair_crops_recentre_on_the_glow() -> None:
     b = _Obs("b", _Explorer._cut(dark, *geo), True, dark, region, geo)
     a = _Obs("a", _Explorer._cut(lit, *geo), True, lit, region, geo)
     assert not (a.image >= 240).any()  # the predicted crop misses the lamp
-    cb, ca = _Explorer.pair_crops(SimpleNamespace(_cut=_Explorer._cut), b, a)  # type: ignore[arg-type]
+    ns = SimpleNamespace(_cut=_Explorer._cut)
+    ns.glow_centre = lambda b, a: _Explorer.glow_centre(ns, b, a)  # type: ignore[arg-type]
+    cb, ca = _Explorer.pair_crops(ns, b, a)  # type: ignore[arg-type]
     assert cb.shape == ca.shape
     assert (ca[8:12, 8:12] >= 240).all() and not (cb >= 240).any()
     # no glow in either: the crops stay on the prediction
     b2 = _Obs("b", _Explorer._cut(dark, *geo), True, dark, region, geo)
-    same = _Explorer.pair_crops(SimpleNamespace(_cut=_Explorer._cut), b2, b2)  # type: ignore[arg-type]
+    same = _Explorer.pair_crops(ns, b2, b2)  # type: ignore[arg-type]
     assert same[0] is b2.image
+    # on in both, a wall saturating only at the brighter exposure does not pull the centre
+    wall = lit.copy()
+    wall[20:100, 40:100] = 255
+    b3 = _Obs("b", _Explorer._cut(wall, *geo), True, wall, region, geo)
+    c = _Explorer.glow_centre(ns, b3, a)  # type: ignore[arg-type]
+    assert c is not None and abs(c[0] - 105.5) < 1 and abs(c[1] - 55.5) < 1

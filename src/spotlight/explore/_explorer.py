@@ -135,38 +135,37 @@ class _Explorer:
         geo = self._crop_geometry(frame, lamp)
         return frame.rgb if geo is None else self._cut(frame.rgb, *geo)
 
-    def pair_crops(self, before: _Obs, after: _Obs) -> tuple[ImageU8, ImageU8]:
-        """Crops of one lamp before/after, re-centred on its glow when it glows in either.
+    def glow_centre(self, before: _Obs, after: _Obs) -> tuple[float, float] | None:
+        """Where the lamp glows in the before/after frames, near its predicted place.
 
-        The map (and the drift estimate) can put the lamp some centimetres off; a lamp that
-        is on is the saturated blob nearest its predicted place inside the search region, so
-        both crops are centred on that blob. Without glow (off in both: no change to see) the
-        crops stay centred on the prediction.
+        The map (and the drift estimate) can put the lamp some centimetres off; a lamp that is
+        on is the saturated blob nearest its predicted place inside the search region. When it
+        glows in both frames only the pixels glowing in both count (a wall it lights saturates
+        at one exposure and not at another; the shade saturates at both). ``None`` without
+        glow (off in both: there is no change to see) or without full frames.
         """
-        assert before.image is not None
-        assert after.image is not None
         if (
             before.full is None
             or after.full is None
             or before.full.shape != after.full.shape
             or after.region is None
             or after.geometry is None
-            or before.geometry is None
         ):
-            return before.image, after.image
+            return None
         r = after.region
         H, W = after.full.shape[:2]
         x0, y0 = max(0, int(r.x1)), max(0, int(r.y1))
         x1, y1 = min(W, int(np.ceil(r.x2))), min(H, int(np.ceil(r.y2)))
         if x1 - x0 < 4 or y1 - y0 < 4:
-            return before.image, after.image
-        glow = (before.full[y0:y1, x0:x1].min(axis=2) >= 240) | (
-            after.full[y0:y1, x0:x1].min(axis=2) >= 240
-        )
+            return None
+        gb = before.full[y0:y1, x0:x1].min(axis=2) >= 240
+        ga = after.full[y0:y1, x0:x1].min(axis=2) >= 240
+        both = gb & ga
+        glow = both if both.sum() >= 6 else (gb | ga)
         count, _, stats, cents = cv2.connectedComponentsWithStats(
             glow.astype(np.uint8), connectivity=8
         )
-        u0, v0, half = after.geometry
+        u0, v0, _ = after.geometry
         best: tuple[float, float, float] | None = None
         for k in range(1, count):
             if stats[k, cv2.CC_STAT_AREA] < 6:
@@ -175,10 +174,18 @@ class _Explorer:
             d = float(np.hypot(cu - u0, cv_ - v0))
             if best is None or d < best[0]:
                 best = (d, cu, cv_)
-        if best is None:
+        return None if best is None else (best[1], best[2])
+
+    def pair_crops(self, before: _Obs, after: _Obs) -> tuple[ImageU8, ImageU8]:
+        """Crops of one lamp before/after, both centred on its glow (:meth:`glow_centre`) when
+        it glows in either frame, else on its predicted place."""
+        assert before.image is not None
+        assert after.image is not None
+        c = self.glow_centre(before, after)
+        if c is None or before.full is None or after.full is None or after.geometry is None:
             return before.image, after.image
-        _, cu, cv_ = best
-        return self._cut(before.full, cu, cv_, half), self._cut(after.full, cu, cv_, half)
+        half = after.geometry[2]
+        return self._cut(before.full, c[0], c[1], half), self._cut(after.full, c[0], c[1], half)
 
     def _lamp_region(self, frame: RGBDFrame, lamp: SceneNode) -> BBox | None:
         """The lamp's box, grown by ``search_margin`` m (the residual drift), in the frame."""
@@ -213,6 +220,16 @@ class _Explorer:
                 min(region.y1, before.region.y1),
                 max(region.x2, before.region.x2),
                 max(region.y2, before.region.y2),
+            )
+        c = self.glow_centre(before, after)
+        if c is not None and after.geometry is not None:  # the lamp's own box around its glow
+            half = after.geometry[2]
+            H, W = after.full.shape[:2]
+            region = BBox(
+                max(0.0, c[0] - half),
+                max(0.0, c[1] - half),
+                min(float(W), c[0] + half),
+                min(float(H), c[1] + half),
             )
         pc = photometric_change(before.full, after.full, region, threshold=self.precheck_threshold)
         self.photometric.append((pc.delta, pc.changed_fraction))
