@@ -177,8 +177,10 @@ class _Explorer:
         return None if best is None else (best[1], best[2])
 
     def pair_crops(self, before: _Obs, after: _Obs) -> tuple[ImageU8, ImageU8]:
-        """Crops of one lamp before/after, both centred on its glow (:meth:`glow_centre`) when
-        it glows in either frame, else on its predicted place."""
+        """Crops of one lamp before/after, centred on its glow (:meth:`glow_centre`).
+
+        Without glow in either frame the crops stay centred on the predicted place.
+        """
         assert before.image is not None
         assert after.image is not None
         c = self.glow_centre(before, after)
