@@ -222,7 +222,7 @@ def orthonormal_basis(normal: Any, up: Any = (0.0, 0.0, 1.0)) -> tuple[Vec3, Vec
     """Return ``(lateral, vertical, normal)``: a right-handed frame attached to a surface.
 
     ``lateral = normalise(up × normal)`` and ``vertical = normal × lateral``, so on a wall
-    ``vertical`` points up and ``lateral`` to the left when looking at the wall. When ``normal``
+    ``vertical`` points up and ``lateral`` to the viewer's right when looking at the wall. When ``normal``
     is parallel to ``up`` the world x axis stands in for ``up``.
     """
     n = as_unit_vector("normal", normal)

@@ -316,9 +316,8 @@ class Pipeline:
         if not accepted:
             return RefineResult(views, None, None)
         poses = [v.candidate.pose for v in accepted if v.candidate is not None]
-        return RefineResult(
-            views, pose.average_poses(poses, method=cfg.averaging), _best_view(accepted)
-        )
+        averaged = pose.average_poses(poses, method=cfg.averaging, reference=candidate.pose)
+        return RefineResult(views, averaged, _best_view(accepted))
 
     def _viewpoints(self, coarse: ElementPose) -> list[Any]:
         return pose.refinement_viewpoints(

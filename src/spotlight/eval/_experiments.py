@@ -12,8 +12,9 @@ import logging
 import math
 import os
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -306,12 +307,23 @@ def _run_job(job: tuple[PipelineConfig, ExperimentSpec, int, int, int]) -> Attem
     return run_attempt(_pipeline_for(config, seed), spec, index, trial, seed=seed)
 
 
-def _limit_threads() -> None:
-    """One thread per worker process: several OpenMP pools on 2 cores only slow each other down."""
+def _set_threads(n: int) -> int:
+    """Set torch's intra-op thread count; return the previous one."""
     import torch
 
-    if torch.get_num_threads() != 1:
-        torch.set_num_threads(1)
+    previous = torch.get_num_threads()
+    if previous != n:
+        torch.set_num_threads(n)
+    return previous
+
+
+@contextmanager
+def _torch_threads(n: int) -> Iterator[None]:
+    previous = _set_threads(n)
+    try:
+        yield
+    finally:
+        _set_threads(previous)
 
 
 def run_experiment(
@@ -322,6 +334,7 @@ def run_experiment(
     workers: int = 1,
     config: PipelineConfig | None = None,
     switches: Sequence[int] | None = None,
+    threads: int = 1,
     progress: bool = True,
 ) -> ExperimentResult:
     """Run one of :data:`EXPERIMENTS` in the simulated test rig.
@@ -335,6 +348,8 @@ def run_experiment(
         config: Base pipeline configuration (default: ``PipelineConfig()``, the improved
             components); the experiment overrides viewpoints, tries and box optimisation.
         switches: Indices of the rig's switches to attempt (default: all nine).
+        threads: torch threads per process. 1 by default: on a busy 2-core machine two OpenMP
+            threads per process made one detection 15× slower (2.1 s against 0.14 s, measured).
         progress: Show a progress bar.
 
     Raises:
@@ -350,10 +365,16 @@ def run_experiment(
     cfg = spec.config(config or PipelineConfig())
     indices = list(range(9)) if switches is None else list(switches)
     jobs = [(cfg, spec, i, t, seed) for t in range(int(trials)) for i in indices]
+    check_positive("threads", threads)
     if workers == 1:
-        records = [_run_job(j) for j in progress_iter(jobs, desc=f"eval {name}", progress=progress)]
+        with _torch_threads(int(threads)):
+            records = [
+                _run_job(j) for j in progress_iter(jobs, desc=f"eval {name}", progress=progress)
+            ]
     else:
-        with ProcessPoolExecutor(max_workers=int(workers), initializer=_limit_threads) as pool:
+        with ProcessPoolExecutor(
+            max_workers=int(workers), initializer=_set_threads, initargs=(int(threads),)
+        ) as pool:
             records = list(
                 progress_iter(
                     pool.map(_run_job, jobs),
