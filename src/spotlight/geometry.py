@@ -93,7 +93,7 @@ class Transform:
         parent: Optional name of the "to" frame; checked when composing.
         child: Optional name of the "from" frame.
 
-    Example:
+    Examples:
         >>> T = Transform.from_rt(np.eye(3), [1.0, 0.0, 0.0])
         >>> (T @ np.zeros(3)).tolist()
         [1.0, 0.0, 0.0]
@@ -403,7 +403,7 @@ def points_from_depth(depth: DepthF32, K: Any, *, stride: int = 1) -> PointsF64:
     Raises:
         InvalidInputError: If ``depth`` is not 2-D or ``K`` is not (3, 3).
 
-    Example:
+    Examples:
         >>> points_from_depth(np.ones((2, 2), np.float32), np.eye(3)).shape
         (4, 3)
     """

@@ -39,7 +39,7 @@ __all__ = [
 class BBox:
     """An axis-aligned box in full-image pixel coordinates, ``x1 < x2`` and ``y1 < y2``.
 
-    Example:
+    Examples:
         >>> BBox(0, 0, 10, 20).center
         (5.0, 10.0)
     """

@@ -11,7 +11,7 @@ The pieces (all re-exported here):
 * :mod:`~spotlight.affordance.predict` — :func:`predict_affordance`, :func:`detect_state_change`,
   :func:`photometric_change`.
 
-Example:
+Examples:
     >>> from spotlight.affordance import parse_affordance, motion_primitives
     >>> from spotlight.types import ElementPose
     >>> aff = parse_affordance("push button switch, double, buttons side-by-side, top/bot push")

@@ -39,7 +39,7 @@ _MAX_BODY_BYTES = 16 * 1024 * 1024
 class AsyncOpenAICompatibleClient:
     """The asyncio twin of :class:`OpenAICompatibleClient` (same arguments; ``sleep`` is async).
 
-    Example:
+    Examples:
         >>> client = AsyncOpenAICompatibleClient(base_url="http://localhost:8000/v1", model="m")
         >>> client.model
         'm'

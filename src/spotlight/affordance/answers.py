@@ -69,7 +69,7 @@ class SwitchAffordance(BaseModel):
     ``not_a_switch`` carries ``button_count=1, arrangement="single", symbol_hint="none"``. Several
     buttons described as ``single`` are contradictory and rejected.
 
-    Example:
+    Examples:
         >>> SwitchAffordance(switch_type="push_button", button_count=2,
         ...                  arrangement="side_by_side", symbol_hint="none").button_count
         2
@@ -123,7 +123,7 @@ class StateChange(BaseModel):
     Attributes:
         change: ``off_to_on``, ``on_to_off``, ``no_change`` or ``uncertain``.
 
-    Example:
+    Examples:
         >>> StateChange(change="off_to_on").delta
         1
     """

@@ -64,7 +64,7 @@ class CachedVLMClient:
         hits: Answers served from the cache.
         misses: Answers fetched from the wrapped client.
 
-    Example:
+    Examples:
         >>> import tempfile, numpy as np
         >>> class Echo:
         ...     model = "echo"

@@ -488,7 +488,7 @@ def parse_affordance(text: str) -> SwitchAffordance:
             holds the text.
         InvalidInputError: If ``text`` is not a ``str``.
 
-    Example:
+    Examples:
         >>> parse_affordance("push button switch, double, buttons side-by-side, top/bot push").describe()
         'push_button ×2 side_by_side, symbols top_bottom'
     """
@@ -576,7 +576,7 @@ def parse_state_change(text: str) -> StateChange:
         VLMResponseError: If no verdict is named or the deciding part names two.
         InvalidInputError: If ``text`` is not a ``str``.
 
-    Example:
+    Examples:
         >>> parse_state_change("The bulb is now lit. Option 1: lamp goes from off to on").change
         'off_to_on'
     """

@@ -121,7 +121,7 @@ def motion_primitives(
             message names the combination.
         InvalidInputError: For a non-positive ``offset``, a bad ``up`` or a wrong argument type.
 
-    Example:
+    Examples:
         >>> aff = SwitchAffordance(switch_type="push_button", button_count=1,
         ...                        arrangement="single", symbol_hint="none")
         >>> [p.label for p in motion_primitives(aff, ElementPose([1, 0, 1], [-1, 0, 0]))]

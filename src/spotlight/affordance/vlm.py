@@ -107,7 +107,7 @@ class OpenAICompatibleClient:
     Raises:
         InvalidInputError: For a malformed ``base_url`` or bad settings.
 
-    Example:
+    Examples:
         >>> client = OpenAICompatibleClient(base_url="http://localhost:11434/v1", model="llava",
         ...                                 api_key="not-needed")
         >>> client

@@ -25,7 +25,7 @@ side, and ``L_rect`` is a shape prior.
     edge; and the detector box is returned (``fell_back``) unless all four sides found the
     casing and the loss improved.
 
-Example:
+Examples:
     >>> import numpy as np
     >>> from spotlight.types import BBox
     >>> img = np.full((120, 160, 3), 90, np.uint8)

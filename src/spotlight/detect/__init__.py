@@ -4,7 +4,7 @@ Loads ultralytics ``.pt`` checkpoints without ultralytics and without running pi
 library's own ``.safetensors`` + JSON metadata format; ultralytics-equivalent letterbox, decoding and
 (pure torch) NMS; optional reference post-filters; ONNX export and an onnxruntime backend.
 
-Example:
+Examples:
     >>> import spotlight as sl  # doctest: +SKIP
     >>> det = sl.detect.YoloDetector.from_checkpoint("weights.pt")  # doctest: +SKIP
     >>> dets = det.detect(rgb, conf=0.25, iou=0.7, imgsz=640)  # doctest: +SKIP

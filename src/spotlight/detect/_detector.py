@@ -244,7 +244,7 @@ class YoloDetector(DetectorBase):
         channels_last: Use channels-last memory format (faster convolutions on CPU).
         imgsz: The image size the weights were trained at, when known (informational).
 
-    Example:
+    Examples:
         >>> det = YoloDetector.from_config(scale="n", nc=1, names=["light_switch"], seed=0)
         >>> det.names, det.nc, det.stride
         (['light_switch'], 1, 32)

@@ -666,7 +666,7 @@ def build_model(
     Raises:
         InvalidInputError: For an unknown scale, ``nc < 1`` or non-positive multiples.
 
-    Example:
+    Examples:
         >>> m = build_model("n", nc=1)
         >>> m.stride.tolist(), m.nc, m.reg_max
         ([8.0, 16.0, 32.0], 1, 16)

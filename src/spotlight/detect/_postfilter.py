@@ -102,7 +102,7 @@ def filter_detections(
     Returns:
         The surviving detections, input order kept.
 
-    Example:
+    Examples:
         >>> from spotlight.types import BBox, Detection
         >>> dets = [Detection(BBox(0, 0, 10, 10), 0.9), Detection(BBox(0, 0, 10, 40), 0.8)]
         >>> [d.score for d in filter_detections(dets)]

@@ -1,6 +1,6 @@
 """The paper's experiments in simulation (Table II) and the end-to-end demo.
 
-Example:
+Examples:
     >>> from spotlight.eval import run_experiment
     >>> result = run_experiment("CF", trials=1, switches=[0], progress=False)  # doctest: +SKIP
     >>> result.success_rate, result.ci95  # doctest: +SKIP

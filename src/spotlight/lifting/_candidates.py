@@ -215,7 +215,7 @@ def lift_and_cluster(
     Returns:
         :class:`ElementCandidate` list, best first.
 
-    Example:
+    Examples:
         >>> from spotlight.geometry import CameraIntrinsics
         >>> from spotlight.types import BBox
         >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)

@@ -7,7 +7,7 @@ frame, with :func:`estimate_pose_detailed` returning the :class:`EstimateQuality
 :func:`gate_view` (accept a view only within 5 cm of the coarse estimate) and
 :func:`average_poses` (the paper's mean, or a robust quality-weighted mean).
 
-Example:
+Examples:
     >>> import numpy as np
     >>> from spotlight.geometry import CameraIntrinsics
     >>> from spotlight.types import BBox, RGBDFrame

@@ -380,7 +380,7 @@ def estimate_pose(
 ) -> ElementPose:
     """Estimate an element's world-frame pose from one RGB-D frame; see :func:`estimate_pose_detailed`.
 
-    Example:
+    Examples:
         >>> from spotlight.geometry import CameraIntrinsics
         >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
         >>> frame = RGBDFrame(np.zeros((48, 64, 3), np.uint8), np.full((48, 64), 0.5, np.float32),

@@ -181,7 +181,7 @@ def fit_plane_ransac(
         InvalidInputError: If ``points`` is not an (N, 3) numeric array or a parameter is out of
             range.
 
-    Example:
+    Examples:
         >>> rng = np.random.default_rng(0)
         >>> xy = rng.uniform(-1, 1, (200, 2))
         >>> fit = fit_plane_ransac(np.c_[xy, np.full(200, 0.5)], rng=rng)

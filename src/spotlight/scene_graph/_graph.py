@@ -37,7 +37,7 @@ class SceneGraph:
     nodes, ``controls`` edges run from a switch to a lamp, and there is at most one edge per
     ``(source, target, kind)``. Records are immutable; ``update_node`` replaces them.
 
-    Example:
+    Examples:
         >>> g = SceneGraph()
         >>> g.add_node(SceneNode("sw", "light switch", [0, 0, 1]))
         >>> g.add_node(SceneNode("lamp", "lamp", [2, 0, 1]))

@@ -72,7 +72,7 @@ _DRAWER_LABELS = frozenset({"drawer"})
 def kind_from_label(label: str) -> NodeKind:
     """The :class:`NodeKind` a class label implies (``OBJECT`` for anything unknown).
 
-    Example:
+    Examples:
         >>> kind_from_label("Light Switch").value
         'switch'
     """

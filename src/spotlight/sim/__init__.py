@@ -1,6 +1,6 @@
 """Simulated world, RGB-D renderer, robot and VLM: everything runs without hardware.
 
-Example:
+Examples:
     >>> import numpy as np
     >>> from spotlight import sim
     >>> world = sim.make_world("test_rig")

@@ -374,7 +374,7 @@ def follow_trajectory(
 ) -> InteractionOutcome:
     """Execute an opening trajectory in ``world``; the outcome of :func:`execute_opening`.
 
-    Example:
+    Examples:
         >>> from spotlight import sim
         >>> from spotlight.articulated import opening_trajectory
         >>> world = sim.make_world("apartment")

@@ -511,7 +511,7 @@ def make_world(name: str, *, seed: int = 0) -> World:
     Raises:
         InvalidInputError: For an unknown name (the message lists the known ones).
 
-    Example:
+    Examples:
         >>> world = make_world("test_rig")
         >>> len(world.switches)
         9
