@@ -93,16 +93,6 @@ class _CountingRobot:
         return self._c.robot.stow()
 
 
-def _standoff_base(point: np.ndarray, normal: np.ndarray, distance: float) -> SE2Pose:
-    """A base pose ``distance`` m in front of a wall point, facing it."""
-    n = np.array([normal[0], normal[1], 0.0])
-    if np.linalg.norm(n) < 1e-6:
-        n = np.array([1.0, 0.0, 0.0])
-    n /= np.linalg.norm(n)
-    p = point[:2] + distance * n[:2]
-    return SE2Pose(float(p[0]), float(p[1]), float(math.atan2(-n[1], -n[0])))
-
-
 def default_operate(
     robot: Robot, switch: SceneNode, primitive: MotionPrimitive, *, standoff: float = 0.75
 ) -> InteractionOutcome:
