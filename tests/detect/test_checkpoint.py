@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spotlight.detect import YoloDetector, build_model, load_checkpoint, read_torch_pickle
@@ -305,25 +305,35 @@ def test_default_weights() -> None:
             YoloDetector.default()
 
 
-@settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+@pytest.fixture(scope="module")
+def fixture_records(fixture_pt: Path) -> tuple[bytes, dict[str, bytes]]:
+    with zipfile.ZipFile(fixture_pt) as zf:
+        pkl = zf.read("last/data.pkl")
+        records = {
+            n.rsplit("/", 1)[1]: zf.read(n) for n in zf.namelist() if n.startswith("last/data/")
+        }
+    return pkl, records
+
+
+@settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_fuzzed_pickles_only_raise_checkpoint_errors(
-    data: st.DataObject, tmp_path: Path, fixture_pt: Path
+    data: st.DataObject, fixture_records: tuple[bytes, dict[str, bytes]]
 ) -> None:
-    with zipfile.ZipFile(fixture_pt) as zf:
-        pkl = bytearray(zf.read("last/data.pkl"))
-    n_edits = data.draw(st.integers(1, 8))
-    for _ in range(n_edits):
-        pos = data.draw(st.integers(0, len(pkl) - 1))
-        pkl[pos] = data.draw(st.integers(0, 255))
+    from spotlight.detect._checkpoint import checkpoint_from_object, unpickle_bytes
+
+    pkl = bytearray(fixture_records[0])
+    records = fixture_records[1]
+    for _ in range(data.draw(st.integers(1, 8))):
+        pkl[data.draw(st.integers(0, len(pkl) - 1))] = data.draw(st.integers(0, 255))
     if data.draw(st.booleans()):
         pkl = pkl[: data.draw(st.integers(0, len(pkl)))]
-    path = tmp_path / "fuzz.pt"
-    with zipfile.ZipFile(fixture_pt) as zin, zipfile.ZipFile(path, "w") as zout:
-        for info in zin.infolist():
-            body = bytes(pkl) if info.filename == "last/data.pkl" else zin.read(info.filename)
-            zout.writestr(info.filename, body)
+
+    def read_record(key: str) -> bytes:
+        if key not in records:
+            raise CheckpointError(f"no record {key}")
+        return records[key]
+
     with contextlib.suppress(CheckpointError):  # includes UnsafeCheckpointError
-        load_checkpoint(path)
+        obj = unpickle_bytes(bytes(pkl), read_record)
+        checkpoint_from_object(obj, where="fuzz")

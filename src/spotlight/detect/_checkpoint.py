@@ -24,7 +24,7 @@ import logging
 import math
 import pickle
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -47,11 +47,13 @@ __all__ = [
     "FORMAT_VERSION",
     "LoadedCheckpoint",
     "RestrictedUnpickler",
+    "checkpoint_from_object",
     "load_checkpoint",
     "load_safetensors",
     "load_ultralytics_pt",
     "read_torch_pickle",
     "save_safetensors",
+    "unpickle_bytes",
 ]
 
 logger = logging.getLogger(__name__)
@@ -357,13 +359,33 @@ def read_torch_pickle(path: str | Path) -> Any:
 
         try:
             data = zf.read(pkls[0])
-            return RestrictedUnpickler(io.BytesIO(data), read_record).load()
-        except CheckpointError:
-            raise
-        except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, ValueError, TypeError,
-                AttributeError, IndexError, KeyError, RuntimeError, OverflowError,
-                MemoryError) as exc:  # fmt: skip
+        except (zipfile.BadZipFile, ValueError, OSError) as exc:
             raise CheckpointError(f"{p}: corrupt checkpoint ({type(exc).__name__}: {exc})") from exc
+        return unpickle_bytes(data, read_record, where=str(p))
+
+
+def unpickle_bytes(
+    data: bytes, read_record: Callable[[str], bytes], *, where: str = "<bytes>"
+) -> Any:
+    """Unpickle ``data`` with :class:`RestrictedUnpickler`; any failure becomes a CheckpointError.
+
+    Args:
+        data: The pickle stream (a torch archive's ``data.pkl``).
+        read_record: ``key -> bytes`` of the archive's storage records.
+        where: Name used in error messages.
+
+    Raises:
+        UnsafeCheckpointError: For a global outside the allow-list.
+        CheckpointError: For a corrupt stream.
+    """
+    try:
+        return RestrictedUnpickler(io.BytesIO(data), read_record).load()
+    except CheckpointError:
+        raise
+    except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, ValueError, TypeError,
+            AttributeError, IndexError, KeyError, RuntimeError, OverflowError,
+            MemoryError) as exc:  # fmt: skip
+        raise CheckpointError(f"{where}: corrupt checkpoint ({type(exc).__name__}: {exc})") from exc
 
 
 # ------------------------------------------------------------------------------------------------
@@ -545,21 +567,28 @@ def load_ultralytics_pt(path: str | Path) -> LoadedCheckpoint:
         UnsafeCheckpointError: If the pickle references a global outside the allow-list.
         CheckpointError: For a corrupt file, a non-detection task (naming it) or mismatching weights.
     """
+    return checkpoint_from_object(read_torch_pickle(path), where=str(path))
+
+
+def checkpoint_from_object(obj: Any, *, where: str) -> LoadedCheckpoint:
+    """Turn an unpickled (placeholder) object into a :class:`LoadedCheckpoint`.
+
+    Raises:
+        CheckpointError: For a non-detection task, a structure that is not an ultralytics
+            checkpoint / state_dict, or mismatching weights.
+    """
     try:
-        return _load_ultralytics_pt(path)
+        return _from_object(obj, where)
     except CheckpointError:
         raise
     except (TypeError, AttributeError, ValueError, KeyError, IndexError, RuntimeError) as exc:
         # a well-formed pickle whose contents do not have the expected structure
         raise CheckpointError(
-            f"{path}: unexpected checkpoint structure ({type(exc).__name__}: {exc})"
+            f"{where}: unexpected checkpoint structure ({type(exc).__name__}: {exc})"
         ) from exc
 
 
-def _load_ultralytics_pt(path: str | Path) -> LoadedCheckpoint:
-    """Body of :func:`load_ultralytics_pt`."""
-    p = Path(path)
-    obj = read_torch_pickle(p)
+def _from_object(obj: Any, p: str) -> LoadedCheckpoint:
     top: Mapping[str, Any] = obj if isinstance(obj, Mapping) else {"model": obj}
     model_obj = top.get("ema") or top.get("model")
     train_args = top.get("train_args") if isinstance(top.get("train_args"), Mapping) else {}
