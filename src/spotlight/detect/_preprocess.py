@@ -107,7 +107,8 @@ def to_input_tensor(images: list[ImageU8], *, device: torch.device | str = "cpu"
 
     The result is a channels-last view (NHWC memory), which is what a channels-last model wants.
     """
-    batch = np.stack(images)  # a copy: inputs may be read-only (RGBDFrame.rgb), torch needs writable memory
+    # a copy: inputs may be read-only (RGBDFrame.rgb), and torch.from_numpy needs writable memory
+    batch = np.stack(images)
     x = torch.from_numpy(batch).to(device).permute(0, 3, 1, 2)
     return x.float().div_(255.0)
 
