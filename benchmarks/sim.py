@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import print_table, write_result  # noqa: E402
+from _common import print_table, write_result
 
-from spotlight import sim  # noqa: E402
-from spotlight.geometry import look_at  # noqa: E402
-from spotlight.types import BBox  # noqa: E402
+from spotlight import sim
+from spotlight.geometry import look_at
+from spotlight.types import BBox
 
 
 def _poses(world: sim.World, n: int, rng: np.random.Generator) -> list[Any]:
@@ -38,7 +38,9 @@ def _poses(world: sim.World, n: int, rng: np.random.Generator) -> list[Any]:
     elements = world.switches
     for _ in range(n):
         e = elements[int(rng.integers(len(elements)))]
-        out.append(sim.random_camera_pose(e.center, e.normal, rng, distance=(0.4, 2.5), max_angle_deg=45))
+        out.append(
+            sim.random_camera_pose(e.center, e.normal, rng, distance=(0.4, 2.5), max_angle_deg=45)
+        )
     return out
 
 
@@ -122,7 +124,11 @@ def bench_vlm(trials: int) -> list[dict[str, Any]]:
     for _ in range(trials):
         for s in world.switches:
             T = sim.look_at_element(
-                world, s.element_id, distance=float(rng.uniform(0.3, 1.0)), yaw_deg=float(rng.uniform(-35, 35)), pitch_deg=float(rng.uniform(-15, 15))
+                world,
+                s.element_id,
+                distance=float(rng.uniform(0.3, 1.0)),
+                yaw_deg=float(rng.uniform(-35, 35)),
+                pitch_deg=float(rng.uniform(-15, 15)),
             )
             out = sim.render(world, T, K, rng=rng)
             tr = next((t for t in out.truth if t.element_id == s.element_id), None)
@@ -137,10 +143,21 @@ def bench_vlm(trials: int) -> list[dict[str, Any]]:
             per_model.setdefault(s.model, []).append(int(ok))
             b = tr.bbox
             j = rng.uniform(-0.2, 0.2, 4) * np.array([b.width, b.height, b.width, b.height])
-            jb = BBox(b.x1 + j[0], b.y1 + j[1], max(b.x2 + j[2], b.x1 + j[0] + 2), max(b.y2 + j[3], b.y1 + j[1] + 2))
+            jb = BBox(
+                b.x1 + j[0],
+                b.y1 + j[1],
+                max(b.x2 + j[2], b.x1 + j[0] + 2),
+                max(b.y2 + j[3], b.y1 + j[1] + 2),
+            )
             hits["jitter_20pct"] += vlm.classify_crop(_crop(out.frame.rgb, jb)) == truth
-    rows = [{"task": f"affordance ({k} boxes)", "n": n, "accuracy": round(v / max(n, 1), 3)} for k, v in hits.items()]
-    rows += [{"task": f"affordance {m}", "n": len(v), "accuracy": round(float(np.mean(v)), 3)} for m, v in sorted(per_model.items())]
+    rows = [
+        {"task": f"affordance ({k} boxes)", "n": n, "accuracy": round(v / max(n, 1), 3)}
+        for k, v in hits.items()
+    ]
+    rows += [
+        {"task": f"affordance {m}", "n": len(v), "accuracy": round(float(np.mean(v)), 3)}
+        for m, v in sorted(per_model.items())
+    ]
     # lamps
     apt = sim.make_world("apartment")
     K2 = sim.default_intrinsics(320, 240)
@@ -161,21 +178,33 @@ def bench_vlm(trials: int) -> list[dict[str, Any]]:
         for pair, want in (((a, c), "off_to_on"), ((c, b), "on_to_off"), ((a, b), "no_change")):
             tot += 1
             ok += vlm.compare_lamp(*pair) == want
-    rows.append({"task": "lamp change (7 lamps × 3 pairs)", "n": tot, "accuracy": round(ok / tot, 3)})
-    rows.append({"task": "classify_crop median ms", "n": len(t_cls), "accuracy": round(float(np.median(t_cls)) * 1e3, 2)})
+    rows.append(
+        {"task": "lamp change (7 lamps × 3 pairs)", "n": tot, "accuracy": round(ok / tot, 3)}
+    )
+    rows.append(
+        {
+            "task": "classify_crop median ms",
+            "n": len(t_cls),
+            "accuracy": round(float(np.median(t_cls)) * 1e3, 2),
+        }
+    )
     return rows
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer frames and a 100-image dataset")
-    ap.add_argument("--images", type=int, default=None, help="dataset size (default 1000, quick 100)")
+    ap.add_argument(
+        "--images", type=int, default=None, help="dataset size (default 1000, quick 100)"
+    )
     args = ap.parse_args(argv)
     repeats = 8 if args.quick else 30
     n_images = args.images or (100 if args.quick else 1000)
     load_before = os.getloadavg()[0]
     render_rows = bench_render(repeats)
-    print_table(render_rows, title=f"render (load average {load_before:.1f} on {os.cpu_count()} CPUs)")
+    print_table(
+        render_rows, title=f"render (load average {load_before:.1f} on {os.cpu_count()} CPUs)"
+    )
     ds = bench_dataset(n_images)
     print_table([ds], title="write_yolo_dataset 640x640")
     vlm_rows = bench_vlm(2 if args.quick else 6)

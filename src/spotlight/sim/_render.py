@@ -331,7 +331,9 @@ def render(
         if sensor.grazing_cos > 0:
             drop |= cos < sensor.grazing_cos
         if sensor.dark_dropout > 0:
-            dark = np.flatnonzero(lin.sum(axis=1) * np.float32(gain / 3) < sensor.dark_threshold)
+            dark = np.flatnonzero(
+                (lin[:, 0] + lin[:, 1] + lin[:, 2]) * np.float32(gain / 3) < sensor.dark_threshold
+            )
             drop[dark[rng.random(len(dark)) < sensor.dark_dropout]] = True
         drop2 = drop.reshape(H, W)
         if sensor.edge_dropout > 0:
