@@ -42,6 +42,8 @@ class _Obs:
     full: ImageU8 | None = None  # the whole frame (for the photometric pre-check)
     region: BBox | None = None  # the lamp's box in ``full``, grown by the search margin
     geometry: tuple[float, float, float] | None = None  # predicted (u, v, half crop side)
+    frame: RGBDFrame | None = None
+    lamp_id: str = ""
 
 
 class _Explorer:
@@ -124,70 +126,96 @@ class _Explorer:
 
     @staticmethod
     def _cut(rgb: ImageU8, u: float, v: float, half: float) -> ImageU8:
+        """A square of side ``2 half + 1`` px about (u, v), shifted inside the image."""
         H, W = rgb.shape[:2]
-        x0, x1 = int(max(0, u - half)), int(min(W, u + half + 1))
-        y0, y1 = int(max(0, v - half)), int(min(H, v + half + 1))
-        if x1 - x0 < 8 or y1 - y0 < 8:
+        side = min(int(2 * half) + 1, W, H)
+        if side < 8:
             return rgb
-        return np.ascontiguousarray(rgb[y0:y1, x0:x1])
+        x0 = min(max(0, round(u - side / 2)), W - side)
+        y0 = min(max(0, round(v - side / 2)), H - side)
+        return np.ascontiguousarray(rgb[y0 : y0 + side, x0 : x0 + side])
 
     def _lamp_crop(self, frame: RGBDFrame, lamp: SceneNode) -> ImageU8:
         geo = self._crop_geometry(frame, lamp)
         return frame.rgb if geo is None else self._cut(frame.rgb, *geo)
 
-    def glow_centre(self, before: _Obs, after: _Obs) -> tuple[float, float] | None:
-        """Where the lamp glows in the before/after frames, near its predicted place.
+    def glow_centre(self, obs: _Obs, mask: np.ndarray | None = None) -> tuple[float, float] | None:
+        """Where the lamp glows in one observation, or ``None`` (not glowing, or no frame).
 
-        The map (and the drift estimate) can put the lamp some centimetres off; a lamp that is
-        on is the saturated blob nearest its predicted place inside the search region. When it
-        glows in both frames only the pixels glowing in both count (a wall it lights saturates
-        at one exposure and not at another; the shade saturates at both). ``None`` without
-        glow (off in both: there is no change to see) or without full frames.
+        The map (and the drift estimate) can put the lamp some centimetres off, and two
+        observations from the same planned view differ by the drift in between; so each crop is
+        centred on its own frame's glow: the saturated pixels whose depth puts them at the
+        lamp's height (± half its box and 8 cm) and within its radius plus ``search_margin``
+        plus 0.15 m of it horizontally (a drift is horizontal), the front-most of them (the
+        shade, not the wall it lights up behind it).
         """
-        if (
-            before.full is None
-            or after.full is None
-            or before.full.shape != after.full.shape
-            or after.region is None
-            or after.geometry is None
-        ):
+        f = obs.frame
+        if f is None or obs.region is None or not obs.lamp_id:
             return None
-        r = after.region
-        H, W = after.full.shape[:2]
+        lamp = self.graph.node(obs.lamp_id)
+        r = obs.region
+        H, W = f.shape
         x0, y0 = max(0, int(r.x1)), max(0, int(r.y1))
         x1, y1 = min(W, int(np.ceil(r.x2))), min(H, int(np.ceil(r.y2)))
-        if x1 - x0 < 4 or y1 - y0 < 4:
+        if x1 - x0 < 2 or y1 - y0 < 2:
             return None
-        gb = before.full[y0:y1, x0:x1].min(axis=2) >= 240
-        ga = after.full[y0:y1, x0:x1].min(axis=2) >= 240
-        both = gb & ga
-        glow = both if both.sum() >= 6 else (gb | ga)
-        count, _, stats, cents = cv2.connectedComponentsWithStats(
-            glow.astype(np.uint8), connectivity=8
+        glow = (f.rgb[y0:y1, x0:x1].min(axis=2) >= 240) if mask is None else mask[y0:y1, x0:x1]
+        z = f.depth[y0:y1, x0:x1].astype(np.float64)
+        ii, jj = np.nonzero(glow & np.isfinite(z) & (z > 0))
+        if len(ii) < 4:
+            return None
+        K = f.intrinsics
+        zz = z[ii, jj]
+        u, v = jj + x0, ii + y0
+        pc = np.stack([(u - K.cx) * zz / K.fx, (v - K.cy) * zz / K.fy, zz], axis=1)
+        pw = f.T_world_camera.apply(pc)
+        ext = np.array([0.3, 0.3, 0.2]) if lamp.box is None else lamp.box.extent
+        rad = 0.5 * float(ext[:2].max())
+        # a base drift moves things horizontally only: loose across, tight in height
+        dxy = np.linalg.norm(pw[:, :2] - lamp.position[:2], axis=1)
+        near = (dxy <= rad + self.search_margin + 0.15) & (
+            np.abs(pw[:, 2] - lamp.position[2]) <= 0.5 * float(ext[2]) + 0.08
         )
-        u0, v0, _ = after.geometry
-        best: tuple[float, float, float] | None = None
-        for k in range(1, count):
-            if stats[k, cv2.CC_STAT_AREA] < 6:
-                continue
-            cu, cv_ = float(cents[k][0]) + x0, float(cents[k][1]) + y0
-            d = float(np.hypot(cu - u0, cv_ - v0))
-            if best is None or d < best[0]:
-                best = (d, cu, cv_)
-        return None if best is None else (best[1], best[2])
+        if near.sum() < 4:
+            return None
+        # the shade is in front of the wall it lights: keep the front-most glow
+        zn = zz[near]
+        front = zn <= np.percentile(zn, 5) + 2.4 * rad
+        return float(u[near][front].mean()), float(v[near][front].mean())
 
     def pair_crops(self, before: _Obs, after: _Obs) -> tuple[ImageU8, ImageU8]:
-        """Crops of one lamp before/after, centred on its glow (:meth:`glow_centre`).
+        """Crops of one lamp before/after, each centred on its own glow (:meth:`glow_centre`).
 
-        Without glow in either frame the crops stay centred on the predicted place.
+        A crop whose frame shows no glow is centred on the lamp's predicted place; both crops
+        have the same size (the after one's).
         """
         assert before.image is not None
         assert after.image is not None
-        c = self.glow_centre(before, after)
-        if c is None or before.full is None or after.full is None or after.geometry is None:
+        if before.full is None or after.full is None or after.geometry is None:
             return before.image, after.image
         half = after.geometry[2]
-        return self._cut(before.full, c[0], c[1], half), self._cut(after.full, c[0], c[1], half)
+        cb, ca = self.glow_centre(before), self.glow_centre(after)
+        if cb is not None and ca is not None and before.full.shape == after.full.shape:
+            # on in both: align the frames and keep what glows in both (the shade; a wall
+            # saturates only at the brighter exposure)
+            g0 = cv2.cvtColor(before.full, cv2.COLOR_RGB2GRAY).astype(np.float32)
+            g1 = cv2.cvtColor(after.full, cv2.COLOR_RGB2GRAY).astype(np.float32)
+            (dx, dy), _ = cv2.phaseCorrelate(g0, g1)
+            if abs(dx) < half and abs(dy) < half:
+                H, W = g0.shape
+                M = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]], np.float32)
+                gb = (before.full.min(axis=2) >= 240).astype(np.uint8)
+                moved = cv2.warpAffine(gb, M, (W, H), flags=cv2.INTER_NEAREST) > 0
+                c = self.glow_centre(after, mask=moved & (after.full.min(axis=2) >= 240))
+                if c is not None:
+                    ca, cb = c, (c[0] - dx, c[1] - dy)
+        out: list[ImageU8] = []
+        for o, img, c in ((before, before.image, cb), (after, after.image, ca)):
+            assert o.full is not None
+            if c is None and o.geometry is not None:
+                c = (o.geometry[0], o.geometry[1])
+            out.append(img if c is None else self._cut(o.full, c[0], c[1], half))
+        return out[0], out[1]
 
     def _lamp_region(self, frame: RGBDFrame, lamp: SceneNode) -> BBox | None:
         """The lamp's box, grown by ``search_margin`` m (the residual drift), in the frame."""
@@ -207,33 +235,20 @@ class _Explorer:
             return None
         return BBox(x1, y1, x2, y2)
 
-    def precheck(self, before: _Obs, after: _Obs) -> bool | None:
-        """False when the photometric pre-check finds no change (no VLM call needed)."""
+    def precheck(self, before: ImageU8, after: ImageU8) -> bool | None:
+        """False when the photometric pre-check finds no change in the crops (no VLM call).
+
+        :func:`spotlight.affordance.photometric_change` on the central ``1 / crop_scale`` of
+        the two lamp crops (the lamp), exposure compensated from the crops' borders.
+        """
         from spotlight.affordance import photometric_change
 
-        if self.precheck_threshold is None or before.full is None or after.full is None:
+        if self.precheck_threshold is None or before.shape != after.shape:
             return None
-        if before.full.shape != after.full.shape or after.region is None:
-            return None
-        region = after.region
-        if before.region is not None:
-            region = BBox(
-                min(region.x1, before.region.x1),
-                min(region.y1, before.region.y1),
-                max(region.x2, before.region.x2),
-                max(region.y2, before.region.y2),
-            )
-        c = self.glow_centre(before, after)
-        if c is not None and after.geometry is not None:  # the lamp's own box around its glow
-            half = after.geometry[2]
-            H, W = after.full.shape[:2]
-            region = BBox(
-                max(0.0, c[0] - half),
-                max(0.0, c[1] - half),
-                min(float(W), c[0] + half),
-                min(float(H), c[1] + half),
-            )
-        pc = photometric_change(before.full, after.full, region, threshold=self.precheck_threshold)
+        h, w = after.shape[:2]
+        f = 0.5 / max(self.crop_scale, 1.0)
+        region = BBox(w / 2 - f * w, h / 2 - f * h, w / 2 + f * w, h / 2 + f * h)
+        pc = photometric_change(before, after, region, threshold=self.precheck_threshold)
         self.photometric.append((pc.delta, pc.changed_fraction))
         return bool(pc.changed)
 
@@ -286,6 +301,8 @@ class _Explorer:
             frame.rgb,
             self._lamp_region(frame, lamp),
             self._crop_geometry(frame, lamp),
+            frame,
+            lamp_id,
         )
         self.n_obs += 1
         self.obs[lamp_id] = obs
@@ -468,10 +485,11 @@ class _Explorer:
             b = before[lamp]
             assert b.image is not None  # observed in this run
             assert after.image is not None
-            if self.precheck(b, after) is False:
+            cb, ca = self.pair_crops(b, after)
+            if self.precheck(cb, ca) is False:
                 change, source = "no_change", "photometric"
             else:
-                change, source = self.ask(*self.pair_crops(b, after)), "vlm"
+                change, source = self.ask(cb, ca), "vlm"
             self._record_verdict(
                 s, j, op_id, lamp, change, b.frame_id, after.frame_id, journal=True, source=source
             )
