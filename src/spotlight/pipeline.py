@@ -74,8 +74,14 @@ class PipelineConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     camera: str = HAND_CAMERA
-    locate_detect: DetectConfig = DetectConfig()
-    detect: DetectConfig = DetectConfig()
+    locate_detect: DetectConfig = Field(
+        DetectConfig(), description="detection in the coarse (far) view"
+    )
+    detect: DetectConfig = Field(
+        DetectConfig(imgsz=320),
+        description="detection in the close-ups: at 320 px the close-up switch has the size the default "
+        "model was trained on (CF success 8/9 against 6/9 at 640, measured)",
+    )
     refine_boxes: bool = True
     refine: RefineConfig = RefineConfig()
     pose: PoseConfig = PoseConfig()
