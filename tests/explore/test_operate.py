@@ -141,33 +141,48 @@ def test_discover_wiring_rejects_bad_precheck() -> None:
         discover_wiring(robot, graph, sim.SimulatedVLM(world), precheck_threshold=2.0)
 
 
-def test_pair_crops_recentre_on_the_glow() -> None:
-    from types import SimpleNamespace
+def test_pair_crops_centre_each_frame_on_the_lamp() -> None:
+    """The reported camera pose is 20 cm off (drift): crops still centre on the lit shade."""
+    from types import MethodType, SimpleNamespace
 
     from spotlight.explore._explorer import _Explorer, _Obs
-    from spotlight.types import BBox
+    from spotlight.geometry import look_at
+    from spotlight.types import RGBDFrame
 
-    H, W = 120, 160
-    dark = np.full((H, W, 3), 90, np.uint8)
-    lit = dark.copy()
-    lit[50:62, 100:112] = 255  # the lamp glows 30 px right of where it was predicted
-    geo = (76.0, 56.0, 10.0)  # predicted centre (u, v) and half side
-    region = BBox(40, 20, 130, 100)
-    b = _Obs("b", _Explorer._cut(dark, *geo), True, dark, region, geo)
-    a = _Obs("a", _Explorer._cut(lit, *geo), True, lit, region, geo)
-    assert not (a.image >= 240).any()  # the predicted crop misses the lamp
-    ns = SimpleNamespace(_cut=_Explorer._cut)
-    ns.glow_centre = lambda b, a: _Explorer.glow_centre(ns, b, a)  # type: ignore[arg-type]
-    cb, ca = _Explorer.pair_crops(ns, b, a)  # type: ignore[arg-type]
+    world = sim.make_world("apartment", seed=0)
+    graph = sim.initial_scene_graph(world, seed=0, position_noise=0.0)
+    lamp = next(lp for lp in world.lamps if lp.lamp_id == "lamp_living_standing")
+    K = sim.default_intrinsics(320, 240)
+    target = np.asarray(lamp.position)
+    nominal = look_at(target + np.array([1.3, -0.9, -0.2]), target)
+    ns = SimpleNamespace(
+        graph=graph, search_margin=0.25, crop_size_m=None, crop_scale=1.6, min_crop_px=48
+    )
+    for name in ("_crop_geometry", "_lamp_region", "glow_centre", "pair_crops"):
+        setattr(ns, name, MethodType(getattr(_Explorer, name), ns))
+    ns._cut = _Explorer._cut
+    node = graph.node("lamp_living_standing")
+
+    def observe(on: bool, shift: float, seed: int) -> _Obs:
+        i = next(k for k, lp in enumerate(world.lamps) if lp.lamp_id == lamp.lamp_id)
+        world.lamps[i] = lamp.model_copy(update={"state": on})
+        true = nominal.matrix.copy()
+        true[:3, 3] += np.array([0.0, shift, 0.0])
+        out = sim.render(world, true, K, rng=np.random.default_rng(seed))
+        f = RGBDFrame(out.frame.rgb, out.frame.depth, K, nominal)  # the robot's belief
+        geo = ns._crop_geometry(f, node)
+        crop = _Explorer._cut(f.rgb, *geo)
+        return _Obs("o", crop, True, f.rgb, ns._lamp_region(f, node), geo, f, node.id)
+
+    off, on = observe(False, 0.0, 1), observe(True, 0.2, 2)
+    cb, ca = ns.pair_crops(off, on)
     assert cb.shape == ca.shape
-    assert (ca[8:12, 8:12] >= 240).all() and not (cb >= 240).any()
-    # no glow in either: the crops stay on the prediction
-    b2 = _Obs("b", _Explorer._cut(dark, *geo), True, dark, region, geo)
-    same = _Explorer.pair_crops(ns, b2, b2)  # type: ignore[arg-type]
-    assert same[0] is b2.image
-    # on in both, a wall saturating only at the brighter exposure does not pull the centre
-    wall = lit.copy()
-    wall[20:100, 40:100] = 255
-    b3 = _Obs("b", _Explorer._cut(wall, *geo), True, wall, region, geo)
-    c = _Explorer.glow_centre(ns, b3, a)  # type: ignore[arg-type]
-    assert c is not None and abs(c[0] - 105.5) < 1 and abs(c[1] - 55.5) < 1
+    h, w = ca.shape[:2]
+    centre = ca[h // 2 - 3 : h // 2 + 4, w // 2 - 3 : w // 2 + 4]
+    assert (centre.min(axis=2) >= 240).mean() > 0.8  # the shade, centred
+    assert not (cb.min(axis=2) >= 240).any()
+    on2 = observe(True, -0.12, 3)
+    c1, c2 = ns.pair_crops(on, on2)
+    for c in (c1, c2):
+        mid = c[h // 2 - 3 : h // 2 + 4, w // 2 - 3 : w // 2 + 4]
+        assert (mid.min(axis=2) >= 240).mean() > 0.8
