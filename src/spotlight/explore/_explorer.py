@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -198,10 +199,12 @@ class _Explorer:
         if cb is not None and ca is not None and before.full.shape == after.full.shape:
             # on in both: align the frames and keep what glows in both (the shade; a wall
             # saturates only at the brighter exposure)
-            g0 = cv2.cvtColor(before.full, cv2.COLOR_RGB2GRAY).astype(np.float32)
-            g1 = cv2.cvtColor(after.full, cv2.COLOR_RGB2GRAY).astype(np.float32)
-            (dx, dy), _ = cv2.phaseCorrelate(g0, g1)
-            if abs(dx) < half and abs(dy) < half:
+            g0, g1 = _edges(before.full), _edges(after.full)
+            win = cv2.createHanningWindow((g0.shape[1], g0.shape[0]), cv2.CV_32F)
+            (dx, dy), response = cv2.phaseCorrelate(g0, g1, win)
+            own = (ca[0] - cb[0], ca[1] - cb[1])
+            agree = math.hypot(dx - own[0], dy - own[1]) < 0.3 * half
+            if (agree or response > 0.2) and abs(dx) < half and abs(dy) < half:
                 H, W = g0.shape
                 M = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]], np.float32)
                 gb = (before.full.min(axis=2) >= 240).astype(np.uint8)
@@ -551,6 +554,15 @@ class _Explorer:
                 if not watch:
                     continue
                 self.interact(s, j, cycle, watch)
+
+
+def _edges(image: ImageU8) -> np.ndarray:
+    """Gradient magnitude of the log luminance (exposure changes cancel), float32."""
+    g = np.log1p(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32))
+    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+    out: np.ndarray = cv2.magnitude(gx, gy)
+    return out
 
 
 def _ring(image: ImageU8, width: float = 0.15) -> np.ndarray:
