@@ -108,3 +108,16 @@ def test_finetune_from_checkpoint_with_new_class_count(tmp_path: Path, data: Pat
     r2 = train(r.last, two, out_dir=tmp_path / "b", epochs=1, **FAST)
     assert YoloDetector.from_checkpoint(r2.last).names == ["a", "b"]
     assert len(load_yolo_dataset(two)) == 6
+
+
+def test_evaluate_runs_the_detector(tmp_path: Path, data: Path) -> None:
+    import spotlight.detect as sd
+
+    r = sd.train(_model(), data, out_dir=tmp_path / "run", epochs=1, **FAST)
+    det = YoloDetector.from_checkpoint(r.last)
+    m = sd.evaluate(det, data, split="val", imgsz=64, progress=False)
+    assert m.n_images == 2
+    assert m.n_gt == load_yolo_dataset(data, "val").n_boxes
+    assert 0.0 <= m.map50 <= 1.0
+    with pytest.raises(InvalidInputError, match="detector"):
+        sd.evaluate(object(), data)  # type: ignore[arg-type]

@@ -1,0 +1,209 @@
+"""Reproduce the packaged default light-switch detector (``spotlight/detect/weights/default``).
+
+Usage::
+
+    python scripts/train_default_detector.py --work runs/default           # data + train + eval
+    python scripts/train_default_detector.py --work runs/default --stage eval   # eval + package only
+
+Stages: ``data`` renders the synthetic set with ``spotlight.sim.write_yolo_dataset`` and makes a
+seeded 80/20 split of the real photos in ``../shared/datasets/switch_detection`` (both classes
+collapsed into one ``switch`` class); ``train`` trains a from-scratch YOLOv8 (width 0.125, depth
+0.33) on synthetic train + the real train split (oversampled ×4), selecting on synthetic val;
+``eval`` scores ``best.safetensors`` on the synthetic test split and the held-out real photos and
+copies the weights + metrics into the package.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import platform
+import shutil
+import time
+from pathlib import Path
+
+import torch
+import yaml
+
+from spotlight.detect import YoloDetector, build_model
+from spotlight.detect.train import (
+    evaluate,
+    load_yolo_dataset,
+    save_yolo_dataset,
+    split_dataset,
+    train,
+)
+
+logger = logging.getLogger("train_default_detector")
+REPO = Path(__file__).resolve().parents[1]
+REAL = (
+    Path(os.environ.get("SPOTLIGHT_SHARED", REPO.parent / "shared"))
+    / "datasets"
+    / "switch_detection"
+)
+WEIGHTS = REPO / "src" / "spotlight" / "detect" / "weights"
+
+RECIPE = {
+    "sim_images": 1600,
+    "sim_imgsz": 320,
+    "sim_seed": 0,
+    "real_split": (0.8, 0.2),
+    "real_seed": 0,
+    "real_oversample": 4,
+    "width": 0.125,
+    "depth": 0.33,
+    "train": {
+        "epochs": 13,
+        "imgsz": 320,
+        "batch": 16,
+        "seed": 0,
+        "close_mosaic": 2,
+        "val_every": 3,
+        "max_val_images": 100,
+        "num_threads": 1,
+        "time_limit_s": 3000.0,
+    },
+    # second stage: continue from stage 1's best without mosaic (small switches stay large)
+    "polish": {
+        "epochs": 5,
+        "imgsz": 320,
+        "batch": 16,
+        "seed": 1,
+        "lr": 0.0008,
+        "optimizer": "AdamW",
+        "warmup_epochs": 0.0,
+        "mosaic": 0.0,
+        "scale": 0.3,
+        "val_every": 5,
+        "max_val_images": 100,
+        "num_threads": 1,
+        "time_limit_s": 1080.0,
+    },
+}
+
+
+def stage_data(work: Path) -> Path:
+    """Render the synthetic set, split the real photos, write ``mixed.yaml``."""
+    from spotlight.sim import write_yolo_dataset
+
+    sim_yaml = work / "sim" / "data.yaml"
+    if not sim_yaml.is_file():
+        write_yolo_dataset(
+            work / "sim", RECIPE["sim_images"], seed=RECIPE["sim_seed"], imgsz=RECIPE["sim_imgsz"]
+        )
+    real = load_yolo_dataset(REAL / "data.yaml", "train", single_cls=True)
+    real_train, real_test = split_dataset(real, RECIPE["real_split"], seed=RECIPE["real_seed"])
+    real_yaml = save_yolo_dataset({"train": real_train, "test": real_test}, work / "real")
+    (work / "real" / "split.json").write_text(
+        json.dumps(
+            {
+                "train": [s.image.name for s in real_train.samples],
+                "test": [s.image.name for s in real_test.samples],
+            },
+            indent=1,
+        )
+    )
+    lst = work / "real" / "train_oversampled.txt"
+    lines = sorted(
+        str(p.relative_to(lst.parent)) for p in (work / "real" / "images" / "train").iterdir()
+    )
+    lst.write_text("\n".join(lines * RECIPE["real_oversample"]) + "\n")
+    mixed = {
+        "path": str(work.resolve()),
+        "train": ["sim/images/train", "real/train_oversampled.txt"],
+        "val": "sim/images/val",
+        "names": {0: "switch"},
+    }
+    y = work / "mixed.yaml"
+    y.write_text(yaml.safe_dump(mixed, sort_keys=False))
+    logger.info("data ready: %s, %s", y, real_yaml)
+    return y
+
+
+def stage_train(work: Path) -> Path:
+    """Train (resuming if interrupted); returns ``best.safetensors``."""
+    torch.manual_seed(0)
+    model = build_model("n", nc=1, width=RECIPE["width"], depth=RECIPE["depth"])
+    r = train(model, work / "mixed.yaml", out_dir=work / "run", resume=True, **RECIPE["train"])
+    logger.info(
+        "trained %d epochs in %.0f s, best fitness %.4f", r.epochs_done, r.seconds, r.best_fitness
+    )
+    return r.best
+
+
+def stage_polish(work: Path) -> Path:
+    """Continue from stage 1's best without mosaic; returns ``run_polish/best.safetensors``."""
+    r = train(
+        work / "run" / "best.safetensors",
+        work / "mixed.yaml",
+        out_dir=work / "run_polish",
+        resume=True,
+        **RECIPE["polish"],
+    )
+    logger.info("polished %d epochs in %.0f s", r.epochs_done, r.seconds)
+    return r.best
+
+
+def stage_eval(work: Path, run: str = "run") -> dict[str, object]:
+    """Score ``best`` on both test splits and copy it into the package."""
+    best = work / run / "best.safetensors"
+    det = YoloDetector.from_checkpoint(best)
+    imgsz = RECIPE["train"]["imgsz"]
+    t0 = time.monotonic()
+    sim = evaluate(det, work / "sim" / "data.yaml", split="test", imgsz=imgsz, progress=False)
+    real = evaluate(det, work / "real" / "data.yaml", split="test", imgsz=imgsz, progress=False)
+    history = json.loads((work / "run" / "history.json").read_text())
+    if run != "run":
+        history += json.loads((work / run / "history.json").read_text())
+    out = {
+        "recipe": RECIPE,
+        "weights_from": run,
+        "synthetic_test": sim.as_dict(),
+        "real_heldout_test": real.as_dict(),
+        "real_split": json.loads((work / "real" / "split.json").read_text()),
+        "epochs_done": len(history),
+        "train_seconds": sum(h["seconds"] for h in history),
+        "eval_seconds": time.monotonic() - t0,
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "torch": torch.__version__,
+        },
+    }
+    (work / "metrics.json").write_text(json.dumps(out, indent=1))
+    WEIGHTS.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(best, WEIGHTS / "default.safetensors")
+    meta = json.loads(best.with_suffix(".json").read_text())
+    meta["evaluation"] = {k: out[k] for k in ("synthetic_test", "real_heldout_test", "real_split")}
+    (WEIGHTS / "default.json").write_text(json.dumps(meta, indent=2) + "\n")
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--work", type=Path, default=Path("runs/default_detector"))
+    ap.add_argument("--stage", choices=["all", "data", "train", "polish", "eval"], default="all")
+    ap.add_argument("--eval-run", default="run_polish", help="run folder whose best is packaged")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    a.work.mkdir(parents=True, exist_ok=True)
+    if a.stage in ("all", "data"):
+        stage_data(a.work)
+    if a.stage in ("all", "train"):
+        stage_train(a.work)
+    if a.stage in ("all", "polish"):
+        stage_polish(a.work)
+    if a.stage in ("all", "eval"):
+        out = stage_eval(a.work, a.eval_run)
+        for k in ("synthetic_test", "real_heldout_test"):
+            m = out[k]
+            print(  # noqa: T201
+                f"{k}: mAP50 {m['map50']:.3f} mAP50-95 {m['map50_95']:.3f} P {m['precision']:.3f} R {m['recall']:.3f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
