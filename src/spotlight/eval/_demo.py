@@ -4,16 +4,23 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from pathlib import Path
 from typing import Any
 
 from spotlight._progress import progress_iter
+from spotlight._steps import base_pose_candidates, gaze_pose
+from spotlight.articulated import estimate_articulation, opening_trajectory
+from spotlight.errors import PoseError
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig
 
 __all__ = ["run_demo"]
 
 logger = logging.getLogger(__name__)
+
+DOOR_VIEW_DISTANCE = 2.8  # m: the whole leaf in the hand camera's 60° view
+DOOR_GRASP_DISTANCE = 0.75  # m: base distance from the handle while opening
 
 
 def _operate_switches(
@@ -22,7 +29,7 @@ def _operate_switches(
     """Approach, locate, refine, afford and operate every switch; store poses and primitives in the graph."""
     rows = []
     for node in progress_iter(graph.switches(), desc="operate switches", progress=progress):
-        pipe.approach(robot, node.pose)
+        approached = pipe.approach(robot, node.pose)
         result: InteractionResult = pipe.operate(robot, node.pose)
         if (
             result.refine is not None
@@ -35,6 +42,7 @@ def _operate_switches(
         rows.append(
             {
                 "switch": node.id,
+                "approach": approached.status.value,
                 "success": result.success,
                 "failed_stage": None if result.failed_stage is None else result.failed_stage.value,
                 "reason": result.reason,
@@ -47,10 +55,79 @@ def _operate_switches(
     return rows
 
 
+def _move_near(robot: Any, pose: Any, distance: float) -> Any:
+    """First reachable base pose facing ``pose`` from about ``distance`` m, or ``None``."""
+    for base in base_pose_candidates(pose, distance=distance):
+        if robot.move_base(base).ok:
+            return base
+    return None
+
+
+def _open_door(robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, Any]:
+    """Estimate a door's hinge from one RGB-D view and open it along the estimated arc.
+
+    The packaged detector finds switches only (the paper used a separate door/handle detector),
+    so the door leaf and handle boxes come from the simulator's ground truth.
+    """
+    from spotlight.sim import front_bbox, update_articulated_node
+
+    door = world.door(door_id)
+    handle = world.element(door.handle_id).pose
+    base = _move_near(robot, handle, DOOR_VIEW_DISTANCE)
+    if base is None:
+        return {"door": door_id, "opened": False, "reason": "no base pose to view the door from"}
+    robot.move_camera(gaze_pose(base, handle.center, height=1.3, forward=0.3))
+    frame = robot.capture("hand_camera")
+    front = front_bbox(world, door_id, robot.true_T_world_camera, robot.intrinsics)
+    truth = [t for t in robot.last_render.truth if t.element_id == door.handle_id]
+    if front is None or not truth:
+        return {"door": door_id, "opened": False, "reason": "door or handle not in view"}
+    try:
+        art = estimate_articulation(frame, front, truth[0].bbox)
+    except PoseError as exc:
+        return {"door": door_id, "opened": False, "reason": str(exc)}
+    if _move_near(robot, art.handle_pose, DOOR_GRASP_DISTANCE) is None:
+        return {
+            "door": door_id,
+            "opened": False,
+            "reason": "no base pose within reach of the handle",
+        }
+    outcome = robot.follow_trajectory(
+        opening_trajectory(art, angle=math.pi / 2, steps=6, include_grasp=True)
+    )
+    robot.stow()
+    angle = world.door(door_id).angle
+    update_articulated_node(graph, door_id, state=angle, articulation=art)
+    return {
+        "door": door_id,
+        "opened": outcome.ok,
+        "angle_deg": round(math.degrees(angle), 1),
+        "kind": art.kind.value,
+        "lever_m": round(art.lever, 3),
+        "reason": outcome.reason,
+    }
+
+
+def _figures(out_dir: Path, world: Any, graph: Any) -> list[str]:
+    """Top-down map of the world and the learned scene graph, when matplotlib is installed."""
+    try:
+        from spotlight.viz import plot_scene_graph, plot_world_map
+    except ImportError:
+        return []
+    written = []
+    for name, fig in (
+        ("world_map.png", plot_world_map(world)),
+        ("scene_graph.png", plot_scene_graph(graph, truth=world.wiring)),
+    ):
+        fig.savefig(out_dir / name, dpi=120)
+        written.append(name)
+    return written
+
+
 def run_demo(
     out: str | Path, *, seed: int = 0, detector: Any = None, progress: bool = True
 ) -> dict[str, Any]:
-    """Locate and operate every switch of the simulated apartment, learn the wiring, write results.
+    """Operate every switch of the simulated apartment, learn the wiring, open a door, write results.
 
     Args:
         out: Output folder (created).
@@ -58,8 +135,8 @@ def run_demo(
         detector: A detector (default: the packaged ``YoloDetector.default()``).
         progress: Show progress bars.
 
-    Writes ``scene_graph.json``, ``summary.json`` and ``journal.jsonl`` to ``out`` (plus figures
-    when matplotlib is installed). Returns the summary.
+    Writes ``scene_graph.json``, ``summary.json`` and ``journal.jsonl`` to ``out`` (plus
+    ``world_map.png`` and ``scene_graph.png`` when matplotlib is installed). Returns the summary.
     """
     from spotlight.explore import discover_wiring
     from spotlight.sim import SimulatedRobot, SimulatedVLM, initial_scene_graph, make_world
@@ -75,9 +152,12 @@ def run_demo(
     )
     graph = initial_scene_graph(world, seed=seed, primitives=False)
     operated = _operate_switches(pipe, robot, graph, progress=progress)
+    journal = out_dir / "journal.jsonl"
+    journal.unlink(missing_ok=True)  # a journal from an earlier demo belongs to another world state
     report = discover_wiring(
-        robot, graph, vlm, strategy="verify", progress=progress, journal=out_dir / "journal.jsonl"
+        robot, graph, vlm, strategy="verify", progress=progress, journal=journal
     )
+    door = _open_door(robot, world, graph, world.doors[0].door_id)
     graph.to_json(out_dir / "scene_graph.json", indent=1)
     truth = set(world.wiring)
     summary = {
@@ -91,6 +171,8 @@ def run_demo(
         "wiring_scores": report.scores(truth),
         "robot_actions": report.robot_actions,
         "vlm_calls": report.vlm_calls,
+        "door": door,
+        "figures": _figures(out_dir, world, graph),
         "seconds": round(time.perf_counter() - t0, 1),
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
