@@ -85,3 +85,18 @@ def test_onnx_bad_files(tmp_path: Path) -> None:
     bad.write_bytes(b"not a model")
     with pytest.raises(CheckpointError):
         OnnxDetector(bad)
+
+
+def test_onnx_ultralytics_style_metadata(onnx_path: Path, tmp_path: Path) -> None:
+    import onnx
+
+    proto = onnx.load(str(onnx_path))
+    del proto.metadata_props[:]
+    for k, v in {"stride": "32", "names": "{0: 'light_switch'}"}.items():
+        e = proto.metadata_props.add()
+        e.key, e.value = k, v
+    path = tmp_path / "ultra.onnx"
+    onnx.save(proto, str(path))
+    det = OnnxDetector(path)
+    assert det.names == ["light_switch"]
+    assert det.stride == 32

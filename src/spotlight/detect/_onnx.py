@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import copy
 import json
 import logging
@@ -144,11 +145,19 @@ class OnnxDetector(DetectorBase):
             if isinstance(shape[2], int) and isinstance(shape[3], int)
             else None
         )
-        try:
-            stride = json.loads(meta.get(_META_STRIDE, "[8, 16, 32]"))
-            meta_names = json.loads(meta[_META_NAMES]) if _META_NAMES in meta else None
-        except json.JSONDecodeError as exc:
-            raise CheckpointError(f"{p}: bad spotlight metadata in the ONNX file") from exc
+        try:  # ours is JSON; an ultralytics export stores Python literals ("32", "{0: 'a'}")
+            stride_any = ast.literal_eval(meta.get(_META_STRIDE, "[8, 16, 32]"))
+            stride = [stride_any] if isinstance(stride_any, (int, float)) else list(stride_any)
+            names_any = ast.literal_eval(meta[_META_NAMES]) if _META_NAMES in meta else None
+            meta_names = (
+                [names_any[k] for k in sorted(names_any)]
+                if isinstance(names_any, dict)
+                else names_any
+            )
+        except (ValueError, SyntaxError, TypeError) as exc:
+            raise CheckpointError(
+                f"{p}: unreadable names/stride metadata in the ONNX file"
+            ) from exc
         out_rows = out.shape[1] if len(out.shape) == 3 else None
         if names is None:
             if meta_names is None:
