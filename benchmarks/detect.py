@@ -211,7 +211,11 @@ def bench_model(key: str, args: argparse.Namespace, tmp: Path) -> list[dict[str,
                 "ratio_vs_ultralytics": round(r["median_ms"] / anchor, 3) if anchor else None,
             })  # fmt: skip
             print_table([rows[-1]])
+            sys.stdout.flush()
     return rows
+
+
+_RAWS: list[tuple[str, Any]] = []  # (name, raw output) shared by the NMS and 1-thread sections
 
 
 def bench_nms(args: argparse.Namespace) -> list[dict[str, Any]]:
@@ -226,6 +230,7 @@ def bench_nms(args: argparse.Namespace) -> list[dict[str, Any]]:
         det = YoloDetector.from_checkpoint(FIXTURES / "yolov8n_nc1.pt")
         lb, _ = letterbox(synthetic_image(1280), 1280)
         raws.append(("YOLOv8n 1280 synthetic", det.forward_raw(to_input_tensor([lb]))))
+    _RAWS[:] = raws
     rows = []
     kw = {
         "repeats": args.repeats,
@@ -247,6 +252,7 @@ def bench_nms(args: argparse.Namespace) -> list[dict[str, Any]]:
             "ratio_vs_torchvision": round(r["median_ms"] / tv, 3),
         })  # fmt: skip
         print_table([rows[-1]])
+        sys.stdout.flush()
     return rows
 
 
@@ -267,10 +273,15 @@ def bench_single_thread(args: argparse.Namespace) -> list[dict[str, Any]]:
     cases: list[tuple[str, str, Callable[[], Any]]] = [
         ("YOLOv8n 640 detect conf 0.25 (fused+cl)", "1t/n640/detect", lambda: det.detect(img)),
     ]
-    if (FIXTURES / "raw_640.npy").is_file():
-        raw = torch.from_numpy(np.load(FIXTURES / "raw_640.npy"))
+    for name, raw in _RAWS:
+        n_cand = int((raw[0, 4:].amax(0) > 0.001).sum())
+        key = "1t/nms/8083" if raw.shape[2] == 8400 else "1t/nms/32963"
         cases.append(
-            ("NMS 8083 candidates", "1t/nms/8083", lambda: non_max_suppression(raw, 0.001, 0.7))
+            (
+                f"NMS {n_cand} candidates ({name})",
+                key,
+                lambda raw=raw: non_max_suppression(raw, 0.001, 0.7),
+            )
         )
     rows = []
     old = torch.get_num_threads()
