@@ -52,8 +52,20 @@ def test_single_uses_fewer_calls_than_verify() -> None:
     )  # type: ignore[arg-type]
     # single: one verdict per (primitive, lamp), except lamps already known to hang on the switch
     # (s0's second button is not asked about l0 again)
-    assert r1.vlm_calls == 5 * 4 - 1
+    assert len(r1.verdicts) == 5 * 4 - 1
+    # the photometric pre-check settles the unchanged lamps without a VLM call
+    assert r1.vlm_calls == sum(v.source == "vlm" for v in r1.verdicts) < len(r1.verdicts)
     assert r2.vlm_calls > r1.vlm_calls
+    r0 = discover_wiring(
+        ToyRobot(w := _world()),
+        w.graph(),
+        ToyVLM(),
+        strategy="single",
+        precheck_threshold=None,
+        progress=False,
+    )  # type: ignore[arg-type]
+    assert r0.vlm_calls == 5 * 4 - 1
+    assert r0.edges == r1.edges == w.wiring
 
 
 def test_verify_beats_single_with_noisy_vlm() -> None:

@@ -238,20 +238,31 @@ class _Explorer:
             return None
         return BBox(x1, y1, x2, y2)
 
-    def precheck(self, before: ImageU8, after: ImageU8) -> bool | None:
-        """False when the photometric pre-check finds no change in the crops (no VLM call).
+    def exposure_gain(self, before: _Obs, after: _Obs) -> float | None:
+        """Exposure ratio after/before, or None without full frames.
 
-        :func:`spotlight.affordance.photometric_change` on the central ``1 / crop_scale`` of
-        the two lamp crops (the lamp), exposure compensated from the crops' borders.
+        The median luminance of the full frames outside the lamp's search region (unsaturated
+        pixels), clipped to [0.6, 1.6] (what exposure jitter explains); a crop's own border is
+        lit by the lamp and would compensate the change away.
+        """
+        if before.full is None or after.full is None:
+            return None
+        lb, la = _outside(before), _outside(after)
+        if lb.size < 16 or la.size < 16 or float(np.median(lb)) <= 1.0:
+            return None
+        return float(np.clip(np.median(la) / np.median(lb), 0.6, 1.6))
+
+    def precheck(self, crop_before: ImageU8, crop_after: ImageU8) -> bool | None:
+        """False when the photometric pre-check finds no change in the exposure-matched crops.
+
+        :func:`spotlight.affordance.photometric_change` without a region (the crops are already
+        matched; pixels clipped in both count as unchanged).
         """
         from spotlight.affordance import photometric_change
 
-        if self.precheck_threshold is None or before.shape != after.shape:
+        if self.precheck_threshold is None or crop_before.shape != crop_after.shape:
             return None
-        h, w = after.shape[:2]
-        f = 0.5 / max(self.crop_scale, 1.0)
-        region = BBox(w / 2 - f * w, h / 2 - f * h, w / 2 + f * w, h / 2 + f * h)
-        pc = photometric_change(before, after, region, threshold=self.precheck_threshold)
+        pc = photometric_change(crop_before, crop_after, None, threshold=self.precheck_threshold)
         self.photometric.append((pc.delta, pc.changed_fraction))
         return bool(pc.changed)
 
@@ -329,8 +340,6 @@ class _Explorer:
 
     def ask(self, before: ImageU8, after: ImageU8) -> str:
         from spotlight.affordance import parse_state_change
-
-        before, after = match_exposure(before, after)
 
         for attempt in range(2):
             try:
@@ -488,7 +497,7 @@ class _Explorer:
             b = before[lamp]
             assert b.image is not None  # observed in this run
             assert after.image is not None
-            cb, ca = self.pair_crops(b, after)
+            cb, ca = match_exposure(*self.pair_crops(b, after), gain=self.exposure_gain(b, after))
             if self.precheck(cb, ca) is False:
                 change, source = "no_change", "photometric"
             else:
@@ -556,6 +565,18 @@ class _Explorer:
                 self.interact(s, j, cycle, watch)
 
 
+def _outside(obs: _Obs) -> np.ndarray:
+    """Luminance of a full frame outside the lamp's search region, unsaturated pixels only."""
+    assert obs.full is not None
+    lum = obs.full.astype(np.float32).mean(axis=2)
+    mask = lum < 235
+    if obs.region is not None:
+        r = obs.region
+        mask[max(0, int(r.y1)) : int(np.ceil(r.y2)), max(0, int(r.x1)) : int(np.ceil(r.x2))] = False
+    out: np.ndarray = lum[mask]
+    return out
+
+
 def _edges(image: ImageU8) -> np.ndarray:
     """Gradient magnitude of the log luminance (exposure changes cancel), float32."""
     g = np.log1p(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32))
@@ -577,19 +598,27 @@ def _ring(image: ImageU8, width: float = 0.15) -> np.ndarray:
     return out
 
 
-def match_exposure(before: ImageU8, after: ImageU8) -> tuple[ImageU8, ImageU8]:
-    """Brighten the darker of two crops so that their backgrounds have the same exposure.
+def match_exposure(
+    before: ImageU8, after: ImageU8, *, gain: float | None = None
+) -> tuple[ImageU8, ImageU8]:
+    """Brighten the darker of two crops so that both have the same exposure.
 
-    The gain is the ratio of the median luminance of the crops' border rings (the lamp sits in
-    the middle); only the darker image is scaled up, so pixels that glow in either image keep
-    glowing and nothing saturated is dimmed. Gains beyond 1.6 (a real change of the room's
-    light rather than exposure) are capped.
+    ``gain`` is the exposure ratio after/before (e.g. from the full frames); without it, the
+    ratio of the median luminance of the crops' border rings (the lamp sits in the middle).
+    Only the darker image is scaled up, so pixels that glow in either image keep glowing and
+    nothing saturated is dimmed. Ratios beyond 1.6 (a real change of the room's light rather
+    than exposure) are capped.
     """
-    rb, ra = _ring(before), _ring(after)
-    if rb.size < 16 or ra.size < 16:
-        return before, after
-    mb, ma = float(np.median(rb)), float(np.median(ra))
-    if mb < 1.0 or ma < 1.0:
+    if gain is None:
+        rb, ra = _ring(before), _ring(after)
+        if rb.size < 16 or ra.size < 16:
+            return before, after
+        mb, ma = float(np.median(rb)), float(np.median(ra))
+        if mb < 1.0 or ma < 1.0:
+            return before, after
+    else:
+        mb, ma = 1.0, float(gain)
+    if ma == mb:
         return before, after
     gain = min(max(mb, ma) / min(mb, ma), 1.6)
 
