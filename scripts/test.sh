@@ -14,4 +14,10 @@ rc=$?
 set -e
 # pytest exits 5 when it collected nothing: that is a failure here.
 [ "$rc" -eq 5 ] && { echo "pytest collected no tests" >&2; exit 1; }
-exit "$rc"
+[ "$rc" -eq 0 ] || exit "$rc"
+echo "== example notebooks (nbmake)"
+"$PY" -m pytest --nbmake examples -p no:dash -p no:cacheprovider -o addopts="" -q
+echo "== docs (mkdocs build --strict)"
+site=$(mktemp -d)
+NO_MKDOCS_2_WARNING=1 "$PY" -m mkdocs build --strict -q -d "$site"
+rm -rf "$site"
