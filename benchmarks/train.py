@@ -58,8 +58,12 @@ def _batch(pool, imgsz: int, batch: int, rng: np.random.Generator):
     for _ in range(batch):
         idx = rng.integers(0, len(resized), 4)
         parts = [resized[i] for i in idx]
-        canvas, bb, cc = mosaic4([p[0] for p in parts], [p[1] for p in parts], [p[2] for p in parts], imgsz, rng)
-        im, bb, cc = random_affine(canvas, bb, cc, rng, border=(-imgsz // 2, -imgsz // 2), scale=aug.scale)
+        canvas, bb, cc = mosaic4(
+            [p[0] for p in parts], [p[1] for p in parts], [p[2] for p in parts], imgsz, rng
+        )
+        im, bb, cc = random_affine(
+            canvas, bb, cc, rng, border=(-imgsz // 2, -imgsz // 2), scale=aug.scale
+        )
         im = random_hsv(im, rng)
         if rng.random() < 0.5:
             im, bb = hflip(im, bb)
@@ -67,7 +71,9 @@ def _batch(pool, imgsz: int, batch: int, rng: np.random.Generator):
     return collate(items)
 
 
-def measure(width: float | None, imgsz: int, threads: int, steps: int, batch: int) -> dict[str, object]:
+def measure(
+    width: float | None, imgsz: int, threads: int, steps: int, batch: int
+) -> dict[str, object]:
     torch.set_num_threads(threads)
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
@@ -115,7 +121,9 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
                 rows.append(measure(width, imgsz, threads, steps, a.batch))
     base = {(r["model"], r["imgsz"]): r["images_per_s"] for r in rows if r["threads"] == 2}
     for r in rows:
-        r["ratio_vs_2_threads"] = round(float(r["images_per_s"]) / float(base[(r["model"], r["imgsz"])]), 2)
+        r["ratio_vs_2_threads"] = round(
+            float(r["images_per_s"]) / float(base[(r["model"], r["imgsz"])]), 2
+        )
     print_table(rows, title="training throughput (images/s, full step incl. augmentation)")
     figures = {"rows": rows, "note": "2 shared CPU cores; compare within one run"}
     write_result("train", figures)
