@@ -7,14 +7,13 @@ import pytest
 
 from spotlight._steps import (
     base_pose_candidates,
-    crop_image,
     gaze_pose,
     nearest_index,
     stand_off_pose,
     target_point,
 )
 from spotlight.errors import InvalidInputError
-from spotlight.types import BBox, ElementPose
+from spotlight.types import ElementPose
 
 WALL_SWITCH = ElementPose([0.0, 0.0, 1.1], [1.0, 0.0, 0.0])
 
@@ -66,14 +65,3 @@ def test_target_point_accepts_poses_points_and_elements() -> None:
     np.testing.assert_allclose(target_point([1, 2, 3]), [1, 2, 3])
     with pytest.raises(InvalidInputError, match="target"):
         target_point("switch 1")
-
-
-def test_crop_image_grows_and_clips() -> None:
-    img = np.arange(100 * 200 * 3, dtype=np.uint8).reshape(100, 200, 3)
-    crop = crop_image(img, BBox(50, 40, 70, 60), margin=0.5)
-    assert crop.shape == (41, 41, 3)  # centres 40..80 inclusive
-    edge = crop_image(img, BBox(0, 0, 10, 10), margin=1.0)
-    assert edge.shape[:2] == (21, 21)
-    tiny = crop_image(img, BBox(100, 50, 101, 51), margin=0.0, min_size=16)
-    assert min(tiny.shape[:2]) >= 16
-    assert crop.flags.c_contiguous

@@ -9,15 +9,14 @@ from typing import Any
 import numpy as np
 
 from spotlight._checks import as_array, check_positive
-from spotlight._typing import ImageU8, Vec3
+from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, look_at
 from spotlight.robot import InteractionOutcome, Robot, SE2Pose
-from spotlight.types import BBox, ElementPose, MotionPrimitive
+from spotlight.types import ElementPose, MotionPrimitive
 
 __all__ = [
     "base_pose_candidates",
-    "crop_image",
     "execute_all",
     "gaze_pose",
     "nearest_index",
@@ -47,30 +46,6 @@ def nearest_index(points: Sequence[Vec3], point: Vec3, *, radius: float) -> int 
     d = np.linalg.norm(np.asarray(points, dtype=np.float64) - point, axis=1)
     i = int(np.argmin(d))
     return i if d[i] <= radius else None
-
-
-def crop_image(image: ImageU8, bbox: BBox, *, margin: float = 0.25, min_size: int = 16) -> ImageU8:
-    """Crop ``bbox`` grown by ``margin`` × its size on each side, clipped to the image.
-
-    Args:
-        image: (H, W, 3) uint8 RGB.
-        bbox: Box in full-image pixels.
-        margin: Fraction of the box size added on every side.
-        min_size: Minimum crop side in pixels (the crop grows about the centre to reach it).
-
-    Returns:
-        (h, w, 3) uint8 copy.
-    """
-    H, W = image.shape[:2]
-    m = check_positive("margin", margin, allow_zero=True)
-    half_w = max(bbox.width * (0.5 + m), min_size / 2)
-    half_h = max(bbox.height * (0.5 + m), min_size / 2)
-    cx, cy = bbox.center
-    x1, x2 = max(0, math.floor(cx - half_w)), min(W, math.ceil(cx + half_w) + 1)
-    y1, y2 = max(0, math.floor(cy - half_h)), min(H, math.ceil(cy + half_h) + 1)
-    if x2 <= x1 or y2 <= y1:
-        raise InvalidInputError(f"bbox: {bbox} does not overlap the {W}×{H} image", argument="bbox")
-    return np.ascontiguousarray(image[y1:y2, x1:x2])
 
 
 def stand_off_pose(pose: ElementPose, *, distance: float, angle: float = 0.0) -> SE2Pose:

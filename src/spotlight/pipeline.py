@@ -21,7 +21,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from spotlight import affordance, bbox_refine, pose
 from spotlight._steps import (
     base_pose_candidates,
-    crop_image,
     execute_all,
     gaze_pose,
     nearest_index,
@@ -345,7 +344,9 @@ class Pipeline:
         """Ask the VLM what the element in the best view affords and map it to primitives."""
         if view.frame is None or view.candidate is None:
             raise InvalidInputError("view: has no frame or candidate", argument="view")
-        crop = crop_image(view.frame.rgb, view.candidate.bbox, margin=self.config.crop_margin)
+        crop = affordance.crop_image(
+            view.frame.rgb, view.candidate.bbox, margin=self.config.crop_margin
+        )
         aff = affordance.predict_affordance(self.vlm, crop)
         prims = affordance.motion_primitives(aff, element_pose, offset=self.config.press_offset)
         return AffordResult(crop, aff, prims)
