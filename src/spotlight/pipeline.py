@@ -335,10 +335,12 @@ class Pipeline:
             return ViewResult(outcome, None, None, False)
         frame = robot.capture(self.config.camera)
         _, candidates = self.observe(frame)
-        i = nearest_index(
-            [c.pose.center for c in candidates], coarse.center, radius=self.config.view_radius
+        gate = pose.gate_view(
+            coarse, [c.pose for c in candidates], max_distance=self.config.view_radius
         )
-        return ViewResult(outcome, frame, None if i is None else candidates[i], i is not None)
+        return ViewResult(
+            outcome, frame, candidates[gate.index] if gate.accepted else None, gate.accepted
+        )
 
     def afford(self, view: ViewResult, element_pose: ElementPose) -> AffordResult:
         """Ask the VLM what the element in the best view affords and map it to primitives."""
