@@ -193,7 +193,10 @@ def bench_model(key: str, args: argparse.Namespace, tmp: Path) -> list[dict[str,
         "max_wait_s": args.max_wait_s,
         "quiet": args.quiet_cores,
     }
+    wanted = set(args.variants.split(","))
     for variant, det in dets.items():
+        if variant not in wanted:
+            continue
         for what in ("forward", "detect"):
 
             def fn(d: Any = det, what: str = what) -> Any:
@@ -319,6 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="5 repeats, n640 only, no 1280 NMS")
     parser.add_argument("--tag", default="", help="write results/detect_<tag>.json instead")
     parser.add_argument("--no-nms", action="store_true", help="skip the NMS and 1-thread sections")
+    parser.add_argument("--variants", default="eager,fused,fused+cl,onnxruntime")
     args = parser.parse_args(argv)
     if args.quick:
         args.repeats, args.warmup, args.models, args.max_wait_s = 5, 1, "n640", 5.0
