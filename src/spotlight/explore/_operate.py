@@ -225,8 +225,8 @@ class SwitchOperator:
     relocalize: bool = True
     view_distance: float = 0.45
     coarse_distance: float = 0.9
-    search_m: float = 0.5
-    max_offset: float = 0.4
+    search_m: float = 0.6
+    max_offset: float = 0.6
     bases: dict[str, SE2Pose] = field(default_factory=dict, repr=False)
     last_offset: dict[str, float] = field(default_factory=dict, repr=False)
     unreachable: dict[str, str] = field(default_factory=dict, repr=False)
