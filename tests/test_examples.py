@@ -14,7 +14,10 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 @pytest.mark.slow
 def test_operate_switch_example_runs() -> None:
     out = subprocess.run(
-        [sys.executable, str(EXAMPLES / "operate_switch.py"), "0"], capture_output=True, text=True, timeout=600
+        [sys.executable, str(EXAMPLES / "operate_switch.py"), "0"],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "s1_push_single: success=" in out.stdout

@@ -122,7 +122,9 @@ def test_all_is_sorted_and_resolves(name: str) -> None:
     module = importlib.import_module(name)
     exported = getattr(module, "__all__", None)
     assert exported is not None, f"{name} has no __all__"
-    assert list(exported) == sorted(exported, key=_isort_key), f"{name}.__all__ is not sorted (ruff RUF022)"
+    assert list(exported) == sorted(exported, key=_isort_key), (
+        f"{name}.__all__ is not sorted (ruff RUF022)"
+    )
     missing = [n for n in exported if not hasattr(module, n)]
     assert not missing, f"{name}.__all__ names missing attributes: {missing}"
 
