@@ -11,17 +11,21 @@ import numpy as np
 from spotlight._checks import as_array, check_positive
 from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError
-from spotlight.geometry import Transform, look_at
+from spotlight.geometry import CameraIntrinsics, Transform, look_at
 from spotlight.robot import InteractionOutcome, Robot, SE2Pose
-from spotlight.types import ElementPose, MotionPrimitive
+from spotlight.types import BBox, ElementPose, MotionPrimitive, RGBDFrame
 
 __all__ = [
     "base_pose_candidates",
+    "close_up_distance",
     "execute_all",
     "gaze_pose",
+    "horizontal_fov",
+    "metric_size",
     "nearest_index",
     "stand_off_pose",
     "target_point",
+    "touches_border",
 ]
 
 
@@ -104,3 +108,36 @@ def execute_all(
         if not outcome.ok:
             break
     return outcomes
+
+
+def metric_size(frame: RGBDFrame, bbox: BBox, center_world: Any) -> float:
+    """Larger side of ``bbox`` in metres at the depth of ``center_world`` (3,) in ``frame``'s camera."""
+    z = float(frame.T_world_camera.inverse().apply(as_array("center_world", center_world, (3,)))[2])
+    K = frame.intrinsics
+    return float(max(bbox.width / K.fx, bbox.height / K.fy) * max(z, 0.0))
+
+
+def horizontal_fov(intrinsics: CameraIntrinsics) -> float:
+    """Horizontal field of view of a pinhole camera, radians."""
+    return 2.0 * math.atan(intrinsics.width / (2.0 * intrinsics.fx))
+
+
+def close_up_distance(size: float, fov: float, *, fill: float, minimum: float) -> float:
+    """Camera distance at which an element ``size`` m wide spans ``fill`` of a ``fov``-rad view; at least ``minimum``."""
+    check_positive("fill", fill)
+    view_width = fill * 2.0 * math.tan(check_positive("fov", fov) / 2.0)
+    return max(
+        check_positive("minimum", minimum),
+        check_positive("size", size, allow_zero=True) / view_width,
+    )
+
+
+def touches_border(bbox: BBox, shape: tuple[int, int], *, margin: float = 2.0) -> bool:
+    """Whether ``bbox`` comes within ``margin`` px of the border of an image of ``shape`` (H, W): it may be cut."""
+    H, W = shape
+    return (
+        bbox.x1 <= margin
+        or bbox.y1 <= margin
+        or bbox.x2 >= W - 1 - margin
+        or bbox.y2 >= H - 1 - margin
+    )

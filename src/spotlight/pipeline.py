@@ -21,15 +21,19 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from spotlight import affordance, bbox_refine, pose
 from spotlight._steps import (
     base_pose_candidates,
+    close_up_distance,
     execute_all,
     gaze_pose,
+    horizontal_fov,
+    metric_size,
     nearest_index,
     stand_off_pose,
     target_point,
+    touches_border,
 )
 from spotlight.bbox_refine import RefineConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
-from spotlight.geometry import HAND_CAMERA
+from spotlight.geometry import HAND_CAMERA, look_at
 from spotlight.pose import PoseConfig
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
@@ -87,6 +91,13 @@ class PipelineConfig(BaseModel):
     viewpoints: int = Field(4, ge=1, le=32, description="close-up refinement views (paper: 4)")
     view_distance: float = Field(
         0.3, gt=0.0, le=2.0, description="camera-to-element distance of the close-up views, m"
+    )
+    view_fill: float = Field(
+        0.3,
+        gt=0.0,
+        le=1.0,
+        description="close-ups stand back so the element spans at most this share of the image width "
+        "(a four-gang plate otherwise fills the view and the detector boxes one gang)",
     )
     view_radius: float = Field(
         0.05,
@@ -150,11 +161,18 @@ class Stage(str, enum.Enum):
 
 @dataclass(frozen=True, slots=True)
 class Candidate:
-    """A detected element: its detection, the (refined) box, and its pose from that frame."""
+    """A detected element: its detection, the (refined) box, its pose from that frame and its size.
+
+    ``size`` is the larger side of the box in metres at the element's depth; ``fov`` the
+    horizontal field of view of the camera that saw it, radians (together they set how far
+    the close-ups stand back, see :func:`~spotlight._steps.close_up_distance`).
+    """
 
     detection: Detection
     bbox: BBox
     pose: ElementPose
+    size: float = 0.0
+    fov: float = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -255,13 +273,12 @@ class Pipeline:
         for det in detections:
             box = self._refined(frame, det.bbox)
             try:
-                candidates.append(
-                    Candidate(
-                        det, box, pose.estimate_pose(frame, box, **self.config.pose.model_dump())
-                    )
-                )
+                element = pose.estimate_pose(frame, box, **self.config.pose.model_dump())
             except PoseError as exc:
                 logger.debug("no pose for %s: %s", box, exc)
+                continue
+            size = metric_size(frame, box, element.center)
+            candidates.append(Candidate(det, box, element, size, horizontal_fov(frame.intrinsics)))
         return detections, candidates
 
     def _refined(self, frame: RGBDFrame, box: BBox) -> BBox:
@@ -312,9 +329,7 @@ class Pipeline:
         _check(self._drive_near(robot, candidate.pose, cfg.stand_off)[0])
         views: list[ViewResult] = []
         for _ in range(cfg.max_tries):
-            views += [
-                self._view(robot, T, candidate.pose) for T in self._viewpoints(candidate.pose)
-            ]
+            views += [self._view(robot, T, candidate.pose) for T in self._viewpoints(candidate)]
             if any(v.accepted for v in views):
                 break
         accepted = [v for v in views if v.accepted and v.candidate is not None]
@@ -324,10 +339,12 @@ class Pipeline:
         averaged = pose.average_poses(poses, method=cfg.averaging, reference=candidate.pose)
         return RefineResult(views, averaged, _best_view(accepted))
 
-    def _viewpoints(self, coarse: ElementPose) -> list[Any]:
-        return pose.refinement_viewpoints(
-            coarse, self.config.viewpoints, distance=self.config.view_distance
+    def _viewpoints(self, candidate: Candidate) -> list[Any]:
+        cfg = self.config
+        distance = close_up_distance(
+            candidate.size, candidate.fov, fill=cfg.view_fill, minimum=cfg.view_distance
         )
+        return pose.refinement_viewpoints(candidate.pose, cfg.viewpoints, distance=distance)
 
     def _view(self, robot: Robot, T_world_camera: Any, coarse: ElementPose) -> ViewResult:
         outcome = robot.move_camera(T_world_camera, timeout_s=self.config.timeout_s)
@@ -341,6 +358,13 @@ class Pipeline:
         return ViewResult(
             outcome, frame, candidates[gate.index] if gate.accepted else None, gate.accepted
         )
+
+    def _find(self, robot: Robot, point: Any) -> tuple[LocateResult, Candidate | None]:
+        """Locate, and pick the candidate nearest ``point`` within ``target_radius``."""
+        located = self.locate(robot)
+        centers = [c.pose.center for c in located.candidates]
+        i = nearest_index(centers, point, radius=self.config.target_radius)
+        return located, None if i is None else located.candidates[i]
 
     def afford(self, view: ViewResult, element_pose: ElementPose) -> AffordResult:
         """Ask the VLM what the element in the best view affords and map it to primitives."""
@@ -379,15 +403,17 @@ class Pipeline:
         self, robot: Robot, point: Any, parts: dict[str, Any], timings: dict[str, float]
     ) -> None:
         with _stage(Stage.DETECTION, timings):
-            parts["locate"] = located = self.locate(robot)
-            i = nearest_index(
-                [c.pose.center for c in located.candidates], point, radius=self.config.target_radius
-            )
-            if i is None:
+            parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
+            if candidate is not None and touches_border(candidate.bbox, located.frame.shape):
+                # the target is cut by the image border: look straight at it and locate again
+                robot.move_camera(
+                    look_at(located.frame.T_world_camera.translation, candidate.pose.center)
+                )
+                parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
+            if candidate is None:
                 raise _StageFailedError(Stage.DETECTION, "no candidate near the target")
-            parts["candidate"] = located.candidates[i]
         with _stage(Stage.REFINEMENT, timings):
-            parts["refine"] = refined = self.refine(robot, located.candidates[i])
+            parts["refine"] = refined = self.refine(robot, candidate)
             if refined.pose is None or refined.best is None:
                 raise _StageFailedError(Stage.REFINEMENT, "no close-up view was accepted")
         with _stage(Stage.AFFORDANCE, timings):
