@@ -404,11 +404,10 @@ class Pipeline:
     ) -> None:
         with _stage(Stage.DETECTION, timings):
             parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
-            if candidate is not None and touches_border(candidate.bbox, located.frame.shape):
-                # the target is cut by the image border: look straight at it and locate again
-                robot.move_camera(
-                    look_at(located.frame.T_world_camera.translation, candidate.pose.center)
-                )
+            if candidate is None or touches_border(candidate.bbox, located.frame.shape):
+                # missed, or cut by the image border: look straight at it and locate again
+                aim = point if candidate is None else candidate.pose.center
+                robot.move_camera(look_at(located.frame.T_world_camera.translation, aim))
                 parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
             if candidate is None:
                 raise _StageFailedError(Stage.DETECTION, "no candidate near the target")
