@@ -8,6 +8,7 @@ import pytest
 from spotlight._steps import (
     base_pose_candidates,
     close_up_distance,
+    drive_near,
     gaze_pose,
     horizontal_fov,
     metric_size,
@@ -102,3 +103,29 @@ def test_touches_border() -> None:
     assert touches_border(BBox(0.5, 10, 20, 20), (480, 640))
     assert touches_border(BBox(10, 10, 20, 479), (480, 640))
     assert not touches_border(BBox(10, 10, 20, 20), (480, 640))
+
+
+def test_drive_near_tries_candidates_until_one_is_reachable() -> None:
+    from spotlight.robot import InteractionOutcome, OutcomeStatus
+
+    class Blocked:
+        def __init__(self, free_after: int) -> None:
+            self.tries, self.free_after = 0, free_after
+
+        def move_base(self, pose, *, timeout_s=30.0):
+            self.tries += 1
+            ok = self.tries > self.free_after
+            return InteractionOutcome(
+                OutcomeStatus.SUCCESS if ok else OutcomeStatus.UNREACHABLE, "" if ok else "bed"
+            )
+
+    robot = Blocked(free_after=3)
+    outcome, base = drive_near(robot, WALL_SWITCH, distance=1.5)  # type: ignore[arg-type]
+    assert outcome.ok
+    assert robot.tries == 4
+    assert base == base_pose_candidates(WALL_SWITCH, distance=1.5)[3]
+    never = Blocked(free_after=10**6)
+    outcome, _ = drive_near(never, WALL_SWITCH, distance=1.5)  # type: ignore[arg-type]
+    assert not outcome.ok
+    assert outcome.reason == "bed"
+    assert never.tries == len(base_pose_candidates(WALL_SWITCH, distance=1.5))

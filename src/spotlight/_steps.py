@@ -18,6 +18,7 @@ from spotlight.types import BBox, ElementPose, MotionPrimitive, RGBDFrame
 __all__ = [
     "base_pose_candidates",
     "close_up_distance",
+    "drive_near",
     "execute_all",
     "gaze_pose",
     "horizontal_fov",
@@ -141,3 +142,18 @@ def touches_border(bbox: BBox, shape: tuple[int, int], *, margin: float = 2.0) -
         or bbox.x2 >= W - 1 - margin
         or bbox.y2 >= H - 1 - margin
     )
+
+
+def drive_near(
+    robot: Robot, pose: ElementPose, *, distance: float, timeout_s: float = 30.0
+) -> tuple[InteractionOutcome, SE2Pose]:
+    """Move the base to the first reachable of :func:`base_pose_candidates`.
+
+    Returns:
+        The outcome of the last move tried (``ok`` when one succeeded) and its base pose.
+    """
+    for base in base_pose_candidates(pose, distance=distance):
+        outcome = robot.move_base(base, timeout_s=timeout_s)
+        if outcome.ok:
+            break
+    return outcome, base

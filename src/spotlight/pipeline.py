@@ -20,14 +20,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spotlight import affordance, bbox_refine, pose
 from spotlight._steps import (
-    base_pose_candidates,
     close_up_distance,
+    drive_near,
     execute_all,
     gaze_pose,
     horizontal_fov,
     metric_size,
     nearest_index,
-    stand_off_pose,
     target_point,
     touches_border,
 )
@@ -35,7 +34,7 @@ from spotlight.bbox_refine import RefineConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
 from spotlight.geometry import HAND_CAMERA, look_at
 from spotlight.pose import PoseConfig
-from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
+from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
 
 if TYPE_CHECKING:
@@ -293,7 +292,9 @@ class Pipeline:
             raise InvalidInputError(
                 "target: approach needs an ElementPose (centre and normal)", argument="target"
             )
-        moved, base = self._drive_near(robot, element, self.config.approach_distance)
+        moved, base = drive_near(
+            robot, element, distance=self.config.approach_distance, timeout_s=self.config.timeout_s
+        )
         if not moved.ok:
             return moved
         T = gaze_pose(
@@ -303,18 +304,6 @@ class Pipeline:
             forward=self.config.camera_forward,
         )
         return robot.move_camera(T, timeout_s=self.config.timeout_s)
-
-    def _drive_near(
-        self, robot: Robot, element: ElementPose, distance: float
-    ) -> tuple[InteractionOutcome, SE2Pose]:
-        """Move the base to the first reachable of :func:`base_pose_candidates` (the last outcome if none)."""
-        outcome = InteractionOutcome(OutcomeStatus.FAILED, "no base pose candidates")
-        base = stand_off_pose(element, distance=distance)
-        for base in base_pose_candidates(element, distance=distance):
-            outcome = robot.move_base(base, timeout_s=self.config.timeout_s)
-            if outcome.ok:
-                break
-        return outcome, base
 
     def locate(self, robot: Robot) -> LocateResult:
         """Coarse detection from the robot's current camera view."""
@@ -326,7 +315,9 @@ class Pipeline:
     def refine(self, robot: Robot, candidate: Candidate) -> RefineResult:
         """Close-up views around a candidate, gated by distance to it, then averaged."""
         cfg = self.config
-        _check(self._drive_near(robot, candidate.pose, cfg.stand_off)[0])
+        _check(
+            drive_near(robot, candidate.pose, distance=cfg.stand_off, timeout_s=cfg.timeout_s)[0]
+        )
         views: list[ViewResult] = []
         for _ in range(cfg.max_tries):
             views += [self._view(robot, T, candidate.pose) for T in self._viewpoints(candidate)]

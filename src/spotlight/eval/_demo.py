@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from spotlight._progress import progress_iter
-from spotlight._steps import base_pose_candidates, gaze_pose
+from spotlight._steps import drive_near, gaze_pose
 from spotlight.articulated import estimate_articulation, opening_trajectory
 from spotlight.errors import PoseError
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig
@@ -55,14 +55,6 @@ def _operate_switches(
     return rows
 
 
-def _move_near(robot: Any, pose: Any, distance: float) -> Any:
-    """First reachable base pose facing ``pose`` from about ``distance`` m, or ``None``."""
-    for base in base_pose_candidates(pose, distance=distance):
-        if robot.move_base(base).ok:
-            return base
-    return None
-
-
 def _open_door(robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, Any]:
     """Estimate a door's hinge from one RGB-D view and open it along the estimated arc.
 
@@ -73,8 +65,8 @@ def _open_door(robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, An
 
     door = world.door(door_id)
     handle = world.element(door.handle_id).pose
-    base = _move_near(robot, handle, DOOR_VIEW_DISTANCE)
-    if base is None:
+    moved, base = drive_near(robot, handle, distance=DOOR_VIEW_DISTANCE)
+    if not moved.ok:
         return {"door": door_id, "opened": False, "reason": "no base pose to view the door from"}
     robot.move_camera(gaze_pose(base, handle.center, height=1.3, forward=0.3))
     frame = robot.capture("hand_camera")
@@ -86,7 +78,7 @@ def _open_door(robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, An
         art = estimate_articulation(frame, front, truth[0].bbox)
     except PoseError as exc:
         return {"door": door_id, "opened": False, "reason": str(exc)}
-    if _move_near(robot, art.handle_pose, DOOR_GRASP_DISTANCE) is None:
+    if not drive_near(robot, art.handle_pose, distance=DOOR_GRASP_DISTANCE)[0].ok:
         return {
             "door": door_id,
             "opened": False,
