@@ -106,13 +106,29 @@ def _cpu_busy_s() -> float:
     return (sum(vals[:8]) - idle) / os.sysconf("SC_CLK_TCK")
 
 
+#: Processes whose CPU time counts as ours (a benchmark's own helper subprocess, e.g. the
+#: ultralytics baseline worker that detect.py interleaves with its own timings).
+HELPER_PIDS: set[int] = set()
+
+
+def _proc_cpu_s(pid: int) -> float:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
 def _own_cpu_s() -> float:
     t = os.times()
-    return t.user + t.system
+    return t.user + t.system + sum(_proc_cpu_s(pid) for pid in HELPER_PIDS)
 
 
 class LoadMeter:
-    """CPU cores used by *other* processes over an interval (system busy minus our own).
+    """CPU cores used by *other* processes over an interval (system busy minus ours).
+
+    "Ours" is this process plus the live helpers in :data:`HELPER_PIDS`.
 
     ``with LoadMeter() as m: ...`` then ``m.others`` (cores). Linux only (``/proc/stat``);
     elsewhere ``m.others`` is ``nan``.

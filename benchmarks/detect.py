@@ -11,8 +11,8 @@ gives (fused, channels-last, the fast path of ``spotlight.detect._fast``); ``onn
 timed **interleaved**: each round calls every cell once, so a load burst hits all of them alike and
 the ratios between cells are fair even on a busy machine.
 
-**ultralytics is not installed anywhere here** (not in the library, its tests or this
-environment). The comparison figures are the documented anchor measurements of ultralytics
+**ultralytics is never installed in this project's environment** (not in the library, its tests or
+``.venv``). Without ``--ultralytics-python`` the comparison figures are the documented anchor measurements of ultralytics
 8.4.190 on this machine type (``../shared/reference/yolo-cpu-anchor.md``: torch 2.13.0+cpu,
 2 threads, median of 20 after 3 warm-ups); they are copied into ``ANCHOR`` below and each row's
 ratio is ours / anchor. The anchor numbers were taken on a quiet machine, so a ratio to them is only
@@ -28,6 +28,11 @@ architectures with seeded random weights (speed does not depend on the weight va
 neither has candidates, as in the anchor). Inputs are synthetic S×S pictures (gradient, noise,
 rectangles), so the letterbox does no resizing or padding, as in the anchor.
 
+Side by side: with ``--ultralytics-python PY`` (a throwaway venv from ``scripts/make_ultralytics_env.sh``)
+ultralytics 8.4.190 itself is timed in the same run, interleaved round by round with our cells (a
+subprocess that waits on its stdin between calls), and the goals use its ``predict()`` median
+instead of the anchor.
+
 Run: ``python benchmarks/detect.py [--repeats 20] [--quick] [--models n640,s640,l1280]
 [--variants eager,fused,fused+cl,default,onnxruntime] [--no-nms]``.
 """
@@ -35,7 +40,9 @@ Run: ``python benchmarks/detect.py [--repeats 20] [--quick] [--models n640,s640,
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -46,7 +53,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import LoadMeter, machine_info, print_table, write_result
+from _common import HELPER_PIDS, LoadMeter, machine_info, print_table, write_result
 from _common import wait_quiet as _wait_quiet
 
 REPO = Path(__file__).resolve().parents[1]
@@ -116,6 +123,65 @@ def measure(
     }
 
 
+# -- the side-by-side ultralytics baseline (a subprocess in a throwaway venv) -------------------
+class Reported(float):
+    """A duration (ms) measured by a helper process; ``measure_interleaved`` uses it as the sample."""
+
+
+class UltralyticsWorker:
+    """``_ultralytics_worker.py`` under another venv's interpreter, driven one call at a time.
+
+    The worker blocks on its stdin between calls, so it never runs while this process times its
+    own cells; its CPU time counts as ours for the load guard (``HELPER_PIDS``).
+    """
+
+    def __init__(self, python: str, key: str, img: np.ndarray, tmp: Path) -> None:
+        scale, size = key[0], int(key[1:])
+        image = tmp / f"{key}_image.npy"
+        np.save(image, img)
+        cmd = [python, str(Path(__file__).with_name("_ultralytics_worker.py")),
+               "--image", str(image), "--imgsz", str(size), "--threads", str(THREADS),
+               "--tmp", str(tmp)]  # fmt: skip
+        if scale == "n" and (FIXTURES / "yolov8n_nc1.pt").is_file():
+            cmd += ["--checkpoint", str(FIXTURES / "yolov8n_nc1.pt")]
+        else:  # the same architecture and class count as _detectors' seeded model
+            cmd += ["--scale", scale, "--nc", "3" if scale == "s" else "1"]
+        env = {**os.environ, "YOLO_OFFLINE": "1", "YOLO_VERBOSE": "False"}
+        self.proc = subprocess.Popen(
+            cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env
+        )
+        HELPER_PIDS.add(self.proc.pid)
+        self.info = self._read()
+        if not self.info.get("ready"):
+            raise RuntimeError(f"ultralytics worker did not start: {self.info}")
+
+    def _read(self) -> dict[str, Any]:
+        assert self.proc.stdout is not None
+        while True:
+            line = self.proc.stdout.readline()
+            if not line:
+                raise RuntimeError(f"ultralytics worker exited (code {self.proc.poll()})")
+            if line.startswith("{"):
+                out: dict[str, Any] = json.loads(line)
+                return out
+
+    def call(self, command: str) -> Reported:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+        reply = self._read()
+        if reply.get("threads") != THREADS:
+            raise RuntimeError(f"ultralytics worker ran on {reply.get('threads')} threads")
+        return Reported(reply["ms"])
+
+    def close(self) -> None:
+        if self.proc.poll() is None and self.proc.stdin is not None:
+            self.proc.stdin.write("quit\n")
+            self.proc.stdin.flush()
+            self.proc.wait(timeout=30)
+        HELPER_PIDS.discard(self.proc.pid)
+
+
 # -- inputs -------------------------------------------------------------------------------------
 def synthetic_image(size: int, seed: int = 0) -> np.ndarray:
     """(size, size, 3) uint8 RGB: gradient, noise and 14 filled rectangles."""
@@ -166,13 +232,18 @@ def measure_interleaved(
     max_wait_s: float,
     quiet: float,
     max_others: float = 0.25,
+    calls: int = 3,
 ) -> dict[str, dict[str, float]]:
     """Time every ``fns`` entry round-robin (one call each per round), for A/B ratios in one process.
 
     Before each round the machine must be quiet (other processes < ``quiet`` cores, waiting up to
     ``max_wait_s``); a round during which others used more than ``max_others`` cores is discarded
     and repeated (at most ``2 * repeats`` extra rounds), so a load burst hits all variants alike
-    or none of them.
+    or none of them. In a round each cell is called ``calls`` times in a row and the first call is
+    not timed: it absorbs what the previous cell left behind (worker threads of OpenMP, onnxruntime
+    or a helper process still spinning, caches holding another model), so the timed calls are
+    steady-state back-to-back calls, as the anchor measured them. The order rotates by one cell per
+    round, so no cell always follows the same one.
     """
     import torch
 
@@ -180,25 +251,33 @@ def measure_interleaved(
         for _ in range(warmup):
             torch.set_num_threads(THREADS)
             fn()
+    if calls < 2:
+        raise ValueError("calls must be >= 2 (the first call of a cell is not timed)")
     samples: dict[str, list[float]] = {k: [] for k in fns}
     others: list[float] = []
     discarded = 0
     while len(others) < repeats and discarded <= 2 * repeats:
         before = wait_quiet(max_wait_s, quiet)
-        times = {}
+        times: dict[str, list[float]] = {}
         with LoadMeter() as m:
-            for k, fn in fns.items():
-                torch.set_num_threads(THREADS)
-                t0 = time.perf_counter()
-                fn()
-                times[k] = (time.perf_counter() - t0) * 1e3
+            names = list(fns)
+            shift = len(others) % len(names)
+            for k in names[shift:] + names[:shift]:
+                times[k] = []
+                for call in range(calls):
+                    torch.set_num_threads(THREADS)
+                    t0 = time.perf_counter()
+                    res = fns[k]()
+                    elapsed = (time.perf_counter() - t0) * 1e3
+                    if call:
+                        times[k].append(float(res) if isinstance(res, Reported) else elapsed)
         if torch.get_num_threads() != THREADS:
             raise RuntimeError("torch thread count changed during timing")
         if m.others > max_others and discarded < 2 * repeats:
             discarded += 1
             continue
         for k, t in times.items():
-            samples[k].append(t)
+            samples[k] += t
         others.append(max(before, m.others))
     out = {}
     for k, v in samples.items():
@@ -235,21 +314,30 @@ def bench_model(key: str, args: argparse.Namespace, tmp: Path) -> list[dict[str,
             return d.detect(img, conf=0.25, imgsz=size)
 
         fns[f"{variant}/forward"], fns[f"{variant}/detect"] = forward, detect
-    with torch.inference_mode():
-        res = measure_interleaved(
-            fns,
-            repeats=args.repeats,
-            warmup=args.warmup,
-            max_wait_s=args.max_wait_s,
-            quiet=args.quiet_cores,
-            max_others=args.max_others,
-        )
+    worker = None
+    if args.ultralytics_python:
+        worker = UltralyticsWorker(args.ultralytics_python, key, img, tmp)
+        fns["ultralytics/detect"] = lambda: worker.call("predict")  # predict() at conf 0.25
+    try:
+        with torch.inference_mode():
+            res = measure_interleaved(
+                fns,
+                repeats=args.repeats,
+                warmup=args.warmup,
+                max_wait_s=args.max_wait_s,
+                quiet=args.quiet_cores,
+                max_others=args.max_others,
+                calls=args.calls,
+            )
+    finally:
+        if worker is not None:
+            worker.close()
     rows = []
     for name, r in res.items():
         variant, what = name.split("/")
         anchor = ANCHOR.get(f"{key}/{what}/{variant}")
-        if anchor is None and what == "detect" and variant == "default":
-            anchor = ANCHOR.get(f"{key}/detect/fused+cl")  # the target: vs predict()
+        if variant == "ultralytics" or (what == "detect" and variant == "default"):
+            anchor = ANCHOR.get(f"{key}/{what}/fused+cl")  # predict(), and its forward
         rows.append({
             "model": f"YOLOv8{key[0]} {size}", "what": what, "variant": variant,
             **{k: round(v, 2) if isinstance(v, float) else v for k, v in r.items()},
@@ -383,8 +471,11 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for model in dict.fromkeys(r["model"] for r in rows):
         cell = {(r["variant"], r["what"]): r for r in rows if r["model"] == model}
         key = {"YOLOv8n 640": "n640", "YOLOv8s 640": "s640"}.get(model)
-        predict = ANCHOR.get(f"{key}/detect/fused+cl") if key else None
-        torch_fw = [
+        same_run = cell.get(("ultralytics", "detect"))
+        predict = (
+            same_run["median_ms"] if same_run else ANCHOR.get(f"{key}/detect/fused+cl") if key else None
+        )
+        torch_fw = [  # ours (ultralytics' forward is not a path of this library)
             cell[(v, "forward")] for v in ("eager", "fused", "fused+cl", "default")
             if (v, "forward") in cell
         ]  # fmt: skip
@@ -404,9 +495,11 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 )
             if predict:
                 row["ultralytics_predict_ms"] = predict
+                row["predict from"] = "this run" if same_run else "anchor"
                 ratio = default_det["median_ms"] / predict
                 row["detect / predict (goal <= 0.85)"] = round(ratio, 3)
-                row["min-based"] = round(default_det["min_ms"] / predict, 3)
+                predict_min = same_run["min_ms"] if same_run else predict
+                row["min-based"] = round(default_det["min_ms"] / predict_min, 3)
                 row["met"] = ratio <= 0.85
         if onnx_fw is not None and best is not None:
             row["best_torch_forward"] = f"{best['variant']} {best['median_ms']:.1f}"
@@ -438,10 +531,20 @@ def main(argv: list[str] | None = None) -> int:
         "--max-others", type=float, default=0.25,
         help="discard (and repeat) a round in which other processes used more cores than this",
     )  # fmt: skip
+    parser.add_argument(
+        "--calls", type=int, default=3,
+        help="calls of a cell in a row per round; the first is not timed (it absorbs the previous "
+        "cell's leftovers: spinning threads, caches)",
+    )  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="5 repeats, n640 only, no 1280 NMS")
     parser.add_argument("--tag", default="", help="write results/detect_<tag>.json instead")
     parser.add_argument("--no-nms", action="store_true", help="skip the NMS and 1-thread sections")
     parser.add_argument("--variants", default="eager,fused,fused+cl,default,onnxruntime")
+    parser.add_argument(
+        "--ultralytics-python", default="",
+        help="python of a throwaway venv with ultralytics (scripts/make_ultralytics_env.sh): time "
+        "its predict() and forward side by side, interleaved, instead of using the anchor figures",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if args.quick:
         args.repeats, args.warmup, args.models, args.max_wait_s = 5, 4, "n640", 5.0
@@ -475,8 +578,14 @@ def main(argv: list[str] | None = None) -> int:
             "loadavg_at_start": load_start,
             "others_cores_during_max": max(others) if others else None,
             "quiet": bool(others) and max(others) <= 0.25,
-            "comparison": "ultralytics NOT installed; ultralytics figures are the documented anchor "
-            "(../shared/reference/yolo-cpu-anchor.md, ultralytics 8.4.190, torch 2.13.0+cpu, 2 threads)",
+            "comparison": (
+                f"ultralytics timed side by side in this run ({args.ultralytics_python}), "
+                "interleaved round by round; 'ultralytics_ms' columns are the anchor"
+                if args.ultralytics_python
+                else "ultralytics NOT installed; ultralytics figures are the documented anchor "
+                "(../shared/reference/yolo-cpu-anchor.md, ultralytics 8.4.190, torch 2.13.0+cpu, "
+                "2 threads)"
+            ),
             "variants": {
                 "eager": "unfused, contiguous, plain network (fast=False)",
                 "fused": "BatchNorm folded, contiguous, plain network (fast=False)",
@@ -484,6 +593,8 @@ def main(argv: list[str] | None = None) -> int:
                 "default": "YoloDetector.from_checkpoint(path) defaults: fused, channels_last, fast "
                 "path (oneDNN conv+SiLU, split C2f, per-shape trace+freeze)",
                 "onnxruntime": "OnnxDetector on export_onnx(dynamic=False), intra_op 2, inter_op 1",
+                "ultralytics": "subprocess in a throwaway venv: predict() at conf 0.25 (detect), "
+                "timed by the subprocess",
             },
             "rows": rows,
             "summary": summary,
