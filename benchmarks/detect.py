@@ -34,7 +34,8 @@ subprocess that waits on its stdin between calls), and the goals use its ``predi
 instead of the anchor.
 
 Run: ``python benchmarks/detect.py [--repeats 20] [--quick] [--models n640,s640,l1280]
-[--variants eager,fused,fused+cl,default,onnxruntime] [--no-nms]``.
+[--variants eager,fused,fused+cl,default,onnxruntime] [--detect-variants default] [--calls 3]
+[--ultralytics-python PY] [--no-nms]``.
 """
 
 from __future__ import annotations
@@ -313,7 +314,9 @@ def bench_model(key: str, args: argparse.Namespace, tmp: Path) -> list[dict[str,
         def detect(d: Any = det) -> Any:
             return d.detect(img, conf=0.25, imgsz=size)
 
-        fns[f"{variant}/forward"], fns[f"{variant}/detect"] = forward, detect
+        fns[f"{variant}/forward"] = forward
+        if args.detect_variants is None or variant in args.detect_variants.split(","):
+            fns[f"{variant}/detect"] = detect
     worker = None
     if args.ultralytics_python:
         worker = UltralyticsWorker(args.ultralytics_python, key, img, tmp)
@@ -472,9 +475,9 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         cell = {(r["variant"], r["what"]): r for r in rows if r["model"] == model}
         key = {"YOLOv8n 640": "n640", "YOLOv8s 640": "s640"}.get(model)
         same_run = cell.get(("ultralytics", "detect"))
-        predict = (
-            same_run["median_ms"] if same_run else ANCHOR.get(f"{key}/detect/fused+cl") if key else None
-        )
+        predict = ANCHOR.get(f"{key}/detect/fused+cl") if key else None
+        if same_run:
+            predict = same_run["median_ms"]
         torch_fw = [  # ours (ultralytics' forward is not a path of this library)
             cell[(v, "forward")] for v in ("eager", "fused", "fused+cl", "default")
             if (v, "forward") in cell
@@ -540,6 +543,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tag", default="", help="write results/detect_<tag>.json instead")
     parser.add_argument("--no-nms", action="store_true", help="skip the NMS and 1-thread sections")
     parser.add_argument("--variants", default="eager,fused,fused+cl,default,onnxruntime")
+    parser.add_argument(
+        "--detect-variants", default=None,
+        help="variants that also get a detect cell (default: all); e.g. 'default' for l1280",
+    )  # fmt: skip
     parser.add_argument(
         "--ultralytics-python", default="",
         help="python of a throwaway venv with ultralytics (scripts/make_ultralytics_env.sh): time "

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from spotlight.detect import YoloDetector
-from spotlight.detect._fast import FastRunner, build_fast_model, fast_path_available
+from spotlight.detect._fast import FastRunner, _ConvAct, build_fast_model, fast_path_available
 from spotlight.errors import InvalidInputError
 
 pytestmark = pytest.mark.skipif(not fast_path_available(), reason="no oneDNN fused convolution")
@@ -95,6 +95,26 @@ def test_trace_failure_falls_back_to_eager(
     ref = plain.forward_raw(x)
     for out in outs:
         assert float((out - ref).abs().max()) < 1e-3
+
+
+def test_frozen_shapes_get_their_own_packing_and_the_eager_copy_keeps_its_own() -> None:
+    plain = _tiny(fast=False)
+    fast = build_fast_model(_tiny().model)
+    assert fast is not None
+    convs = [m for m in fast.modules() if isinstance(m, _ConvAct)]
+    generic = [m.weight for m in convs]
+    runner = FastRunner(fast, trace_after=1)
+    shapes = [(64, 96), (96, 160)]
+    for h, w in shapes:
+        runner(_x(h, w))  # traced and frozen with weights packed for this shape
+    assert all(m.weight is g for m, g in zip(convs, generic, strict=True))
+    assert set(runner._frozen) == {(1, 3, h, w) for h, w in shapes}
+    for h, w in shapes:
+        x = _x(h, w, seed=h + w)
+        assert float((runner(x) - plain.forward_raw(x)).abs().max()) < 1e-3
+    x = _x(64, 64)
+    with torch.inference_mode():  # the eager copy, on a shape none of the packings was made for
+        assert float((fast(x) - plain.forward_raw(x)).abs().max()) < 1e-3
 
 
 def test_runner_cache_is_bounded() -> None:
