@@ -395,8 +395,10 @@ class Pipeline:
     ) -> None:
         with _stage(Stage.DETECTION, timings):
             parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
-            if candidate is None or touches_border(candidate.bbox, located.frame.shape):
-                # missed, or cut by the image border: look straight at it and locate again
+            # missed, or cut by the image border: look straight at it and locate again (the
+            # detector's own box says whether it was cut; box refinement may pull a cut box
+            # off the border without seeing the rest of the element)
+            if candidate is None or touches_border(candidate.detection.bbox, located.frame.shape):
                 aim = point if candidate is None else candidate.pose.center
                 robot.move_camera(look_at(located.frame.T_world_camera.translation, aim))
                 parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import json
 import math
@@ -13,8 +14,17 @@ import pytest
 from spotlight import sim
 from spotlight.errors import InvalidInputError, RobotError
 from spotlight.eval import robot_placement
-from spotlight.pipeline import DetectConfig, InteractionResult, Pipeline, PipelineConfig, Stage
+from spotlight.pipeline import (
+    Candidate,
+    DetectConfig,
+    InteractionResult,
+    LocateResult,
+    Pipeline,
+    PipelineConfig,
+    Stage,
+)
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.types import BBox, Detection
 
 
 @pytest.fixture
@@ -59,6 +69,29 @@ def test_detection_failure_is_recorded_and_robot_stowed(rig) -> None:
     assert "no candidate" in result.reason
     assert robot.counters["stow"] == stows + 1
     assert "detection" in result.timings_s
+
+
+def test_a_detection_cut_by_the_border_is_looked_at_again_even_if_refined_off_it(rig) -> None:
+    """Box refinement may pull a cut box off the border; the detector's own box decides."""
+    world, robot, pipe = rig
+    element = _switch(world, "multi_gang")
+    located = pipe.locate(robot)
+    h, w = located.frame.shape
+    cand = located.candidates[0]
+    cut = Detection(BBox(100.0, 400.0, 160.0, float(h)), 0.3)  # touches the bottom border
+    refined_off = BBox(100.0, 396.0, 160.0, h - 4.0)  # refinement pulled it 4 px up
+    cand = dataclasses.replace(cand, detection=cut, bbox=refined_off)
+    calls: list[int] = []
+
+    def find(robot_: Robot, point: object) -> tuple[LocateResult, Candidate | None]:
+        calls.append(robot.counters["move_camera"])
+        return located, (cand if len(calls) == 1 else None)
+
+    object.__setattr__(pipe, "_find", find)
+    result = pipe.operate(robot, element.pose)
+    assert len(calls) == 2, "the cut detection was not looked at again"
+    assert calls[1] == calls[0] + 1  # the camera was re-aimed in between
+    assert result.failed_stage is Stage.DETECTION
 
 
 class _BrokenRobot:
