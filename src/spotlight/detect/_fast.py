@@ -16,8 +16,8 @@ An inference-only copy of the fused network with two rewrites, both exact up to 
 :class:`FastRunner` runs that copy and, once an input shape has been seen ``trace_after`` times,
 traces it for that shape and freezes it (``torch.jit.trace`` + ``torch.jit.freeze``), which removes
 the Python dispatch of ~200 module calls per forward, with every weight packed for the input shape
-its convolution sees (oneDNN then picks the kernel for that shape, as ``torch.compile`` does). Frozen graphs are cached per input shape
-(least recently used dropped past ``cache_size``). A trace that fails, or whose output differs from
+its convolution sees (oneDNN then picks the kernel for that shape, as ``torch.compile`` does).
+Frozen graphs are cached per input shape (least recently used dropped past ``cache_size``). A trace that fails, or whose output differs from
 the eager copy's, is logged once and that shape stays eager; a copy that cannot be built (no
 oneDNN, an unknown layer) makes :func:`build_fast_model` return ``None`` and the caller uses the
 plain model.
@@ -330,6 +330,26 @@ def model_fingerprint(model: nn.Module) -> tuple[Any, ...]:
     return (model.training, *((id(t), t.data_ptr(), t._version) for t in tensors))
 
 
+def _run_recording_conv_inputs(
+    net: nn.Module, x: Tensor
+) -> tuple[Tensor, dict[_ConvAct, list[int]]]:
+    """``net(x)``, and the input shape every :class:`_ConvAct` of ``net`` saw."""
+    shapes: dict[_ConvAct, list[int]] = {}
+
+    def record(m: nn.Module, args: tuple[Tensor, ...]) -> None:
+        if isinstance(m, _ConvAct):
+            shapes[m] = list(args[0].shape)
+
+    hooks = [m.register_forward_pre_hook(record) for m in net.modules() if isinstance(m, _ConvAct)]
+    try:
+        out = net(x)
+    finally:
+        for h in hooks:
+            h.remove()
+    assert isinstance(out, Tensor)
+    return out, shapes
+
+
 class FastRunner:
     """Runs a :func:`build_fast_model` copy, eager or traced + frozen per input shape.
 
@@ -385,19 +405,8 @@ class FastRunner:
             return res
 
     def _trace(self, key: tuple[int, ...], x: Tensor) -> Tensor:
-        convs = [m for m in self.fast.modules() if isinstance(m, _ConvAct)]
-        shapes: dict[_ConvAct, list[int]] = {}
-        hooks = [
-            m.register_forward_pre_hook(lambda m, args: shapes.__setitem__(m, list(args[0].shape)))
-            for m in convs
-        ]
-        try:
-            eager = self.fast(x)
-        finally:
-            for h in hooks:
-                h.remove()
-        assert isinstance(eager, Tensor)
-        generic = {m: m.weight for m in convs}
+        eager, shapes = _run_recording_conv_inputs(self.fast, x)
+        generic = {m: m.weight for m in shapes}
         try:
             for m, shape in shapes.items():  # frozen as constants: the eager copy keeps `generic`
                 m.weight = m.packed_for(shape)
