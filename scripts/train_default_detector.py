@@ -19,7 +19,8 @@ unaccumulated steps (``nbs=16``) at a lower rate; ``eval`` scores ``PACKAGED``'s
 ``best.safetensors`` on both synthetic test splits and the held-out real photos and copies the
 weights + metrics into the package. ``all`` runs the stages up to ``PACKAGED`` (``polish``):
 ``native`` and ``refine`` score higher on the synthetic test split but find fewer of the test
-rig's switches from 2 m, so they run only when asked for (``--stage native``).
+rig's switches from 2 m, so they run only when asked for (``--stage native``); so does
+``yolov8n``, a full-width YOLOv8n from scratch on the 640 px crops (same finding).
 """
 
 from __future__ import annotations
@@ -112,6 +113,19 @@ RECIPE = {
         "time_limit_s": 1080.0,
     },
     "native": _NATIVE,
+    # an alternative, not packaged: full YOLOv8n width (3.0 M parameters) from scratch on the 640 px
+    # renders' crops, 2 threads (quiet machine: ~90 s per epoch)
+    "yolov8n": {
+        **_NATIVE,
+        "epochs": 34,
+        "seed": 0,
+        "lr": None,
+        "optimizer": "auto",
+        "warmup_epochs": 2.0,
+        "val_every": 4,
+        "num_threads": 2,
+        "time_limit_s": 4200.0,
+    },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
     "refine": {
         **_NATIVE,
@@ -179,6 +193,15 @@ def stage_train(work: Path) -> Path:
     logger.info(
         "trained %d epochs in %.0f s, best fitness %.4f", r.epochs_done, r.seconds, r.best_fitness
     )
+    return r.best
+
+
+def stage_yolov8n(work: Path) -> Path:
+    """The full-width YOLOv8n alternative (not packaged: see the model card)."""
+    torch.manual_seed(0)
+    r = train(build_model("n", nc=1), work / "mixed640.yaml", out_dir=work / "run_n", resume=True,
+              **RECIPE["yolov8n"])  # fmt: skip
+    logger.info("yolov8n: %d epochs in %.0f s", r.epochs_done, r.seconds)
     return r.best
 
 
@@ -262,7 +285,7 @@ def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, default=Path("runs/default_detector"))
-    stages = ["all", "data", "train", *(c[0] for c in CHAIN), "eval"]
+    stages = ["all", "data", "train", *(c[0] for c in CHAIN), "yolov8n", "eval"]
     ap.add_argument("--stage", choices=stages, default="all")
     ap.add_argument("--eval-run", default=PACKAGED, help="run folder whose best is packaged")
     a = ap.parse_args(argv)
@@ -276,6 +299,8 @@ def main(argv: list[str] | None = None) -> None:
     for k, (key, *_) in enumerate(CHAIN):
         if a.stage == key or (a.stage == "all" and k <= shipped):
             stage_continue(a.work, key)
+    if a.stage == "yolov8n":
+        stage_yolov8n(a.work)
     if a.stage in ("all", "eval"):
         out = stage_eval(a.work, a.eval_run)
         for k in ("synthetic_test", "synthetic_test_640", "real_heldout_test"):
