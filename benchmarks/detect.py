@@ -553,6 +553,11 @@ def main(argv: list[str] | None = None) -> int:
         "its predict() and forward side by side, interleaved, instead of using the anchor figures",
     )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.ultralytics_python and not os.access(args.ultralytics_python, os.X_OK):
+        parser.error(
+            f"--ultralytics-python: {args.ultralytics_python} is not an executable "
+            "(make the env with: bash scripts/make_ultralytics_env.sh /tmp/ulenv)"
+        )
     if args.quick:
         args.repeats, args.warmup, args.models, args.max_wait_s = 5, 4, "n640", 5.0
     import torch
