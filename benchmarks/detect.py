@@ -340,7 +340,7 @@ def bench_model(key: str, args: argparse.Namespace, tmp: Path) -> list[dict[str,
         variant, what = name.split("/")
         anchor = ANCHOR.get(f"{key}/{what}/{variant}")
         if variant == "ultralytics" or (what == "detect" and variant == "default"):
-            anchor = ANCHOR.get(f"{key}/{what}/fused+cl")  # predict(), and its forward
+            anchor = ANCHOR.get(f"{key}/{what}/fused+cl")  # the anchor of predict()
         rows.append({
             "model": f"YOLOv8{key[0]} {size}", "what": what, "variant": variant,
             **{k: round(v, 2) if isinstance(v, float) else v for k, v in r.items()},
@@ -478,7 +478,7 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         predict = ANCHOR.get(f"{key}/detect/fused+cl") if key else None
         if same_run:
             predict = same_run["median_ms"]
-        torch_fw = [  # ours (ultralytics' forward is not a path of this library)
+        torch_fw = [  # this library's paths only
             cell[(v, "forward")] for v in ("eager", "fused", "fused+cl", "default")
             if (v, "forward") in cell
         ]  # fmt: skip
