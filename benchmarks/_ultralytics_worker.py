@@ -10,7 +10,6 @@ line on stdout:
 
 * ``predict`` — time one ``YOLO.predict(bgr, imgsz, conf, device="cpu")`` call (letterbox, to
   tensor, fused channels-last forward, NMS, box scaling, Results), as ``yolo-cpu-anchor.md`` does;
-* ``forward`` — time one forward of the predictor's fused model on the (1, 3, S, S) float input;
 * ``quit``.
 
 Between commands the process blocks on stdin, so it never runs at the same time as the caller's
@@ -75,7 +74,6 @@ def main() -> None:
     torch.manual_seed(0)
     rgb = np.load(args.image)
     bgr = np.ascontiguousarray(rgb[..., ::-1])
-    x = torch.from_numpy(rgb).permute(2, 0, 1)[None].float().div(255).contiguous()
     yolo = YOLO(_model_source(args, args.tmp), task="detect")
 
     def predict() -> None:
@@ -83,14 +81,7 @@ def main() -> None:
         yolo.predict(source=bgr, imgsz=args.imgsz, conf=args.conf, device="cpu", verbose=False)
 
     predict()  # builds the predictor (AutoBackend: fused, channels-last)
-    net = yolo.predictor.model.model  # type: ignore[union-attr]
-
-    def forward() -> None:
-        torch.set_num_threads(args.threads)
-        with torch.inference_mode():
-            net(x)
-
-    commands = {"predict": predict, "forward": forward}
+    commands = {"predict": predict}
     print(json.dumps({"ready": True, "ultralytics": __import__("ultralytics").__version__,
                       "torch": torch.__version__}), flush=True)  # fmt: skip
     for line in sys.stdin:

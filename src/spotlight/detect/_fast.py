@@ -17,10 +17,10 @@ An inference-only copy of the fused network with two rewrites, both exact up to 
 traces it for that shape and freezes it (``torch.jit.trace`` + ``torch.jit.freeze``), which removes
 the Python dispatch of ~200 module calls per forward, with every weight packed for the input shape
 its convolution sees (oneDNN then picks the kernel for that shape, as ``torch.compile`` does).
-Frozen graphs are cached per input shape (least recently used dropped past ``cache_size``). A trace that fails, or whose output differs from
-the eager copy's, is logged once and that shape stays eager; a copy that cannot be built (no
-oneDNN, an unknown layer) makes :func:`build_fast_model` return ``None`` and the caller uses the
-plain model.
+Frozen graphs are cached per input shape (least recently used dropped past ``cache_size``). A
+trace that fails, or whose output differs from the eager copy's, is logged once and that shape
+stays eager; a copy that cannot be built (no oneDNN, an unknown layer) makes
+:func:`build_fast_model` return ``None`` and the caller uses the plain model.
 """
 
 from __future__ import annotations
