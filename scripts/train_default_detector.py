@@ -5,22 +5,25 @@ Usage::
     python scripts/train_default_detector.py --work runs/default           # data + train + eval
     python scripts/train_default_detector.py --work runs/default --stage eval   # eval + package only
 
-Stages: ``data`` renders the synthetic set with ``spotlight.sim.write_yolo_dataset`` twice with
-seed 0: at 320 px for the first two stages and at 640 px (the writer's default size; a switch is
-labelled from 80 visible pixels, the same angular threshold as 20 at 320) for the last stages and
-the test split (the sensor noise draws per pixel, so the two sets are different random scenes;
-within each set the scenes of one split never appear in another); it also makes a seeded
-80/20 split of the real photos in ``../shared/datasets/switch_detection`` (both classes collapsed
-into one ``switch`` class). ``train`` trains a from-scratch YOLOv8 (width 0.125, depth 0.33) on
-synthetic train + the real train split (oversampled ×4), selecting on synthetic val; ``polish``
-continues without mosaic; ``native`` continues on 320 px crops of the 640 px renders (small,
-distant switches keep their pixels), validating at 640; ``refine`` continues on the same crops with
-unaccumulated steps (``nbs=16``) at a lower rate; ``eval`` scores ``PACKAGED``'s
-``best.safetensors`` on both synthetic test splits and the held-out real photos and copies the
-weights + metrics into the package. ``all`` runs the stages up to ``PACKAGED`` (``polish``):
-``native`` and ``refine`` score higher on the synthetic test split but find fewer of the test
-rig's switches from 2 m, so they run only when asked for (``--stage native``); so does
-``yolov8n``, a full-width YOLOv8n from scratch on the 640 px crops (same finding).
+Stages: ``data`` renders the synthetic sets with ``spotlight.sim.write_yolo_dataset``: seed 0 at
+320 px for the first two stages and seed 0 at 640 px (a switch is labelled from 80 visible
+pixels, the same angular threshold as 20 at 320), both walls only (``shelf_fraction=0``); and
+for the shelves stages two sets of 4,000 640 px renders (seeds 1 and 2, two views per scene, a
+quarter of the scenes cube shelves like the test rig: the writer's default ``shelf_fraction``),
+joined in ``simshelf/data.yaml`` — its test split (800 images of 400 scenes) is the synthetic test
+split the model card reports first. Within each set the scenes of one split never appear in
+another. It also makes a seeded 80/20 split of the real photos in
+``../shared/datasets/switch_detection`` (both classes collapsed into one ``switch`` class).
+``train`` trains a from-scratch YOLOv8 (width 0.125, depth 0.33) on synthetic train + the real
+train split (oversampled ×4), selecting on synthetic val; ``polish`` continues without mosaic;
+``shelves`` continues from ``polish`` on 320 px crops of the shelf sets' 640 px renders (small,
+distant switches keep their pixels), validating at 640; ``shelves2`` continues once more at half
+the rate. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic test splits and
+the held-out real photos and copies the weights + metrics into the package. ``all`` runs the
+stages the packaged model came through. Not packaged, run only when asked for
+(``--stage native`` …): ``native`` and ``refine`` (stage 2 continued on crops of the walls-only
+640 px set) and ``yolov8n`` (a full-width YOLOv8n from scratch on those crops) score higher than
+stage 2 on the synthetic test split but find fewer of the test rig's switches from 2 m.
 """
 
 from __future__ import annotations
@@ -79,6 +82,15 @@ RECIPE = {
     "sim_images": 1600,
     "sim_imgsz": 320,
     "sim640_min_pixels": 80,
+    # the set of the ``shelves`` stage: many scenes of two views each, some on cube shelves
+    "simshelf": {
+        "n_images": 4000,  # per seed
+        "imgsz": 640,
+        "min_pixels": 80,
+        "views_per_scene": 2,
+        "shelf_fraction": 0.25,
+    },
+    "simshelf_seeds": (1, 2),  # two sets rendered side by side; "simshelf" joins their splits
     "sim_seed": 0,
     "real_split": (0.8, 0.2),
     "real_seed": 0,
@@ -126,6 +138,28 @@ RECIPE = {
         "num_threads": 2,
         "time_limit_s": 4200.0,
     },
+    # continues the packaged stage 2 on crops of 6,400 renders of 3,200 scenes (a quarter of them
+    # cube shelves like the test rig), validating at 640 (2 threads, quiet machine)
+    "shelves": {
+        **_NATIVE,
+        "epochs": 15,
+        "seed": 4,
+        "val_every": 3,
+        "max_val_images": 200,
+        "num_threads": 2,
+        "time_limit_s": 5400.0,
+    },
+    # ... and once more from its best at half the rate
+    "shelves2": {
+        **_NATIVE,
+        "epochs": 10,
+        "seed": 5,
+        "lr": 0.0005,
+        "val_every": 2,
+        "max_val_images": 200,
+        "num_threads": 2,
+        "time_limit_s": 3000.0,
+    },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
     "refine": {
         **_NATIVE,
@@ -145,7 +179,11 @@ def stage_data(work: Path) -> Path:
     sim_yaml = work / "sim" / "data.yaml"
     if not sim_yaml.is_file():
         write_yolo_dataset(
-            work / "sim", RECIPE["sim_images"], seed=RECIPE["sim_seed"], imgsz=RECIPE["sim_imgsz"]
+            work / "sim",
+            RECIPE["sim_images"],
+            seed=RECIPE["sim_seed"],
+            imgsz=RECIPE["sim_imgsz"],
+            shelf_fraction=0.0,
         )
     if not (work / "sim640" / "data.yaml").is_file():
         write_yolo_dataset(
@@ -154,7 +192,20 @@ def stage_data(work: Path) -> Path:
             seed=RECIPE["sim_seed"],
             imgsz=640,
             min_pixels=RECIPE["sim640_min_pixels"],
+            shelf_fraction=0.0,
         )
+    shelf_sets = [f"simshelf{seed}" for seed in RECIPE["simshelf_seeds"]]
+    for name, seed in zip(shelf_sets, RECIPE["simshelf_seeds"], strict=True):
+        if not (work / name / "data.yaml").is_file():
+            write_yolo_dataset(work / name, seed=seed, **RECIPE["simshelf"])
+    joined = {"path": str(work.resolve())}
+    joined |= {
+        part: [f"{n}/images/{part}" for n in shelf_sets] for part in ("train", "val", "test")
+    }
+    (work / "simshelf").mkdir(exist_ok=True)
+    (work / "simshelf" / "data.yaml").write_text(
+        yaml.safe_dump({**joined, "names": {0: "switch"}}, sort_keys=False)
+    )
     real = load_yolo_dataset(REAL / "data.yaml", "train", single_cls=True)
     real_train, real_test = split_dataset(real, RECIPE["real_split"], seed=RECIPE["real_seed"])
     real_yaml = save_yolo_dataset({"train": real_train, "test": real_test}, work / "real")
@@ -172,11 +223,15 @@ def stage_data(work: Path) -> Path:
         str(p.relative_to(lst.parent)) for p in (work / "real" / "images" / "train").iterdir()
     )
     lst.write_text("\n".join(lines * RECIPE["real_oversample"]) + "\n")
-    for sim in ("sim", "sim640"):
+    for sim, train_dirs in (
+        ("sim", ["sim/images/train"]),
+        ("sim640", ["sim640/images/train"]),
+        ("simshelf", joined["train"]),
+    ):
         mixed = {
             "path": str(work.resolve()),
-            "train": [f"{sim}/images/train", "real/train_oversampled.txt"],
-            "val": f"{sim}/images/val",
+            "train": [*train_dirs, "real/train_oversampled.txt"],
+            "val": f"{sim}/images/val" if sim != "simshelf" else joined["val"][0],
             "names": {0: "switch"},
         }
         y = work / f"mixed{sim[3:]}.yaml"
@@ -210,7 +265,17 @@ CHAIN = (
     ("polish", "run", "run_polish", "mixed.yaml"),
     ("native", "run_polish", "run_native", "mixed640.yaml"),
     ("refine", "run_native", "run_refine", "mixed640.yaml"),
+    ("shelves", "run_polish", "run_shelves", "mixedshelf.yaml"),
+    ("shelves2", "run_shelves", "run_shelves2", "mixedshelf.yaml"),
 )
+
+
+def _lineage(run: str) -> list[str]:
+    """``run`` and the run folders it continued from, stage 1's ``"run"`` first."""
+    out = [run]
+    while out[0] != "run":
+        out.insert(0, next(c[1] for c in CHAIN if c[2] == out[0]))
+    return out
 
 
 def stage_continue(work: Path, key: str) -> Path:
@@ -227,9 +292,10 @@ def stage_continue(work: Path, key: str) -> Path:
     return r.best
 
 
-#: The run whose best is packaged: stages 3–4 score higher on the synthetic test split but find
-#: fewer of the test rig's switches from 2 m (see the model card), so they are not shipped.
-PACKAGED = "run_polish"
+#: The run whose best is packaged (stages 1, 2, shelves, shelves2). Stages 3–4 (native, refine)
+#: scored higher on the synthetic test split than stage 2 but found fewer of the test rig's
+#: switches from 2 m (see the model card); the shelves stages do better on both.
+PACKAGED = "run_shelves2"
 
 
 def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
@@ -242,18 +308,26 @@ def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
         m = evaluate(det, work / data / "data.yaml", split="test", imgsz=imgsz, progress=False)
         return m.as_dict()
 
-    runs = ["run", *(c[2] for c in CHAIN)]
-    history = []
-    for r in runs[: runs.index(run) + 1]:
-        history += json.loads((work / r / "history.json").read_text())
+    lineage = _lineage(run)
+    history, missing = [], []
+    for r in lineage:
+        h = work / r / "history.json"
+        if h.is_file():
+            history += json.loads(h.read_text())
+        else:  # e.g. a stage continued from the packaged weights copied into ``r``
+            logger.warning("no %s: its epochs are not counted in train_seconds", h)
+            missing.append(r)
     out = {
         "recipe": RECIPE,
         "weights_from": run,
         "synthetic_test": score("sim", 320),
         "synthetic_test_640": score("sim640", 640),
+        "synthetic_test_shelf": score("simshelf", 640),
         "real_heldout_test": score("real", 320),
         "real_heldout_test_imgsz640": score("real", 640),
         "real_split": json.loads((work / "real" / "split.json").read_text()),
+        "lineage": lineage,
+        "history_missing": missing,
         "epochs_done": len(history),
         "train_seconds": sum(h["seconds"] for h in history),
         "eval_seconds": time.monotonic() - t0,
@@ -272,6 +346,7 @@ def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
         for k in (
             "synthetic_test",
             "synthetic_test_640",
+            "synthetic_test_shelf",
             "real_heldout_test",
             "real_heldout_test_imgsz640",
             "real_split",
@@ -295,15 +370,20 @@ def main(argv: list[str] | None = None) -> None:
         stage_data(a.work)
     if a.stage in ("all", "train"):
         stage_train(a.work)
-    shipped = [c[2] for c in CHAIN].index(PACKAGED)  # "all" stops at the packaged stage
-    for k, (key, *_) in enumerate(CHAIN):
-        if a.stage == key or (a.stage == "all" and k <= shipped):
+    shipped = _lineage(PACKAGED)[1:]  # "all" runs the stages the packaged model came through
+    for key, _, run, _ in CHAIN:
+        if a.stage == key or (a.stage == "all" and run in shipped):
             stage_continue(a.work, key)
     if a.stage == "yolov8n":
         stage_yolov8n(a.work)
     if a.stage in ("all", "eval"):
         out = stage_eval(a.work, a.eval_run)
-        for k in ("synthetic_test", "synthetic_test_640", "real_heldout_test"):
+        for k in (
+            "synthetic_test",
+            "synthetic_test_640",
+            "synthetic_test_shelf",
+            "real_heldout_test",
+        ):
             m = out[k]
             print(  # noqa: T201
                 f"{k}: mAP50 {m['map50']:.3f} mAP50-95 {m['map50_95']:.3f} P {m['precision']:.3f} R {m['recall']:.3f}"

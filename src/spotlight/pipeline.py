@@ -12,7 +12,7 @@ import logging
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -106,6 +106,13 @@ class PipelineConfig(BaseModel):
     max_tries: int = Field(
         5, ge=1, le=20, description="repeat the views while none was accepted (paper: 5)"
     )
+    reanchor_radius: float | None = Field(
+        0.15,
+        gt=0.0,
+        description="when no view is within view_radius of the coarse pose, accept the views that "
+        "agree with each other within view_radius and lie within this distance of it (odometry "
+        "drift between the coarse look and the close-ups), m; None: the paper's gate only",
+    )
     averaging: Literal["mean", "robust"] = "robust"
     stand_off: float = Field(
         0.9, gt=0.0, le=5.0, description="base distance in front of the element for close-ups, m"
@@ -191,6 +198,7 @@ class ViewResult:
     frame: RGBDFrame | None
     candidate: Candidate | None
     accepted: bool
+    candidates: tuple[Candidate, ...] = ()  # everything the view saw, accepted or not
 
 
 @dataclass(frozen=True, slots=True)
@@ -321,6 +329,8 @@ class Pipeline:
         views: list[ViewResult] = []
         for _ in range(cfg.max_tries):
             views += [self._view(robot, T, candidate.pose) for T in self._viewpoints(candidate)]
+            if not any(v.accepted for v in views) and cfg.reanchor_radius is not None:
+                views = _reanchor(views, candidate.pose, cfg.view_radius, cfg.reanchor_radius)
             if any(v.accepted for v in views):
                 break
         accepted = [v for v in views if v.accepted and v.candidate is not None]
@@ -347,7 +357,11 @@ class Pipeline:
             coarse, [c.pose for c in candidates], max_distance=self.config.view_radius
         )
         return ViewResult(
-            outcome, frame, candidates[gate.index] if gate.accepted else None, gate.accepted
+            outcome,
+            frame,
+            candidates[gate.index] if gate.accepted else None,
+            gate.accepted,
+            tuple(candidates),
         )
 
     def _find(self, robot: Robot, point: Any) -> tuple[LocateResult, Candidate | None]:
@@ -397,11 +411,15 @@ class Pipeline:
             parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
             # missed, or cut by the image border: look straight at it and locate again (the
             # detector's own box says whether it was cut; box refinement may pull a cut box
-            # off the border without seeing the rest of the element)
+            # off the border without seeing the rest of the element); if the second look
+            # misses what the first one cut, go on with the cut one (the close-ups re-detect it)
             if candidate is None or touches_border(candidate.detection.bbox, located.frame.shape):
+                first = parts["locate"], candidate
                 aim = point if candidate is None else candidate.pose.center
                 robot.move_camera(look_at(located.frame.T_world_camera.translation, aim))
                 parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)
+                if candidate is None and first[1] is not None:
+                    parts["locate"], parts["candidate"] = located, candidate = first
             if candidate is None:
                 raise _StageFailedError(Stage.DETECTION, "no candidate near the target")
         with _stage(Stage.REFINEMENT, timings):
@@ -417,6 +435,25 @@ class Pipeline:
             failed = [o for o in outcomes if not o.ok]
             if failed:
                 raise _StageFailedError(Stage.INTERACTION, failed[0].reason)
+
+
+def _reanchor(
+    views: list[ViewResult], coarse: ElementPose, radius: float, search_radius: float
+) -> list[ViewResult]:
+    """``views`` with those that agree with each other accepted (:func:`pose.consensus_gate`)."""
+    picks = pose.consensus_gate(
+        coarse,
+        [[c.pose for c in v.candidates] for v in views],
+        max_distance=radius,
+        search_radius=search_radius,
+    )
+    if any(k is not None for k in picks):
+        logger.info("no view within %.3f m of the coarse pose; re-anchored on %d agreeing views",
+                    radius, sum(k is not None for k in picks))  # fmt: skip
+    return [
+        v if k is None else replace(v, candidate=v.candidates[k], accepted=True)
+        for v, k in zip(views, picks, strict=True)
+    ]
 
 
 def _best_view(views: list[ViewResult]) -> ViewResult:

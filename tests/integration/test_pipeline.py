@@ -24,7 +24,7 @@ from spotlight.pipeline import (
     Stage,
 )
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
-from spotlight.types import BBox, Detection
+from spotlight.types import BBox, Detection, ElementPose
 
 
 @pytest.fixture
@@ -36,6 +36,12 @@ def rig(truth_detector):
     base, T = robot_placement(world, 1.5, 0.0)
     assert robot.move_base(base).ok and robot.move_camera(T).ok
     return world, robot, pipe
+
+
+def _believed(robot, element) -> ElementPose:
+    """The element's true centre in the frame the robot believes it is in (localisation error)."""
+    T = robot.base_pose.to_transform() @ robot.true_base_pose.to_transform().inverse()
+    return dataclasses.replace(element.pose, center=T.apply(element.pose.center))
 
 
 def _switch(world, model: str):
@@ -91,7 +97,35 @@ def test_a_detection_cut_by_the_border_is_looked_at_again_even_if_refined_off_it
     result = pipe.operate(robot, element.pose)
     assert len(calls) == 2, "the cut detection was not looked at again"
     assert calls[1] == calls[0] + 1  # the camera was re-aimed in between
-    assert result.failed_stage is Stage.DETECTION
+    # the second look missed it: the pipeline goes on with the first look's cut candidate
+    assert result.candidate is cand
+    assert result.failed_stage is not Stage.DETECTION
+
+
+@pytest.mark.slow
+def test_close_ups_that_agree_off_a_drifted_coarse_pose_are_re_anchored(rig) -> None:
+    """Drift shifts the coarse pose 7 cm: the paper's gate rejects every close-up, the fallback not."""
+    world, robot, pipe = rig
+    element = _switch(world, "push_double_side")
+    located = pipe.locate(robot)
+    cand = min(located.candidates, key=lambda c: c.pose.distance_to(_believed(robot, element)))
+    assert cand.pose.distance_to(_believed(robot, element)) < 0.03
+    lateral = np.cross(element.pose.normal, [0.0, 0.0, 1.0])
+    drifted = dataclasses.replace(
+        cand, pose=dataclasses.replace(cand.pose, center=cand.pose.center + 0.07 * lateral)
+    )
+    refined = pipe.refine(robot, drifted)
+    assert refined.pose is not None
+    assert refined.pose.distance_to(_believed(robot, element)) < 0.02  # not the drifted pose
+    assert sum(v.accepted for v in refined.views) >= 2
+    assert len(refined.views) == pipe.config.viewpoints  # found in the first round of views
+
+    paper_gate = Pipeline(
+        pipe.config.model_copy(update={"reanchor_radius": None, "max_tries": 1}),
+        pipe.detector,
+        pipe.vlm,
+    )
+    assert paper_gate.refine(robot, drifted).pose is None
 
 
 class _BrokenRobot:

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, orthonormal_basis
-from spotlight.pose import AUTHORS_VIEW_OFFSETS, gate_view, refinement_viewpoints
+from spotlight.pose import AUTHORS_VIEW_OFFSETS, consensus_gate, gate_view, refinement_viewpoints
 from spotlight.types import ElementPose
 
 WALL = ElementPose(np.array([1.0, 0.5, 1.1]), np.array([-1.0, 0.0, 0.0]))
@@ -132,3 +132,47 @@ def test_gate_rejects_view_beyond_5cm() -> None:
         gate_view(WALL, [off], max_distance=-1)
     with pytest.raises(InvalidInputError, match="candidates"):
         gate_view(WALL, [WALL.center])  # type: ignore[list-item]
+
+
+def _at(*offset: float) -> ElementPose:
+    return ElementPose(WALL.center + np.array(offset), WALL.normal)
+
+
+def test_consensus_gate_accepts_views_that_drifted_together() -> None:
+    # every close-up sees the element ~6 cm off the coarse pose (drift), a neighbour 35 cm off
+    views = [
+        [_at(0, 0.06, 0.0), _at(0, 0.35, 0)],
+        [_at(0, 0.062, 0.004)],
+        [],
+        [_at(0, 0.35, 0), _at(0, 0.058, -0.003)],
+    ]
+    assert not any(gate_view(WALL, v).accepted for v in views)
+    assert consensus_gate(WALL, views) == [0, 0, None, 1]
+
+
+def test_consensus_gate_needs_agreement_and_the_search_radius() -> None:
+    scattered = [[_at(0, 0.06, 0)], [_at(0, -0.07, 0)], [_at(0, 0, 0.09)]]
+    assert consensus_gate(WALL, scattered) == [None, None, None]
+    assert consensus_gate(WALL, scattered[:1]) == [None]  # one view is no consensus
+    assert consensus_gate(WALL, scattered[:1], min_views=1) == [0]
+    neighbours = [[_at(0, 0.35, 0)], [_at(0, 0.351, 0)]]  # agree, but too far from the target
+    assert consensus_gate(WALL, neighbours) == [None, None]
+    assert consensus_gate(WALL, neighbours, search_radius=0.4) == [0, 0]
+
+
+def test_consensus_gate_prefers_the_larger_group_then_the_nearer() -> None:
+    two_groups = [[_at(0, 0.06, 0)], [_at(0, 0.061, 0)], [_at(0, -0.1, 0)], [_at(0, -0.101, 0)]]
+    assert consensus_gate(WALL, two_groups) == [0, 0, None, None]  # tie: the nearer group
+    larger = [*two_groups, [_at(0, -0.099, 0)]]
+    assert consensus_gate(WALL, larger) == [None, None, 0, 0, 0]
+
+
+def test_consensus_gate_bad_input() -> None:
+    with pytest.raises(InvalidInputError, match="coarse"):
+        consensus_gate(WALL.center, [])  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="search_radius"):
+        consensus_gate(WALL, [], search_radius=0)
+    with pytest.raises(InvalidInputError, match="min_views"):
+        consensus_gate(WALL, [], min_views=0)
+    with pytest.raises(InvalidInputError, match="candidates"):
+        consensus_gate(WALL, [[WALL.center]])  # type: ignore[list-item]

@@ -60,3 +60,51 @@ def test_random_wall_world_has_switches_and_distractors() -> None:
     worlds = [sim.random_wall_world(rng) for _ in range(10)]
     assert all(1 <= len(w.switches) <= 4 for w in worlds)
     assert sum(len(w.decor) for w in worlds) > 0
+
+
+def test_shelf_scenes_mount_switches_and_distractors_on_panels() -> None:
+    rng = np.random.default_rng(3)
+    worlds = [sim.random_wall_world(rng, shelf_fraction=1.0) for _ in range(6)]
+    for w in worlds:
+        panels = [b for b in w.boxes if b.name.startswith("shelf_panel")]
+        assert panels, "a shelf scene has panels"
+        fronts = {round(b.center[0] + b.size[0] / 2, 6) for b in panels}
+        assert len(fronts) == 1  # all panels of one shelf share a front plane
+        front = fronts.pop()
+        for e in w.switches:
+            # the casing sits on a panel: in front of the panels' plane and within one panel
+            assert 0.0 < e.center[0] - front < 0.02
+            assert any(
+                abs(e.center[1] - b.center[1]) < b.size[1] / 2
+                and abs(e.center[2] - b.center[2]) < b.size[2] / 2
+                for b in panels
+            )
+    assert sum(len(w.decor) for w in worlds) > 0
+
+
+def test_shelf_fraction_zero_keeps_the_walls_only_worlds() -> None:
+    a = sim.random_wall_world(np.random.default_rng(5))
+    b = sim.random_wall_world(np.random.default_rng(5), shelf_fraction=0.0)
+    assert a == b
+    assert not any(x.name.startswith("shelf") for x in a.boxes)
+
+
+def test_shelf_fraction_out_of_range_is_an_input_error(tmp_path) -> None:
+    with pytest.raises(InvalidInputError, match="shelf_fraction"):
+        sim.random_wall_world(np.random.default_rng(0), shelf_fraction=1.5)
+    with pytest.raises(InvalidInputError, match="shelf_fraction"):
+        sim.write_yolo_dataset(tmp_path / "x", 2, shelf_fraction=-0.1, progress=False)
+
+
+def test_random_camera_pose_min_height_lifts_the_camera_above_the_floor() -> None:
+    lows = []
+    for seed in range(40):
+        T = sim.random_camera_pose(
+            (0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(seed), min_height=0.25
+        )
+        lows.append(T.matrix[2, 3])
+        free = sim.random_camera_pose((0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(seed))
+        if free.matrix[2, 3] >= 0.25:  # draws above the limit are unchanged
+            np.testing.assert_allclose(T.matrix, free.matrix)
+    assert min(lows) >= 0.25 - 1e-12
+    assert any(abs(z - 0.25) < 1e-9 for z in lows)  # some draws were lifted

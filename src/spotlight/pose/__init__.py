@@ -4,7 +4,8 @@ The pieces of the paper's pose stage (Sec. III-C): :func:`fit_plane_ransac` (vec
 RANSAC with a least-squares refit), :func:`estimate_pose` (box centre + plane normal in the world
 frame, with :func:`estimate_pose_detailed` returning the :class:`EstimateQuality`),
 :func:`refinement_viewpoints` (the authors' close-up camera poses, or a ring),
-:func:`gate_view` (accept a view only within 5 cm of the coarse estimate) and
+:func:`gate_view` (accept a view only within 5 cm of the coarse estimate), :func:`consensus_gate`
+(its fallback for odometry drift: the close-ups that agree with each other) and
 :func:`average_poses` (the paper's mean, or a robust quality-weighted mean).
 
 Examples:
@@ -32,7 +33,13 @@ from spotlight.pose._estimate import (
     estimate_pose_detailed,
 )
 from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
-from spotlight.pose._views import AUTHORS_VIEW_OFFSETS, ViewGate, gate_view, refinement_viewpoints
+from spotlight.pose._views import (
+    AUTHORS_VIEW_OFFSETS,
+    ViewGate,
+    consensus_gate,
+    gate_view,
+    refinement_viewpoints,
+)
 
 __all__ = [
     "AUTHORS_VIEW_OFFSETS",
@@ -42,6 +49,7 @@ __all__ = [
     "PoseEstimate",
     "ViewGate",
     "average_poses",
+    "consensus_gate",
     "estimate_pose",
     "estimate_pose_detailed",
     "fit_plane_ransac",

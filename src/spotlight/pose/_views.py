@@ -1,4 +1,4 @@
-"""Close-up refinement viewpoints and the authors' 5 cm view gate."""
+"""Close-up refinement viewpoints, the authors' 5 cm view gate and its drift-tolerant fallback."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from spotlight.types import ElementPose
 __all__ = [
     "AUTHORS_VIEW_OFFSETS",
     "ViewGate",
+    "consensus_gate",
     "gate_view",
     "refinement_viewpoints",
 ]
@@ -156,3 +157,62 @@ def gate_view(
     if not ok:
         logger.debug("view rejected: nearest pose %.3f m from the coarse one", d[i])
     return ViewGate(ok, i, float(d[i]), cands[i] if ok else None)
+
+
+def consensus_gate(
+    coarse: ElementPose,
+    views: Sequence[Sequence[ElementPose]],
+    *,
+    max_distance: float = 0.05,
+    search_radius: float = 0.15,
+    min_views: int = 2,
+) -> list[int | None]:
+    """Accept the views that agree with each other when :func:`gate_view` accepted none.
+
+    Odometry drift between the coarse look and the close-ups shifts every close-up estimate by
+    the same few centimetres, so all of them can miss the coarse pose's ``max_distance`` while
+    agreeing with each other. Each view proposes its candidate nearest the coarse pose if within
+    ``search_radius``; the largest group of proposals lying within ``max_distance`` of one of
+    them (ties: the group whose centre is nearest the coarse pose) is accepted if it has at
+    least ``min_views`` views.
+
+    Args:
+        coarse: The coarse pose the views refine, world frame.
+        views: Per view, the poses estimated in it (world frame; may be empty).
+        max_distance: Agreement radius, metres (> 0; the view gate's radius).
+        search_radius: Largest distance of a proposal from the coarse pose, metres (> 0).
+        min_views: Fewest agreeing views accepted (>= 1).
+
+    Returns:
+        Per view, the index of its accepted candidate, or ``None``; all ``None`` without
+        consensus.
+    """
+    if not isinstance(coarse, ElementPose):
+        raise InvalidInputError(
+            f"coarse: expected an ElementPose, got {type(coarse).__name__}", argument="coarse"
+        )
+    radius = check_positive("max_distance", max_distance)
+    search = check_positive("search_radius", search_radius)
+    if isinstance(min_views, bool) or not isinstance(min_views, int) or min_views < 1:
+        raise InvalidInputError(
+            f"min_views: must be a positive integer, got {min_views!r}", argument="min_views"
+        )
+    proposals: list[int | None] = []
+    points = np.full((len(views), 3), np.nan)
+    for v, cands in enumerate(views):
+        gate = gate_view(coarse, cands, max_distance=search)
+        proposals.append(gate.index if gate.accepted else None)
+        if gate.pose is not None:
+            points[v] = gate.pose.center
+    found = np.flatnonzero(~np.isnan(points[:, 0]))
+    if len(found) < min_views:
+        return [None] * len(views)
+    p = points[found]
+    near = np.linalg.norm(p[:, None] - p[None], axis=2) <= radius  # (F, F)
+    size = near.sum(axis=1)
+    spread = np.array([np.linalg.norm(p[row].mean(axis=0) - coarse.center) for row in near])
+    anchor = int(np.lexsort((spread, -size))[0])
+    if size[anchor] < min_views:
+        return [None] * len(views)
+    members = set(found[near[anchor]].tolist())
+    return [proposals[v] if v in members else None for v in range(len(views))]

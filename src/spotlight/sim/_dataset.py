@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from spotlight._checks import check_in_range
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import CameraIntrinsics
@@ -20,6 +21,8 @@ from spotlight.sim._views import random_camera_pose
 __all__ = ["random_wall_world", "write_yolo_dataset"]
 
 logger = logging.getLogger(__name__)
+
+_MIN_CAMERA_HEIGHT = 0.25  # metres above the floor (z = 0)
 
 _WALL_COLORS = [
     (0.88, 0.87, 0.84),
@@ -55,17 +58,28 @@ def random_wall_world(
     *,
     n_switches: tuple[int, int] = (1, 4),
     n_distractors: tuple[int, int] = (0, 3),
+    shelf_fraction: float = 0.0,
 ) -> World:
     """A wall (plane x = 0, normal +x) with random switches, distractors, floor, lamps and light.
+
+    With probability ``shelf_fraction`` the switches are mounted instead on panels in the cubes of
+    a random cube shelf standing against the wall (like the paper's test rig); the other panels
+    carry distractors or stay empty (large square plates that are not switches).
 
     Args:
         rng: Random generator.
         n_switches: Inclusive range of the number of switches.
         n_distractors: Inclusive range of the number of sockets / frames / thermostats / vents.
+        shelf_fraction: Probability in [0, 1] of a shelf scene (0 draws no extra random numbers,
+            so worlds stay those of earlier versions).
 
     Returns:
         A :class:`World` named ``"wall"``; switches are ``sw<k>``.
+
+    Raises:
+        InvalidInputError: For a ``shelf_fraction`` outside [0, 1].
     """
+    shelf_fraction = check_in_range("shelf_fraction", shelf_fraction, 0.0, 1.0)
     wall_mat = Material(
         color=_pick(rng, _WALL_COLORS),
         texture=("paint", "paint", "tiles", "wood", "plain")[int(rng.integers(5))],
@@ -94,6 +108,10 @@ def random_wall_world(
                 ),
             )
         )
+    mounts: list[tuple[float, float, float]] = []  # free panel front centres of a shelf
+    if shelf_fraction > 0 and rng.random() < shelf_fraction:
+        shelf_boxes, mounts = _shelf(rng)
+        boxes += shelf_boxes
     elements: list[SwitchElement] = []
     taken: list[tuple[float, float, float]] = []
 
@@ -109,13 +127,17 @@ def random_wall_world(
         return None
 
     ns = int(rng.integers(n_switches[0], n_switches[1] + 1))
-    gang = rng.random() < 0.3  # switches side by side, as next to a door
+    gang = not mounts and rng.random() < 0.3  # switches side by side, as next to a door
     y0, z0 = float(rng.uniform(-0.8, 0.8)), float(rng.uniform(0.8, 1.4))
     for k in range(ns):
         model = SWITCH_MODELS[int(rng.integers(len(SWITCH_MODELS)))]
         scale = float(rng.uniform(0.8, 1.25))
-        if gang:
-            pos: tuple[float, float] | None = (y0 + k * 0.095 * scale, z0)
+        x = 0.0
+        if mounts:
+            x, py, pz = mounts.pop()
+            pos: tuple[float, float] | None = (py, pz)
+        elif gang:
+            pos = (y0 + k * 0.095 * scale, z0)
             taken.append((y0 + k * 0.095 * scale, z0, 0.06))
         else:
             pos = place(0.09 * scale)
@@ -127,7 +149,7 @@ def random_wall_world(
             make_switch(
                 f"sw{k}",
                 model,
-                (0.0 + 0.01 * scale, pos[0], pos[1]),
+                (x + 0.01 * scale, pos[0], pos[1]),
                 (1.0, 0.0, 0.0),
                 plate_color=plate,
                 button_color=button,
@@ -144,7 +166,12 @@ def random_wall_world(
             "thermostat": (0.09, 0.12),
             "vent": (0.2, 0.12),
         }[kind]
-        pos = place(max(size) / 2)
+        x = 0.0
+        if mounts and kind != "frame":
+            x, py, pz = mounts.pop()
+            pos = (py, pz)
+        else:
+            pos = place(max(size) / 2)
         if pos is None:
             continue
         depth = 0.02 if kind in ("frame", "thermostat") else 0.01
@@ -152,7 +179,7 @@ def random_wall_world(
             Decor(
                 decor_id=f"d{k}",
                 kind=kind,
-                center=(depth, pos[0], pos[1]),
+                center=(x + depth, pos[0], pos[1]),
                 normal=(1.0, 0.0, 0.0),
                 size=(float(size[0]), float(size[1])),
                 depth=depth,
@@ -190,6 +217,70 @@ def random_wall_world(
     )
 
 
+def _shelf(rng: np.random.Generator) -> tuple[list[StaticBox], list[tuple[float, float, float]]]:
+    """A random cube shelf against the wall, a panel at the front of most cubes.
+
+    Returns:
+        The shelf's boxes and the front centres ``(x, y, z)`` (world frame, metres) of its panels,
+        shuffled, each jittered within its cube.
+    """
+    rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
+    cube, depth = float(rng.uniform(0.25, 0.42)), float(rng.uniform(0.3, 0.45))
+    outer, inner = float(rng.uniform(0.02, 0.05)), float(rng.uniform(0.012, 0.03))
+    width = 2 * outer + cols * cube + (cols - 1) * inner
+    height = 2 * outer + rows * cube + (rows - 1) * inner
+    y0, z0 = float(rng.uniform(-1.0, 1.0)) - width / 2, float(rng.uniform(0.02, 0.5))
+    board = Material(
+        color=_pick(rng, _WALL_COLORS + _PLATE_COLORS[:3]),
+        texture="wood",
+        texture_strength=float(rng.uniform(0.02, 0.08)),
+    )
+    panel = Material(
+        color=_pick(rng, _WALL_COLORS),
+        texture=("wood", "plain", "paint")[int(rng.integers(3))],
+        texture_strength=float(rng.uniform(0.02, 0.08)),
+    )
+    xc, yc, zc = depth / 2, y0 + width / 2, z0 + height / 2
+    boxes = [
+        StaticBox(name="shelf_left", center=(xc, y0 + outer / 2, zc), size=(depth, outer, height),
+                  material=board),
+        StaticBox(name="shelf_right", center=(xc, y0 + width - outer / 2, zc),
+                  size=(depth, outer, height), material=board),
+        StaticBox(name="shelf_bottom", center=(xc, yc, z0 + outer / 2), size=(depth, width, outer),
+                  material=board),
+        StaticBox(name="shelf_top", center=(xc, yc, z0 + height - outer / 2),
+                  size=(depth, width, outer), material=board),
+    ]  # fmt: skip
+    for i in range(1, cols):
+        y = y0 + outer + i * (cube + inner) - inner / 2
+        boxes.append(
+            StaticBox(name=f"shelf_v{i}", center=(xc, y, zc),
+                      size=(depth, inner, height - 2 * outer), material=board)
+        )  # fmt: skip
+    for i in range(1, rows):
+        z = z0 + outer + i * (cube + inner) - inner / 2
+        boxes.append(
+            StaticBox(name=f"shelf_h{i}", center=(xc, yc, z),
+                      size=(depth, width - 2 * outer, inner), material=board)
+        )  # fmt: skip
+    mounts = []
+    front = depth - float(rng.uniform(0.005, 0.04))  # panels sit a little behind the boards
+    for r in range(rows):
+        for c in range(cols):
+            if rng.random() < 0.2:
+                continue  # an open cube
+            y = y0 + outer + c * (cube + inner) + cube / 2
+            z = z0 + outer + r * (cube + inner) + cube / 2
+            boxes.append(
+                StaticBox(name=f"shelf_panel{r}_{c}", center=(front - 0.006, y, z),
+                          size=(0.012, cube, cube), material=panel)
+            )  # fmt: skip
+            j = max(cube / 2 - 0.08, 0.0)  # the switch stays on its panel
+            mounts.append((front, y + float(rng.uniform(-j, j)), z + float(rng.uniform(-j, j))))
+    order = rng.permutation(len(mounts))
+    return boxes, [mounts[int(k)] for k in order]
+
+
 def _split_of(i: int, n: int, split: tuple[float, float, float]) -> str:
     f = (i + 0.5) / n
     if f < split[0]:
@@ -208,6 +299,7 @@ def write_yolo_dataset(
     split: tuple[float, float, float] = (0.8, 0.1, 0.1),
     views_per_scene: int = 8,
     min_pixels: int = 20,
+    shelf_fraction: float = 0.25,
     progress: bool = True,
 ) -> Path:
     """Write an ultralytics-style YOLO dataset of rendered switches (class 0 ``"switch"``).
@@ -226,13 +318,15 @@ def write_yolo_dataset(
         split: Train/val/test fractions (sum 1).
         views_per_scene: Images rendered per random wall.
         min_pixels: A switch needs this many visible pixels to be labelled.
+        shelf_fraction: Fraction of scenes whose switches sit on the panels of a cube shelf
+            (see :func:`random_wall_world`; 0 gives the walls-only sets of versions before 0.2).
         progress: Show a progress bar.
 
     Returns:
         Path of ``data.yaml``.
 
     Raises:
-        InvalidInputError: For a bad ``n_images``, ``imgsz`` or ``split``.
+        InvalidInputError: For a bad ``n_images``, ``imgsz``, ``split`` or ``shelf_fraction``.
     """
     if isinstance(n_images, bool) or not isinstance(n_images, int) or n_images <= 0:
         raise InvalidInputError(
@@ -246,6 +340,7 @@ def write_yolo_dataset(
         raise InvalidInputError(
             f"split: need three non-negative fractions summing to 1, got {split}", argument="split"
         )
+    shelf_fraction = check_in_range("shelf_fraction", shelf_fraction, 0.0, 1.0)
     root = Path(out_dir)
     for part in ("train", "val", "test"):
         (root / "images" / part).mkdir(parents=True, exist_ok=True)
@@ -258,7 +353,7 @@ def write_yolo_dataset(
     for i in progress_iter(range(n_images), desc="rendering dataset", progress=progress):
         scene_idx = i // views_per_scene
         if i % views_per_scene == 0 or world is None:
-            world = random_wall_world(rng)
+            world = random_wall_world(rng, shelf_fraction=shelf_fraction)
         part = _split_of(scene_idx, n_scenes, split)
         hfov = float(rng.uniform(50.0, 75.0))
         f = 0.5 * imgsz / math.tan(math.radians(hfov) / 2)
@@ -268,7 +363,7 @@ def write_yolo_dataset(
             center = target.center
         else:
             center = (0.0, float(rng.uniform(-1, 1)), float(rng.uniform(0.5, 1.6)))
-        T = random_camera_pose(center, (1.0, 0.0, 0.0), rng)
+        T = random_camera_pose(center, (1.0, 0.0, 0.0), rng, min_height=_MIN_CAMERA_HEIGHT)
         sensor = SensorModel(
             exposure=float(np.exp(rng.normal(0.0, 0.35))),
             rgb_noise=float(rng.uniform(1.0, 5.0)),

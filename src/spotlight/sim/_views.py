@@ -56,6 +56,7 @@ def random_camera_pose(
     max_angle_deg: float = 60.0,
     roll_deg: float = 8.0,
     aim_jitter: float = 0.3,
+    min_height: float | None = None,
 ) -> Transform:
     """A random camera in front of a surface point, looking roughly at it.
 
@@ -67,6 +68,8 @@ def random_camera_pose(
         max_angle_deg: Largest angle between the viewing direction and the normal.
         roll_deg: Standard deviation of the camera roll, degrees.
         aim_jitter: Aim point jitter as a fraction of the distance × tan(half fov).
+        min_height: Lowest world z of the camera, metres (a lower draw is lifted to it, which
+            keeps the camera above the floor); ``None``: no limit.
 
     Returns:
         ``T_world_camera`` (OpenCV camera frame).
@@ -86,6 +89,8 @@ def random_camera_pose(
     d = np.cos(ang) * n + np.sin(ang) * (np.cos(phi) * lat + 0.6 * np.sin(phi) * ver)
     d /= np.linalg.norm(d)
     eye = c + dist * d
+    if min_height is not None and eye[2] < min_height:
+        eye[2] = min_height
     jitter = aim_jitter * dist * 0.5 * rng.uniform(-1, 1, 2)
     target = c + jitter[0] * lat + jitter[1] * ver
     T = look_at(eye, target).matrix.copy()
