@@ -80,9 +80,9 @@ class PipelineConfig(BaseModel):
         DetectConfig(), description="detection in the coarse (far) view"
     )
     detect: DetectConfig = Field(
-        DetectConfig(imgsz=320),
-        description="detection in the close-ups: at 320 px the close-up switch has the size the default "
-        "model was trained on (CF success 8/9 against 6/9 at 640, measured)",
+        DetectConfig(),
+        description="detection in the close-ups; 640 px, the default model's native scale (the six "
+        "experiments at 640 against 320: CF 100 / 98.9 %, CF-1R 95.6 / 93.3 %, the others equal)",
     )
     refine_boxes: bool = True
     refine: RefineConfig = RefineConfig()
