@@ -414,7 +414,7 @@ class Pipeline:
             # off the border without seeing the rest of the element); if the second look
             # misses what the first one cut, go on with the cut one (the close-ups re-detect it)
             if candidate is None or touches_border(candidate.detection.bbox, located.frame.shape):
-                first = parts["locate"], candidate
+                first = located, candidate
                 aim = point if candidate is None else candidate.pose.center
                 robot.move_camera(look_at(located.frame.T_world_camera.translation, aim))
                 parts["locate"], parts["candidate"] = located, candidate = self._find(robot, point)

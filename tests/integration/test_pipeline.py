@@ -175,8 +175,16 @@ def test_simulated_robot_is_a_robot() -> None:
         ("view_radius", 0.0),
         ("max_tries", 0),
         ("averaging", "median"),
+        ("reanchor_radius", -0.1),
     ],
-    ids=["zero-views", "negative-distance", "zero-radius", "zero-tries", "unknown-averaging"],
+    ids=[
+        "zero-views",
+        "negative-distance",
+        "zero-radius",
+        "zero-tries",
+        "unknown-averaging",
+        "negative-reanchor-radius",
+    ],
 )
 def test_config_rejects_impossible_values(field: str, value) -> None:
     with pytest.raises(ValueError, match=field):
