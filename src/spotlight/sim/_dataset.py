@@ -319,7 +319,7 @@ def write_yolo_dataset(
         views_per_scene: Images rendered per random wall.
         min_pixels: A switch needs this many visible pixels to be labelled.
         shelf_fraction: Fraction of scenes whose switches sit on the panels of a cube shelf
-            (see :func:`random_wall_world`; 0 gives the walls-only sets of versions before 0.2).
+            (see :func:`random_wall_world`; 0: walls only, as in earlier versions).
         progress: Show a progress bar.
 
     Returns:
