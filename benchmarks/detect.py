@@ -550,7 +550,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--ultralytics-python", default="",
         help="python of a throwaway venv with ultralytics (scripts/make_ultralytics_env.sh): time "
-        "its predict() and forward side by side, interleaved, instead of using the anchor figures",
+        "its predict() side by side, interleaved, instead of using the anchor figures",
     )  # fmt: skip
     args = parser.parse_args(argv)
     if args.ultralytics_python and not os.access(args.ultralytics_python, os.X_OK):

@@ -4,8 +4,9 @@
 
 Runs CF, CA, FA, CF-NBB, CF-2R, CF-1R with the default (improved) components and CF once more
 with the paper's components (``method="paper"`` box refinement, ``mean`` averaging, the 5 cm
-view gate without the drift fallback), all in one run. Also measures the compute time of ``operate`` per switch without the simulator's own time
-(rendering and physics), from a CF run with the time spent inside robot calls subtracted.
+view gate without the drift fallback), all in one run. Also measures the compute time of
+``operate`` per switch without the simulator's own time (rendering and physics), from a CF run
+with the time spent inside robot calls subtracted.
 Writes ``benchmarks/results/experiments.json`` (with the simulated robot's error model, its
 constructor defaults) and the stacked bar chart ``benchmarks/results/pipeline_evaluation.png``.
 """

@@ -223,15 +223,15 @@ def stage_data(work: Path) -> Path:
         str(p.relative_to(lst.parent)) for p in (work / "real" / "images" / "train").iterdir()
     )
     lst.write_text("\n".join(lines * RECIPE["real_oversample"]) + "\n")
-    for sim, train_dirs in (
-        ("sim", ["sim/images/train"]),
-        ("sim640", ["sim640/images/train"]),
-        ("simshelf", joined["train"]),
+    for sim, train_dirs, val in (
+        ("sim", ["sim/images/train"], "sim/images/val"),
+        ("sim640", ["sim640/images/train"], "sim640/images/val"),
+        ("simshelf", joined["train"], joined["val"][0]),  # select on the seed-1 set's val
     ):
         mixed = {
             "path": str(work.resolve()),
             "train": [*train_dirs, "real/train_oversampled.txt"],
-            "val": f"{sim}/images/val" if sim != "simshelf" else joined["val"][0],
+            "val": val,
             "names": {0: "switch"},
         }
         y = work / f"mixed{sim[3:]}.yaml"

@@ -108,3 +108,10 @@ def test_random_camera_pose_min_height_lifts_the_camera_above_the_floor() -> Non
             np.testing.assert_allclose(T.matrix, free.matrix)
     assert min(lows) >= 0.25 - 1e-12
     assert any(abs(z - 0.25) < 1e-9 for z in lows)  # some draws were lifted
+
+
+def test_random_camera_pose_rejects_a_non_finite_min_height() -> None:
+    with pytest.raises(InvalidInputError, match="min_height"):
+        sim.random_camera_pose(
+            (0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(0), min_height=float("nan")
+        )

@@ -197,22 +197,16 @@ def consensus_gate(
         raise InvalidInputError(
             f"min_views: must be a positive integer, got {min_views!r}", argument="min_views"
         )
-    proposals: list[int | None] = []
-    points = np.full((len(views), 3), np.nan)
-    for v, cands in enumerate(views):
-        gate = gate_view(coarse, cands, max_distance=search)
-        proposals.append(gate.index if gate.accepted else None)
-        if gate.pose is not None:
-            points[v] = gate.pose.center
-    found = np.flatnonzero(~np.isnan(points[:, 0]))
+    gates = [gate_view(coarse, cands, max_distance=search) for cands in views]
+    found = [v for v, g in enumerate(gates) if g.pose is not None]  # views with a proposal
     if len(found) < min_views:
         return [None] * len(views)
-    p = points[found]
+    p = np.stack([gates[v].pose.center for v in found])  # type: ignore[union-attr]
     near = np.linalg.norm(p[:, None] - p[None], axis=2) <= radius  # (F, F)
     size = near.sum(axis=1)
-    spread = np.array([np.linalg.norm(p[row].mean(axis=0) - coarse.center) for row in near])
-    anchor = int(np.lexsort((spread, -size))[0])
+    offset = np.array([np.linalg.norm(p[row].mean(axis=0) - coarse.center) for row in near])
+    anchor = int(np.lexsort((offset, -size))[0])
     if size[anchor] < min_views:
         return [None] * len(views)
-    members = set(found[near[anchor]].tolist())
-    return [proposals[v] if v in members else None for v in range(len(views))]
+    members = {found[k] for k in np.flatnonzero(near[anchor])}
+    return [g.index if v in members else None for v, g in enumerate(gates)]

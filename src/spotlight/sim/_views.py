@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from spotlight._checks import check_positive
+from spotlight._checks import check_finite_number, check_positive
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, look_at, orthonormal_basis, rotation_about_axis
 from spotlight.sim._models import World
@@ -73,6 +73,9 @@ def random_camera_pose(
 
     Returns:
         ``T_world_camera`` (OpenCV camera frame).
+
+    Raises:
+        InvalidInputError: For a bad ``rng``, ``distance`` or ``min_height``.
     """
     if not isinstance(rng, np.random.Generator):
         raise InvalidInputError("rng: expected a numpy.random.Generator", argument="rng")
@@ -81,6 +84,7 @@ def random_camera_pose(
         raise InvalidInputError(
             f"distance: need 0 < min <= max, got {distance}", argument="distance"
         )
+    floor = None if min_height is None else check_finite_number("min_height", min_height)
     c = np.asarray(center, np.float64)
     lat, ver, n = orthonormal_basis(normal)
     dist = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
@@ -89,8 +93,8 @@ def random_camera_pose(
     d = np.cos(ang) * n + np.sin(ang) * (np.cos(phi) * lat + 0.6 * np.sin(phi) * ver)
     d /= np.linalg.norm(d)
     eye = c + dist * d
-    if min_height is not None and eye[2] < min_height:
-        eye[2] = min_height
+    if floor is not None and eye[2] < floor:
+        eye[2] = floor
     jitter = aim_jitter * dist * 0.5 * rng.uniform(-1, 1, 2)
     target = c + jitter[0] * lat + jitter[1] * ver
     T = look_at(eye, target).matrix.copy()
