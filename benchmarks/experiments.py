@@ -1,6 +1,8 @@
 """The paper's experiments (Table II) in simulation, plus the paper's components side by side.
 
     python benchmarks/experiments.py [--trials 10] [--workers 2] [--quick]
+    python benchmarks/experiments.py --box-noise 0.05 0.1 0.15   # box optimisation's sensitivity
+    python benchmarks/experiments.py --boxes                      # close-up box errors only
 
 Runs CF, CA, FA, CF-NBB, CF-2R, CF-1R with the default (improved) components and CF once more
 with the paper's components (``method="paper"`` box refinement, ``mean`` averaging, the 5 cm
@@ -173,6 +175,57 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
     return summary
 
 
+class _OneBox:
+    """A detector stub that always finds the same 100 × 100 px box."""
+
+    def detect(self, rgb: Any, **kwargs: Any) -> list[Any]:
+        from spotlight.types import BBox, Detection
+
+        return [Detection(BBox(100.0, 100.0, 200.0, 200.0), 1.0)]
+
+
+def mean_noisy_iou(sigma: float, n: int = 4000) -> float:
+    """Mean IoU of a :class:`~spotlight.eval.BoxNoise` box with the box it came from."""
+    import numpy as np
+
+    from spotlight.eval import BoxNoise
+    from spotlight.types import BBox
+
+    noisy = BoxNoise(_OneBox(), sigma, np.random.default_rng(0))
+    ref, rgb = BBox(100.0, 100.0, 200.0, 200.0), np.zeros((300, 300, 3), np.uint8)
+    ious = []
+    for _ in range(n):
+        b = noisy.detect(rgb)[0].bbox
+        ix = max(0.0, min(b.x2, ref.x2) - max(b.x1, ref.x1))
+        iy = max(0.0, min(b.y2, ref.y2) - max(b.y1, ref.y1))
+        ious.append(ix * iy / (b.area + ref.area - ix * iy))
+    return float(np.mean(ious))
+
+
+def box_noise_sweep(
+    sigmas: list[float], *, trials: int, seed: int, workers: int, threads: int
+) -> list[dict[str, Any]]:
+    """CF and CF-NBB with the detector's boxes perturbed by each ``sigma`` (a looser detector)."""
+    rows = []
+    for sigma in sigmas:
+        row: dict[str, Any] = {"box_noise": sigma, "mean_iou_vs_detector": mean_noisy_iou(sigma)}
+        for name in ("CF", "CF-NBB"):
+            r = run_experiment(
+                name,
+                trials=trials,
+                seed=seed,
+                workers=workers,
+                threads=threads,
+                box_noise=sigma,
+                progress=False,
+            )
+            row[name] = r.success_rate
+            row[f"{name} ci95"] = f"[{r.ci95[0]:.2f}, {r.ci95[1]:.2f}]"
+            row[f"{name} failures"] = " ".join(f"{k[:3]} {v}" for k, v in r.failures.items() if v)
+        rows.append(row)
+    return rows
+
+
 def robot_error_model() -> dict[str, float]:
     """The SimulatedRobot's error defaults the experiments ran with (its constructor's)."""
     import inspect
@@ -203,7 +256,32 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="only compare detector and refined boxes on CF's close-ups (experiments_boxes.json)",
     )
+    p.add_argument(
+        "--box-noise",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="SIGMA",
+        help="only run CF and CF-NBB with each box edge error (fraction of the box size) added "
+        "to the detector's boxes (experiments_box_noise.json)",
+    )
     args = p.parse_args(argv)
+    trials = 2 if args.quick else args.trials
+    if args.box_noise:
+        t0 = time.perf_counter()
+        rows = box_noise_sweep(
+            args.box_noise,
+            trials=trials,
+            seed=args.seed,
+            workers=args.workers,
+            threads=args.threads,
+        )
+        print_table(rows, title="box optimisation against a looser detector")
+        write_result(
+            "experiments_box_noise",
+            {"trials_per_switch": trials, "rows": rows, "seconds": time.perf_counter() - t0},
+        )
+        return 0
     if args.boxes:
         boxes = closeup_box_errors(seed=args.seed)
         print_table(
@@ -215,7 +293,6 @@ def main(argv: list[str] | None = None) -> int:
         )
         write_result("experiments_boxes", boxes)
         return 0
-    trials = 2 if args.quick else args.trials
 
     t0 = time.perf_counter()
     results = [

@@ -91,6 +91,17 @@ RECIPE = {
         "shelf_fraction": 0.25,
     },
     "simshelf_seeds": (1, 2),  # two sets rendered side by side; "simshelf" joins their splits
+    # hard negatives: the shelf set's scenes with 3-8 look-alikes each instead of 0-3 (the
+    # remaining errors were mostly sockets, vents, frames and thermostats boxed as switches)
+    "simneg": {
+        "n_images": 4000,
+        "imgsz": 640,
+        "min_pixels": 80,
+        "views_per_scene": 2,
+        "shelf_fraction": 0.25,
+        "n_distractors": (3, 8),
+    },
+    "simneg_seed": 3,
     "sim_seed": 0,
     "real_split": (0.8, 0.2),
     "real_seed": 0,
@@ -160,6 +171,17 @@ RECIPE = {
         "num_threads": 2,
         "time_limit_s": 3000.0,
     },
+    # continues shelves2 on its crops plus the hard-negative set's, at its rate
+    "negatives": {
+        **_NATIVE,
+        "epochs": 8,
+        "seed": 6,
+        "lr": 0.0005,
+        "val_every": 2,
+        "max_val_images": 200,
+        "num_threads": 2,
+        "time_limit_s": 3600.0,
+    },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
     "refine": {
         **_NATIVE,
@@ -198,6 +220,8 @@ def stage_data(work: Path) -> Path:
     for name, seed in zip(shelf_sets, RECIPE["simshelf_seeds"], strict=True):
         if not (work / name / "data.yaml").is_file():
             write_yolo_dataset(work / name, seed=seed, **RECIPE["simshelf"])
+    if not (work / "simneg" / "data.yaml").is_file():
+        write_yolo_dataset(work / "simneg", seed=RECIPE["simneg_seed"], **RECIPE["simneg"])
     joined = {"path": str(work.resolve())}
     joined |= {
         part: [f"{n}/images/{part}" for n in shelf_sets] for part in ("train", "val", "test")
@@ -227,6 +251,7 @@ def stage_data(work: Path) -> Path:
         ("sim", ["sim/images/train"], "sim/images/val"),
         ("sim640", ["sim640/images/train"], "sim640/images/val"),
         ("simshelf", joined["train"], joined["val"][0]),  # select on the seed-1 set's val
+        ("simneg", [*joined["train"], "simneg/images/train"], joined["val"][0]),
     ):
         mixed = {
             "path": str(work.resolve()),
@@ -267,6 +292,7 @@ CHAIN = (
     ("refine", "run_native", "run_refine", "mixed640.yaml"),
     ("shelves", "run_polish", "run_shelves", "mixedshelf.yaml"),
     ("shelves2", "run_shelves", "run_shelves2", "mixedshelf.yaml"),
+    ("negatives", "run_shelves2", "run_negatives", "mixedneg.yaml"),
 )
 
 

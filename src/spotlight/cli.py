@@ -64,7 +64,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     names = args.experiments or list(EXPERIMENTS)
     results = [
         run_experiment(
-            n, trials=args.trials, seed=args.seed, workers=args.workers, progress=not args.quiet
+            n,
+            trials=args.trials,
+            seed=args.seed,
+            workers=args.workers,
+            box_noise=args.box_noise,
+            progress=not args.quiet,
         )
         for n in names
     ]
@@ -185,6 +190,12 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--trials", type=int, default=10, help="attempts per switch (paper: 10)")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument(
+        "--box-noise",
+        type=float,
+        default=0.0,
+        help="edge error added to each detector box, a fraction of its size (a looser detector)",
+    )
     ev.add_argument("--out", default=None, help="folder for experiments.json and the bar chart")
     ev.add_argument("--quiet", action="store_true")
     ev.set_defaults(handler=_cmd_eval)

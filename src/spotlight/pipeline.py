@@ -35,11 +35,17 @@ from spotlight.errors import AffordanceError, InvalidInputError, PoseError, Robo
 from spotlight.geometry import HAND_CAMERA, look_at
 from spotlight.pose import PoseConfig
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
-from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
+from spotlight.types import (
+    BBox,
+    Detection,
+    ElementPose,
+    MotionPrimitive,
+    RGBDFrame,
+    SupportsDetect,
+)
 
 if TYPE_CHECKING:
     from spotlight.affordance import SwitchAffordance, VLMClient
-    from spotlight.detect import YoloDetector
 
 __all__ = [
     "AffordResult",
@@ -253,12 +259,12 @@ class Pipeline:
 
     Args:
         config: A :class:`PipelineConfig`.
-        detector: A ``YoloDetector`` (or anything with its ``detect``).
+        detector: A ``YoloDetector`` (or anything with its ``detect``: :class:`SupportsDetect`).
         vlm: A :class:`~spotlight.affordance.VLMClient`.
     """
 
     config: PipelineConfig
-    detector: YoloDetector
+    detector: SupportsDetect
     vlm: VLMClient
 
     @classmethod

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +32,7 @@ __all__ = [
     "MotionPrimitive",
     "MotionType",
     "RGBDFrame",
+    "SupportsDetect",
 ]
 
 
@@ -202,6 +203,16 @@ class Detection:
                 argument="class_id",
             )
         object.__setattr__(self, "class_id", int(self.class_id))
+
+
+class SupportsDetect(Protocol):
+    """Anything with a detector's ``detect`` (e.g. :class:`spotlight.detect.YoloDetector`)."""
+
+    def detect(
+        self, rgb: Any, *, conf: float = ..., iou: float = ..., imgsz: int = ..., max_det: int = ...
+    ) -> list[Detection]:
+        """Detections in one (H, W, 3) uint8 RGB image."""
+        ...
 
 
 class FramePoints(NamedTuple):

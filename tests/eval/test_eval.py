@@ -12,6 +12,7 @@ from spotlight.eval import (
     EXPERIMENTS,
     PAPER_SUCCESS_RATES,
     AttemptRecord,
+    BoxNoise,
     ExperimentResult,
     format_table,
     normal_interval,
@@ -20,6 +21,7 @@ from spotlight.eval import (
     save_figure,
     wilson_interval,
 )
+from spotlight.types import BBox, Detection
 
 
 def test_intervals_match_hand_computed_values() -> None:
@@ -100,6 +102,39 @@ def test_run_experiment_rejects_bad_arguments() -> None:
         run_experiment("XX")
     with pytest.raises(InvalidInputError, match="trials"):
         run_experiment("CF", trials=0)
+    with pytest.raises(InvalidInputError, match="box_noise"):
+        run_experiment("CF", box_noise=-0.1)
+
+
+class _FixedDetector:
+    def __init__(self, boxes: list[BBox]) -> None:
+        self.boxes = boxes
+        self.kwargs: dict[str, object] = {}
+
+    def detect(self, rgb: object, **kwargs: object) -> list[Detection]:
+        self.kwargs = kwargs
+        return [Detection(b, 0.9, 0, "switch") for b in self.boxes]
+
+
+def test_box_noise_moves_edges_by_sigma_times_size_and_keeps_boxes_valid() -> None:
+    box = BBox(100.0, 200.0, 140.0, 260.0)  # 40 x 60 px
+    inner = _FixedDetector([box] * 2000)
+    noisy = BoxNoise(inner, 0.1, np.random.default_rng(0))
+    rgb = np.zeros((480, 640, 3), np.uint8)
+    out = noisy.detect(rgb, conf=0.3)
+    assert inner.kwargs == {"conf": 0.3}  # keyword arguments reach the wrapped detector
+    assert [(d.score, d.class_id, d.label) for d in out[:1]] == [(0.9, 0, "switch")]
+    e = np.array(
+        [[d.bbox.x1 - 100, d.bbox.y1 - 200, d.bbox.x2 - 140, d.bbox.y2 - 260] for d in out]
+    )
+    np.testing.assert_allclose(e.std(axis=0), [4.0, 6.0, 4.0, 6.0], rtol=0.1)
+    np.testing.assert_allclose(e.mean(axis=0), 0.0, atol=0.5)
+    # no noise: the boxes come back unchanged; huge noise: boxes stay valid and inside the image
+    assert BoxNoise(inner, 0.0, np.random.default_rng(0)).detect(rgb)[0].bbox == box
+    for d in BoxNoise(inner, 3.0, np.random.default_rng(1)).detect(rgb):
+        assert 0 <= d.bbox.x1 < d.bbox.x2 <= 640 and 0 <= d.bbox.y1 < d.bbox.y2 <= 480
+    with pytest.raises(InvalidInputError, match="sigma"):
+        BoxNoise(inner, -1.0, np.random.default_rng(0))
 
 
 @pytest.mark.slow

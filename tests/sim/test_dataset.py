@@ -96,6 +96,25 @@ def test_shelf_fraction_out_of_range_is_an_input_error(tmp_path) -> None:
         sim.write_yolo_dataset(tmp_path / "x", 2, shelf_fraction=-0.1, progress=False)
 
 
+def test_n_distractors_sets_the_number_of_look_alikes() -> None:
+    rng = np.random.default_rng(2)
+    none = [sim.random_wall_world(rng, n_distractors=(0, 0)) for _ in range(5)]
+    many = [sim.random_wall_world(rng, n_distractors=(6, 8)) for _ in range(5)]
+    assert all(not w.decor for w in none)
+    assert all(len(w.decor) <= 8 for w in many)
+    assert np.mean([len(w.decor) for w in many]) >= 5  # a few may find no free spot
+
+
+@pytest.mark.parametrize("bad", [(3, 1), (-1, 2), (1,), (0.5, 2), "2"])
+def test_bad_count_ranges_are_input_errors(tmp_path, bad) -> None:
+    with pytest.raises(InvalidInputError, match="n_distractors"):
+        sim.random_wall_world(np.random.default_rng(0), n_distractors=bad)
+    with pytest.raises(InvalidInputError, match="n_switches"):
+        sim.random_wall_world(np.random.default_rng(0), n_switches=bad)
+    with pytest.raises(InvalidInputError, match="n_distractors"):
+        sim.write_yolo_dataset(tmp_path / "x", 2, n_distractors=bad, progress=False)
+
+
 def test_random_camera_pose_min_height_lifts_the_camera_above_the_floor() -> None:
     lows = []
     for seed in range(40):

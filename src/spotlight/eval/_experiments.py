@@ -15,7 +15,7 @@ from collections import Counter
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,12 +28,13 @@ from spotlight.eval._stats import normal_interval, wilson_interval
 from spotlight.geometry import orthonormal_basis
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig, Stage
 from spotlight.robot import SE2Pose
-from spotlight.types import ElementPose
+from spotlight.types import BBox, Detection, ElementPose
 
 __all__ = [
     "EXPERIMENTS",
     "PAPER_SUCCESS_RATES",
     "AttemptRecord",
+    "BoxNoise",
     "ExperimentResult",
     "ExperimentSpec",
     "robot_placement",
@@ -183,6 +184,57 @@ class ExperimentResult:
         }
 
 
+@dataclass(frozen=True)
+class BoxNoise:
+    """A detector whose boxes get independent Gaussian edge errors: a looser detector, simulated.
+
+    Each edge moves by ``N(0, sigma)`` times the box's width (left, right) or height (top,
+    bottom); a box keeps at least a tenth of its width and height. For a sensitivity study of box
+    optimisation: the packaged detector's close-up boxes are far tighter (IoU 0.96) than those of
+    the paper's detector (mAP50-95 0.29).
+
+    Args:
+        detector: Anything with a ``detect(rgb, **kwargs) -> list[Detection]``.
+        sigma: Edge error as a fraction of the box's size (>= 0).
+        rng: Random generator of the errors.
+    """
+
+    detector: Any
+    sigma: float
+    rng: np.random.Generator
+
+    def __post_init__(self) -> None:
+        check_positive("sigma", self.sigma, allow_zero=True)
+
+    def detect(self, rgb: Any, **kwargs: Any) -> list[Detection]:
+        """The wrapped detector's detections with their boxes perturbed (and clipped)."""
+        h, w = np.shape(rgb)[:2]
+        out = []
+        for d in self.detector.detect(rgb, **kwargs):
+            b = _jitter_box(d.bbox, self.sigma, self.rng)
+            if b.x1 < w and b.y1 < h and b.x2 > 0 and b.y2 > 0:  # pushed off the image: lost
+                out.append(Detection(b.clip(w, h), d.score, d.class_id, d.label))
+        return out
+
+
+def _jitter_interval(lo: float, hi: float, e_lo: float, e_hi: float) -> tuple[float, float]:
+    """``[lo, hi]`` with its ends moved by ``e_lo``, ``e_hi`` times its length; keeps 10 % of it."""
+    size = hi - lo
+    a, b = lo + e_lo * size, hi + e_hi * size
+    if b - a < 0.1 * size:
+        mid = 0.5 * (a + b)
+        a, b = mid - 0.05 * size, mid + 0.05 * size
+    return a, b
+
+
+def _jitter_box(box: BBox, sigma: float, rng: np.random.Generator) -> BBox:
+    """``box`` with each edge moved by ``N(0, sigma)`` times its width / height."""
+    e = rng.normal(0.0, sigma, 4)
+    x1, x2 = _jitter_interval(box.x1, box.x2, e[0], e[2])
+    y1, y2 = _jitter_interval(box.y1, box.y2, e[1], e[3])
+    return BBox(float(x1), float(y1), float(x2), float(y2))
+
+
 def _rig_frame(world: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centre of the rig's switches, their common outward normal and the rig's lateral axis."""
     switches = [e for e in world.elements if e.kind == "switch"]
@@ -249,10 +301,26 @@ def _classify(
 
 
 def run_attempt(
-    pipeline: Pipeline, spec: ExperimentSpec, element_index: int, trial: int, *, seed: int = 0
+    pipeline: Pipeline,
+    spec: ExperimentSpec,
+    element_index: int,
+    trial: int,
+    *,
+    seed: int = 0,
+    box_noise: float = 0.0,
 ) -> AttemptRecord:
-    """One attempt of ``spec`` on the ``element_index``-th switch of the test rig."""
+    """One attempt of ``spec`` on the ``element_index``-th switch of the test rig.
+
+    ``box_noise`` > 0 perturbs the detector's boxes (:class:`BoxNoise`, its own random stream,
+    so every other draw of the attempt stays the same).
+    """
     from spotlight.sim import SimulatedRobot, make_world
+
+    if box_noise:
+        noisy = BoxNoise(
+            pipeline.detector, box_noise, np.random.default_rng([seed, element_index, trial, 1])
+        )
+        pipeline = replace(pipeline, detector=noisy)
 
     world = make_world("test_rig", seed=seed)
     element = [e for e in world.elements if e.kind == "switch"][element_index]
@@ -302,9 +370,11 @@ def _pipeline_for(config: PipelineConfig, seed: int) -> Pipeline:
     return pipe
 
 
-def _run_job(job: tuple[PipelineConfig, ExperimentSpec, int, int, int]) -> AttemptRecord:
-    config, spec, index, trial, seed = job
-    return run_attempt(_pipeline_for(config, seed), spec, index, trial, seed=seed)
+def _run_job(job: tuple[PipelineConfig, ExperimentSpec, int, int, int, float]) -> AttemptRecord:
+    config, spec, index, trial, seed, box_noise = job
+    return run_attempt(
+        _pipeline_for(config, seed), spec, index, trial, seed=seed, box_noise=box_noise
+    )
 
 
 def _set_threads(n: int) -> int:
@@ -335,6 +405,7 @@ def run_experiment(
     config: PipelineConfig | None = None,
     switches: Sequence[int] | None = None,
     threads: int = 1,
+    box_noise: float = 0.0,
     progress: bool = True,
 ) -> ExperimentResult:
     """Run one of :data:`EXPERIMENTS` in the simulated test rig.
@@ -350,10 +421,13 @@ def run_experiment(
         switches: Indices of the rig's switches to attempt (default: all nine).
         threads: torch threads per process. 1 by default: on a busy 2-core machine two OpenMP
             threads per process made one detection 15× slower (2.1 s against 0.14 s, measured).
+        box_noise: Edge error added to every detector box, as a fraction of its size
+            (:class:`BoxNoise`; 0: the detector's own boxes). Simulates a looser detector.
         progress: Show a progress bar.
 
     Raises:
-        InvalidInputError: Unknown experiment, or non-positive ``trials``/``workers``.
+        InvalidInputError: Unknown experiment, non-positive ``trials``/``workers``/``threads``
+            or a negative ``box_noise``.
     """
     if name not in EXPERIMENTS:
         raise InvalidInputError(
@@ -361,11 +435,12 @@ def run_experiment(
         )
     check_positive("trials", trials)
     check_positive("workers", workers)
+    check_positive("threads", threads)
+    noise = check_positive("box_noise", box_noise, allow_zero=True)
     spec = EXPERIMENTS[name]
     cfg = spec.config(config or PipelineConfig())
     indices = list(range(9)) if switches is None else list(switches)
-    jobs = [(cfg, spec, i, t, seed) for t in range(int(trials)) for i in indices]
-    check_positive("threads", threads)
+    jobs = [(cfg, spec, i, t, seed, noise) for t in range(int(trials)) for i in indices]
     if workers == 1:
         with _torch_threads(int(threads)):
             records = [

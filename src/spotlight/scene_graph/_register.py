@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from spotlight._checks import check_in_range, check_positive
 from spotlight._progress import progress_iter
-from spotlight._typing import ImageU8
 from spotlight.errors import InvalidInputError
 from spotlight.scene_graph._records import NodeKind, SceneNode
-from spotlight.types import Detection, RGBDFrame
+from spotlight.types import Detection, RGBDFrame, SupportsDetect
 
 if TYPE_CHECKING:
     from spotlight.scene_graph._graph import SceneGraph
@@ -21,14 +20,6 @@ if TYPE_CHECKING:
 __all__ = ["SupportsDetect", "register_switches"]
 
 logger = logging.getLogger(__name__)
-
-
-class SupportsDetect(Protocol):
-    """Anything with ``detect(rgb) -> list[Detection]`` (e.g. ``spotlight.detect.YoloDetector``)."""
-
-    def detect(self, rgb: ImageU8) -> list[Detection]:
-        """Detect elements in an (H, W, 3) uint8 RGB image."""
-        ...
 
 
 def register_switches(

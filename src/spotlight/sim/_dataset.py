@@ -53,6 +53,23 @@ def _pick(
     return (float(c[0]), float(c[1]), float(c[2]))
 
 
+def _check_count_range(name: str, value: object) -> tuple[int, int]:
+    """``value`` as an inclusive ``(low, high)`` range of counts, 0 <= low <= high."""
+    ok = (
+        isinstance(value, tuple | list)
+        and len(value) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+        and 0 <= value[0] <= value[1]
+    )
+    if not ok:
+        raise InvalidInputError(
+            f"{name}: need an inclusive range (low, high) of integers with 0 <= low <= high, "
+            f"got {value!r}",
+            argument=name,
+        )
+    return int(value[0]), int(value[1])  # type: ignore[index]
+
+
 def random_wall_world(
     rng: np.random.Generator,
     *,
@@ -77,9 +94,11 @@ def random_wall_world(
         A :class:`World` named ``"wall"``; switches are ``sw<k>``.
 
     Raises:
-        InvalidInputError: For a ``shelf_fraction`` outside [0, 1].
+        InvalidInputError: For a ``shelf_fraction`` outside [0, 1] or a bad count range.
     """
     shelf_fraction = check_in_range("shelf_fraction", shelf_fraction, 0.0, 1.0)
+    n_switches = _check_count_range("n_switches", n_switches)
+    n_distractors = _check_count_range("n_distractors", n_distractors)
     wall_mat = Material(
         color=_pick(rng, _WALL_COLORS),
         texture=("paint", "paint", "tiles", "wood", "plain")[int(rng.integers(5))],
@@ -300,6 +319,7 @@ def write_yolo_dataset(
     views_per_scene: int = 8,
     min_pixels: int = 20,
     shelf_fraction: float = 0.25,
+    n_distractors: tuple[int, int] = (0, 3),
     progress: bool = True,
 ) -> Path:
     """Write an ultralytics-style YOLO dataset of rendered switches (class 0 ``"switch"``).
@@ -320,13 +340,16 @@ def write_yolo_dataset(
         min_pixels: A switch needs this many visible pixels to be labelled.
         shelf_fraction: Fraction of scenes whose switches sit on the panels of a cube shelf
             (see :func:`random_wall_world`; 0: walls only, as in earlier versions).
+        n_distractors: Inclusive range of the number of look-alikes per scene (sockets, frames,
+            thermostats, vents); more of them make a set of hard negatives.
         progress: Show a progress bar.
 
     Returns:
         Path of ``data.yaml``.
 
     Raises:
-        InvalidInputError: For a bad ``n_images``, ``imgsz``, ``split`` or ``shelf_fraction``.
+        InvalidInputError: For a bad ``n_images``, ``imgsz``, ``split``, ``shelf_fraction`` or
+            ``n_distractors``.
     """
     if isinstance(n_images, bool) or not isinstance(n_images, int) or n_images <= 0:
         raise InvalidInputError(
@@ -341,6 +364,7 @@ def write_yolo_dataset(
             f"split: need three non-negative fractions summing to 1, got {split}", argument="split"
         )
     shelf_fraction = check_in_range("shelf_fraction", shelf_fraction, 0.0, 1.0)
+    n_distractors = _check_count_range("n_distractors", n_distractors)
     root = Path(out_dir)
     for part in ("train", "val", "test"):
         (root / "images" / part).mkdir(parents=True, exist_ok=True)
@@ -353,7 +377,9 @@ def write_yolo_dataset(
     for i in progress_iter(range(n_images), desc="rendering dataset", progress=progress):
         scene_idx = i // views_per_scene
         if i % views_per_scene == 0 or world is None:
-            world = random_wall_world(rng, shelf_fraction=shelf_fraction)
+            world = random_wall_world(
+                rng, n_distractors=n_distractors, shelf_fraction=shelf_fraction
+            )
         part = _split_of(scene_idx, n_scenes, split)
         hfov = float(rng.uniform(50.0, 75.0))
         f = 0.5 * imgsz / math.tan(math.radians(hfov) / 2)

@@ -4,26 +4,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Any, Protocol
+from typing import Any
 
 from spotlight._progress import progress_iter
 from spotlight.detect.metrics import DetectionMetrics, evaluate_detections
 from spotlight.detect.train._data import read_rgb
 from spotlight.detect.train._dataset import DetectionDataset, OnError, load_yolo_dataset
 from spotlight.errors import InvalidInputError
-from spotlight.types import BBox, Detection
+from spotlight.types import BBox, Detection, SupportsDetect
 
 __all__ = ["SupportsDetect", "evaluate"]
-
-
-class SupportsDetect(Protocol):
-    """Anything with the detector's ``detect`` method (e.g. ``YoloDetector``)."""
-
-    def detect(
-        self, rgb: Any, *, conf: float = ..., iou: float = ..., imgsz: int = ...
-    ) -> list[Detection]:
-        """Detections in one (H, W, 3) uint8 RGB image."""
-        ...
 
 
 def evaluate(
