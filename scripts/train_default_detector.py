@@ -11,14 +11,15 @@ pixels, the same angular threshold as 20 at 320), both walls only (``shelf_fract
 for the shelves stages two sets of 4,000 640 px renders (seeds 1 and 2, two views per scene, a
 quarter of the scenes cube shelves like the test rig: the writer's default ``shelf_fraction``),
 joined in ``simshelf/data.yaml`` — its test split (800 images of 400 scenes) is the synthetic test
-split the model card reports first. Within each set the scenes of one split never appear in
+split the model card reports first — and a hard-negative set ``simneg`` (4,000 more such renders,
+seed 3, with 3–8 look-alikes per scene instead of 0–3). Within each set the scenes of one split never appear in
 another. It also makes a seeded 80/20 split of the real photos in
 ``../shared/datasets/switch_detection`` (both classes collapsed into one ``switch`` class).
 ``train`` trains a from-scratch YOLOv8 (width 0.125, depth 0.33) on synthetic train + the real
 train split (oversampled ×4), selecting on synthetic val; ``polish`` continues without mosaic;
 ``shelves`` continues from ``polish`` on 320 px crops of the shelf sets' 640 px renders (small,
 distant switches keep their pixels), validating at 640; ``shelves2`` continues once more at half
-the rate. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic test splits and
+the rate; ``negatives`` continues once more on those crops plus the hard-negative set's. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic test splits and
 the held-out real photos and copies the weights + metrics into the package. ``all`` runs the
 stages the packaged model came through. Not packaged, run only when asked for
 (``--stage native`` …): ``native`` and ``refine`` (stage 2 continued on crops of the walls-only

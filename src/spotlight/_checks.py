@@ -166,6 +166,17 @@ def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     return out
 
 
+def check_positive_int(name: str, value: Any) -> int:
+    """Return ``value`` as an int >= 1 (a bool is not an integer here).
+
+    Raises:
+        InvalidInputError: If it is not a positive integer.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidInputError(f"{name}: must be a positive integer, got {value!r}", argument=name)
+    return int(value)
+
+
 def check_in_range(name: str, value: Any, low: float, high: float) -> float:
     """Return ``value`` as a float in the closed interval [low, high].
 

@@ -34,6 +34,7 @@ from spotlight._checks import (
     check_finite_number,
     check_in_range,
     check_positive,
+    check_positive_int,
 )
 from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError, PoseError
@@ -492,10 +493,7 @@ def opening_trajectory(
     )
     if not (0.0 < a <= math.pi):
         raise InvalidInputError(f"angle: must be in (0, π], got {angle!r}", argument="angle")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise InvalidInputError(
-            f"steps: must be a positive integer, got {steps!r}", argument="steps"
-        )
+    steps = check_positive_int("steps", steps)
     d = check_positive("distance", distance)
     T0 = gripper_frame(articulation.handle_pose, roll=articulation.roll)
     out = [T0] if include_grasp else []

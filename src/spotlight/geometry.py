@@ -13,7 +13,7 @@ from typing import Any, overload
 import numpy as np
 import numpy.typing as npt
 
-from spotlight._checks import as_array, as_unit_vector, check_positive
+from spotlight._checks import as_array, as_unit_vector, check_positive, check_positive_int
 from spotlight._typing import DepthF32, FloatArray, Mat3, Mat4, PointsF64, Vec3
 from spotlight.errors import InvalidInputError
 
@@ -299,12 +299,7 @@ class CameraIntrinsics:
                 )
             object.__setattr__(self, name, float(val))
         for name in ("width", "height"):
-            val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val <= 0:
-                raise InvalidInputError(
-                    f"{name}: must be a positive integer, got {val!r}", argument=name
-                )
-            object.__setattr__(self, name, int(val))
+            object.__setattr__(self, name, check_positive_int(name, getattr(self, name)))
 
     @classmethod
     def from_matrix(cls, K: Any, width: int, height: int) -> CameraIntrinsics:
@@ -409,10 +404,7 @@ def points_from_depth(depth: DepthF32, K: Any, *, stride: int = 1) -> PointsF64:
     """
     d = as_array("depth", depth, (None, None), finite=False)
     Km = as_array("K", K, (3, 3))
-    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
-        raise InvalidInputError(
-            f"stride: must be a positive integer, got {stride!r}", argument="stride"
-        )
+    stride = check_positive_int("stride", stride)
     v, u = np.mgrid[0 : d.shape[0] : stride, 0 : d.shape[1] : stride]
     z = d[::stride, ::stride]
     valid = np.isfinite(z) & (z > 0)

@@ -19,6 +19,7 @@ from spotlight._checks import (
     as_unit_vector,
     check_finite_number,
     check_in_range,
+    check_positive_int,
 )
 from spotlight._typing import BoolArray, DepthF32, FloatArray, ImageU8, PointsF64, Vec3
 from spotlight.errors import InvalidInputError
@@ -317,10 +318,7 @@ class RGBDFrame:
             :class:`FramePoints` with (M, 3) world points, their (M, 2) pixels and the validity
             mask of the (cropped, strided) region.
         """
-        if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
-            raise InvalidInputError(
-                f"stride: must be a positive integer, got {stride!r}", argument="stride"
-            )
+        stride = check_positive_int("stride", stride)
         H, W = self.shape
         u0, v0, u1, v1 = 0, 0, W, H
         if bbox is not None:

@@ -13,13 +13,13 @@ from spotlight.eval._experiments import (
     EXPERIMENTS,
     PAPER_SUCCESS_RATES,
     AttemptRecord,
-    BoxNoise,
     ExperimentResult,
     ExperimentSpec,
     robot_placement,
     run_attempt,
     run_experiment,
 )
+from spotlight.eval._noise import BoxNoise
 from spotlight.eval._report import format_table, save_figure
 from spotlight.eval._stats import normal_interval, wilson_interval
 

@@ -7,7 +7,7 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from spotlight._checks import check_in_range, check_positive
+from spotlight._checks import check_in_range, check_positive, check_positive_int
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.explore._explorer import _CHANGED, _Explorer, _NoViewError
@@ -113,10 +113,7 @@ def discover_wiring(
         ("max_cycles", max_cycles),
         ("max_attempts", max_attempts),
     ):
-        if isinstance(val, bool) or not isinstance(val, int) or val < 1:
-            raise InvalidInputError(
-                f"{name}: must be a positive integer, got {val!r}", argument=name
-            )
+        check_positive_int(name, val)
     if not isinstance(graph, SceneGraph):
         raise InvalidInputError("graph: expected a SceneGraph", argument="graph")
     if crop_size_m is not None:

@@ -19,6 +19,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from spotlight._checks import check_positive_int
 from spotlight._steps import stand_off_pose
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.geometry import HAND_CAMERA, Transform, as_transform, look_at, rotation_about_axis
@@ -244,10 +245,7 @@ class SwitchOperator:
             val = getattr(self, name)
             if not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
                 raise InvalidInputError(f"{name}: must be a positive number", argument=name)
-        if not isinstance(self.max_base_tries, int) or self.max_base_tries < 1:
-            raise InvalidInputError(
-                "max_base_tries: must be a positive integer", argument="max_base_tries"
-            )
+        check_positive_int("max_base_tries", self.max_base_tries)
         self.obstacles = tuple(self.obstacles)
 
     @classmethod

@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from spotlight._checks import as_unit_vector, check_positive
+from spotlight._checks import as_unit_vector, check_positive, check_positive_int
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, look_at, orthonormal_basis, transform_from_rt
 from spotlight.types import ElementPose
@@ -193,10 +193,7 @@ def consensus_gate(
         )
     radius = check_positive("max_distance", max_distance)
     search = check_positive("search_radius", search_radius)
-    if isinstance(min_views, bool) or not isinstance(min_views, int) or min_views < 1:
-        raise InvalidInputError(
-            f"min_views: must be a positive integer, got {min_views!r}", argument="min_views"
-        )
+    min_views = check_positive_int("min_views", min_views)
     gates = [gate_view(coarse, cands, max_distance=search) for cands in views]
     found = [v for v, g in enumerate(gates) if g.pose is not None]  # views with a proposal
     if len(found) < min_views:

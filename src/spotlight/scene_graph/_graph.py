@@ -11,7 +11,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from spotlight._checks import as_array, check_positive
+from spotlight._checks import as_array, check_positive, check_positive_int
 from spotlight.errors import InvalidInputError
 from spotlight.scene_graph._records import (
     AttributeValue,
@@ -211,8 +211,7 @@ class SceneGraph:
             Up to ``k`` nodes sorted by distance (ties by insertion order); empty if none match.
         """
         p = as_array("point", point, (3,))
-        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-            raise InvalidInputError(f"k: must be a positive integer, got {k!r}", argument="k")
+        check_positive_int("k", k)
         cands = self.nodes(kind=kind, label=label)
         if not cands:
             return []

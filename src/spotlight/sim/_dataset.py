@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from spotlight._checks import check_in_range
+from spotlight._checks import check_in_range, check_positive_int
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import CameraIntrinsics
@@ -351,10 +351,7 @@ def write_yolo_dataset(
         InvalidInputError: For a bad ``n_images``, ``imgsz``, ``split``, ``shelf_fraction`` or
             ``n_distractors``.
     """
-    if isinstance(n_images, bool) or not isinstance(n_images, int) or n_images <= 0:
-        raise InvalidInputError(
-            f"n_images: must be a positive integer, got {n_images!r}", argument="n_images"
-        )
+    n_images = check_positive_int("n_images", n_images)
     if isinstance(imgsz, bool) or not isinstance(imgsz, int) or not 32 <= imgsz <= 4096:
         raise InvalidInputError(
             f"imgsz: must be an integer in [32, 4096], got {imgsz!r}", argument="imgsz"
