@@ -205,3 +205,18 @@ def test_scenefun3d_record_errors() -> None:
         MotionPrimitive.from_scenefun3d(
             {"motion_type": "slide", "motion_dir": [1, 0, 0], "motion_origin": [0, 0, 0]}
         )
+
+
+@pytest.mark.parametrize("bad", [0, -3, 1.0, True, "2", None])
+def test_check_positive_int_names_the_argument(bad: object) -> None:
+    from spotlight._checks import check_positive_int
+
+    with pytest.raises(InvalidInputError, match=r"^stride: must be a positive integer"):
+        check_positive_int("stride", bad)
+
+
+def test_check_positive_int_returns_a_python_int() -> None:
+    from spotlight._checks import check_positive_int
+
+    out = check_positive_int("n", np.int64(3))
+    assert out == 3 and type(out) is int
