@@ -114,7 +114,6 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
     from spotlight.detect import YoloDetector
     from spotlight.pipeline import Candidate, Pipeline
     from spotlight.sim import SimulatedRobot, SimulatedVLM, make_world
-    from spotlight.types import BBox
 
     torch.set_num_threads(1)
     world = make_world("test_rig", seed=seed)
@@ -126,11 +125,6 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
         "arm_rotation_noise_deg": 0.0,
         "gripper_noise": 0.0,
     }
-
-    def iou(a: BBox, b: BBox) -> float:
-        ix = max(0.0, min(a.x2, b.x2) - max(a.x1, b.x1))
-        iy = max(0.0, min(a.y2, b.y2) - max(a.y1, b.y1))
-        return ix * iy / (a.area + b.area - ix * iy)
 
     rows: list[dict[str, Any]] = []
     for i, el in enumerate(e for e in world.elements if e.kind == "switch"):
@@ -155,8 +149,8 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
                     "detected": True,
                     "raw_center_px": math.hypot(det.bbox.center[0] - cx, det.bbox.center[1] - cy),
                     "refined_center_px": math.hypot(ref.center[0] - cx, ref.center[1] - cy),
-                    "raw_iou": iou(det.bbox, truth.bbox),
-                    "refined_iou": iou(ref, truth.bbox),
+                    "raw_iou": det.bbox.iou(truth.bbox),
+                    "refined_iou": ref.iou(truth.bbox),
                 }
             )
     ok = [r for r in rows if r["detected"]]
@@ -193,13 +187,7 @@ def mean_noisy_iou(sigma: float, n: int = 4000) -> float:
 
     noisy = BoxNoise(_OneBox(), sigma, np.random.default_rng(0))
     ref, rgb = BBox(100.0, 100.0, 200.0, 200.0), np.zeros((300, 300, 3), np.uint8)
-    ious = []
-    for _ in range(n):
-        b = noisy.detect(rgb)[0].bbox
-        ix = max(0.0, min(b.x2, ref.x2) - max(b.x1, ref.x1))
-        iy = max(0.0, min(b.y2, ref.y2) - max(b.y1, ref.y1))
-        ious.append(ix * iy / (b.area + ref.area - ix * iy))
-    return float(np.mean(ious))
+    return float(np.mean([noisy.detect(rgb)[0].bbox.iou(ref) for _ in range(n)]))
 
 
 def box_noise_sweep(

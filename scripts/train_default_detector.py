@@ -183,6 +183,17 @@ RECIPE = {
         "num_threads": 2,
         "time_limit_s": 3600.0,
     },
+    # ... and once more from its best at a lower rate
+    "negatives2": {
+        **_NATIVE,
+        "epochs": 8,
+        "seed": 7,
+        "lr": 0.0003,
+        "val_every": 2,
+        "max_val_images": 200,
+        "num_threads": 2,
+        "time_limit_s": 3600.0,
+    },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
     "refine": {
         **_NATIVE,
@@ -294,6 +305,7 @@ CHAIN = (
     ("shelves", "run_polish", "run_shelves", "mixedshelf.yaml"),
     ("shelves2", "run_shelves", "run_shelves2", "mixedshelf.yaml"),
     ("negatives", "run_shelves2", "run_negatives", "mixedneg.yaml"),
+    ("negatives2", "run_negatives", "run_negatives2", "mixedneg.yaml"),
 )
 
 
@@ -350,6 +362,7 @@ def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
         "synthetic_test": score("sim", 320),
         "synthetic_test_640": score("sim640", 640),
         "synthetic_test_shelf": score("simshelf", 640),
+        "synthetic_test_negatives": score("simneg", 640),
         "real_heldout_test": score("real", 320),
         "real_heldout_test_imgsz640": score("real", 640),
         "real_split": json.loads((work / "real" / "split.json").read_text()),
@@ -374,6 +387,7 @@ def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
             "synthetic_test",
             "synthetic_test_640",
             "synthetic_test_shelf",
+            "synthetic_test_negatives",
             "real_heldout_test",
             "real_heldout_test_imgsz640",
             "real_split",
@@ -409,6 +423,7 @@ def main(argv: list[str] | None = None) -> None:
             "synthetic_test",
             "synthetic_test_640",
             "synthetic_test_shelf",
+            "synthetic_test_negatives",
             "real_heldout_test",
         ):
             m = out[k]
