@@ -148,3 +148,12 @@ def test_same_result_for_any_worker_count() -> None:
         (a.element_id, a.angle_deg, a.success, a.failure, a.center_error) for a in two.attempts
     ]
     assert one.n == 2
+
+
+@pytest.mark.slow
+def test_box_noise_changes_the_boxes_not_the_placements() -> None:
+    clean = run_experiment("CA", trials=1, switches=[0], progress=False)
+    noisy = run_experiment("CA", trials=1, switches=[0], box_noise=0.3, progress=False)
+    (a,), (b,) = clean.attempts, noisy.attempts
+    assert a.angle_deg == b.angle_deg  # the attempt's own random draws are unchanged
+    assert a.center_error != b.center_error  # the boxes, hence the poses, differ
