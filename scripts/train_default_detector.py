@@ -334,7 +334,7 @@ def stage_continue(work: Path, key: str) -> Path:
 #: The run whose best is packaged (stages 1, 2, shelves, shelves2). Stages 3–4 (native, refine)
 #: scored higher on the synthetic test split than stage 2 but found fewer of the test rig's
 #: switches from 2 m (see the model card); the shelves stages do better on both.
-PACKAGED = "run_shelves2"
+PACKAGED = "run_negatives2"
 
 
 def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
