@@ -10,7 +10,9 @@ view gate without the drift fallback), all in one run. Also measures the compute
 ``operate`` per switch without the simulator's own time (rendering and physics), from a CF run
 with the time spent inside robot calls subtracted.
 Writes ``benchmarks/results/experiments.json`` (with the simulated robot's error model, its
-constructor defaults) and the stacked bar chart ``benchmarks/results/pipeline_evaluation.png``.
+constructor defaults) and the stacked bar chart ``benchmarks/results/pipeline_evaluation.png``
+(``experiments_<N>trials.json`` and ``pipeline_evaluation_<N>trials.png`` for another
+``--trials N``).
 """
 
 from __future__ import annotations
@@ -334,10 +336,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"six experiments: {eval_s:.0f} s with {args.workers} workers")
     RESULTS.mkdir(parents=True, exist_ok=True)
-    save_figure(results, RESULTS / "pipeline_evaluation.png")
+    # the paper's 10 trials keep the plain names
+    suffix = "" if trials == 10 else f"_{trials}trials"
+    save_figure(results, RESULTS / f"pipeline_evaluation{suffix}.png")
     sr = {r.name: r.success_rate for r in results}
     write_result(
-        "experiments",
+        f"experiments{suffix}",
         {
             "trials_per_switch": trials,
             "workers": args.workers,
