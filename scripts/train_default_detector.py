@@ -11,16 +11,17 @@ pixels, the same angular threshold as 20 at 320), both walls only (``shelf_fract
 for the shelves stages two sets of 4,000 640 px renders (seeds 1 and 2, two views per scene, a
 quarter of the scenes cube shelves like the test rig: the writer's default ``shelf_fraction``),
 joined in ``simshelf/data.yaml`` — its test split (800 images of 400 scenes) is the synthetic test
-split the model card reports first — and a hard-negative set ``simneg`` (4,000 more such renders,
-seed 3, with 3–8 look-alikes per scene instead of 0–3). Within each set the scenes of one split never appear in
-another. It also makes a seeded 80/20 split of the real photos in
+split the model card reports first — and a hard-negative set ``simneg`` (4,000 more such
+renders, seed 3, with 3–8 look-alikes per scene instead of 0–3). Within each set the scenes of
+one split never appear in another. It also makes a seeded 80/20 split of the real photos in
 ``../shared/datasets/switch_detection`` (both classes collapsed into one ``switch`` class).
 ``train`` trains a from-scratch YOLOv8 (width 0.125, depth 0.33) on synthetic train + the real
 train split (oversampled ×4), selecting on synthetic val; ``polish`` continues without mosaic;
 ``shelves`` continues from ``polish`` on 320 px crops of the shelf sets' 640 px renders (small,
 distant switches keep their pixels), validating at 640; ``shelves2`` continues once more at half
-the rate; ``negatives`` continues once more on those crops plus the hard-negative set's. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic test splits and
-the held-out real photos and copies the weights + metrics into the package. ``all`` runs the
+the rate; ``negatives`` continues on those crops plus the hard-negative set's and ``negatives2``
+once more at a lower rate. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic
+test splits and the held-out real photos and copies the weights + metrics into the package. ``all`` runs the
 stages the packaged model came through. Not packaged, run only when asked for
 (``--stage native`` …): ``native`` and ``refine`` (stage 2 continued on crops of the walls-only
 640 px set) and ``yolov8n`` (a full-width YOLOv8n from scratch on those crops) score higher than
@@ -331,10 +332,21 @@ def stage_continue(work: Path, key: str) -> Path:
     return r.best
 
 
-#: The run whose best is packaged (stages 1, 2, shelves, shelves2). Stages 3–4 (native, refine)
+#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2). Stages 3–4 (native, refine)
 #: scored higher on the synthetic test split than stage 2 but found fewer of the test rig's
 #: switches from 2 m (see the model card); the shelves stages do better on both.
 PACKAGED = "run_negatives2"
+
+
+#: The test splits ``eval`` scores: result key → (dataset folder, imgsz).
+SCORED_SPLITS = {
+    "synthetic_test": ("sim", 320),
+    "synthetic_test_640": ("sim640", 640),
+    "synthetic_test_shelf": ("simshelf", 640),
+    "synthetic_test_negatives": ("simneg", 640),
+    "real_heldout_test": ("real", 320),
+    "real_heldout_test_imgsz640": ("real", 640),
+}
 
 
 def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
@@ -359,12 +371,7 @@ def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
     out = {
         "recipe": RECIPE,
         "weights_from": run,
-        "synthetic_test": score("sim", 320),
-        "synthetic_test_640": score("sim640", 640),
-        "synthetic_test_shelf": score("simshelf", 640),
-        "synthetic_test_negatives": score("simneg", 640),
-        "real_heldout_test": score("real", 320),
-        "real_heldout_test_imgsz640": score("real", 640),
+        **{key: score(data, imgsz) for key, (data, imgsz) in SCORED_SPLITS.items()},
         "real_split": json.loads((work / "real" / "split.json").read_text()),
         "lineage": lineage,
         "history_missing": missing,
@@ -381,18 +388,7 @@ def stage_eval(work: Path, run: str = PACKAGED) -> dict[str, object]:
     WEIGHTS.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(best, WEIGHTS / "default.safetensors")
     meta = json.loads(best.with_suffix(".json").read_text())
-    meta["evaluation"] = {
-        k: out[k]
-        for k in (
-            "synthetic_test",
-            "synthetic_test_640",
-            "synthetic_test_shelf",
-            "synthetic_test_negatives",
-            "real_heldout_test",
-            "real_heldout_test_imgsz640",
-            "real_split",
-        )
-    }
+    meta["evaluation"] = {k: out[k] for k in [*SCORED_SPLITS, "real_split"]}
     (WEIGHTS / "default.json").write_text(json.dumps(meta, indent=2) + "\n")
     return out
 
@@ -419,13 +415,7 @@ def main(argv: list[str] | None = None) -> None:
         stage_yolov8n(a.work)
     if a.stage in ("all", "eval"):
         out = stage_eval(a.work, a.eval_run)
-        for k in (
-            "synthetic_test",
-            "synthetic_test_640",
-            "synthetic_test_shelf",
-            "synthetic_test_negatives",
-            "real_heldout_test",
-        ):
+        for k in SCORED_SPLITS:
             m = out[k]
             print(  # noqa: T201
                 f"{k}: mAP50 {m['map50']:.3f} mAP50-95 {m['map50_95']:.3f} P {m['precision']:.3f} R {m['recall']:.3f}"
