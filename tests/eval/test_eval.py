@@ -102,6 +102,8 @@ def test_run_experiment_rejects_bad_arguments() -> None:
         run_experiment("XX")
     with pytest.raises(InvalidInputError, match="trials"):
         run_experiment("CF", trials=0)
+    with pytest.raises(InvalidInputError, match="trials: must be a positive integer"):
+        run_experiment("CF", trials=2.5)  # not silently truncated to 2
     with pytest.raises(InvalidInputError, match="box_noise"):
         run_experiment("CF", box_noise=-0.1)
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from spotlight._checks import check_positive
+from spotlight._checks import check_positive, check_positive_int
 from spotlight._progress import progress_iter
 from spotlight._steps import gaze_pose
 from spotlight.errors import InvalidInputError
@@ -375,29 +375,29 @@ def run_experiment(
         progress: Show a progress bar.
 
     Raises:
-        InvalidInputError: Unknown experiment, non-positive ``trials``/``workers``/``threads``
-            or a negative ``box_noise``.
+        InvalidInputError: Unknown experiment, ``trials``/``workers``/``threads`` that are not
+            positive integers, or a negative ``box_noise``.
     """
     if name not in EXPERIMENTS:
         raise InvalidInputError(
             f"name: unknown experiment {name!r}; choose from {sorted(EXPERIMENTS)}", argument="name"
         )
-    check_positive("trials", trials)
-    check_positive("workers", workers)
-    check_positive("threads", threads)
+    trials = check_positive_int("trials", trials)
+    workers = check_positive_int("workers", workers)
+    threads = check_positive_int("threads", threads)
     noise = check_positive("box_noise", box_noise, allow_zero=True)
     spec = EXPERIMENTS[name]
     cfg = spec.config(config or PipelineConfig())
     indices = list(range(9)) if switches is None else list(switches)
-    jobs = [(cfg, spec, i, t, seed, noise) for t in range(int(trials)) for i in indices]
+    jobs = [(cfg, spec, i, t, seed, noise) for t in range(trials) for i in indices]
     if workers == 1:
-        with _torch_threads(int(threads)):
+        with _torch_threads(threads):
             records = [
                 _run_job(j) for j in progress_iter(jobs, desc=f"eval {name}", progress=progress)
             ]
     else:
         with ProcessPoolExecutor(
-            max_workers=int(workers), initializer=_set_threads, initargs=(int(threads),)
+            max_workers=workers, initializer=_set_threads, initargs=(threads,)
         ) as pool:
             records = list(
                 progress_iter(
