@@ -20,7 +20,7 @@ train split (oversampled ×4), selecting on synthetic val; ``polish`` continues 
 ``shelves`` continues from ``polish`` on 320 px crops of the shelf sets' 640 px renders (small,
 distant switches keep their pixels), validating at 640; ``shelves2`` continues once more at half
 the rate; ``negatives`` continues on those crops plus the hard-negative set's and ``negatives2``
-once more at a lower rate. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic
+to ``negatives4`` three times more at lower rates. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic
 test splits and the held-out real photos and copies the weights + metrics into the package. ``all`` runs the
 stages the packaged model came through. Not packaged, run only when asked for
 (``--stage native`` …): ``native`` and ``refine`` (stage 2 continued on crops of the walls-only
@@ -195,6 +195,28 @@ RECIPE = {
         "num_threads": 2,
         "time_limit_s": 3600.0,
     },
+    # ... and a longer third pass over the same crops (val mAP50 still rose at negatives2's end)
+    "negatives3": {
+        **_NATIVE,
+        "epochs": 20,
+        "seed": 8,
+        "lr": 0.00025,
+        "val_every": 4,
+        "max_val_images": 200,
+        "num_threads": 2,
+        "time_limit_s": 7200.0,
+    },
+    # ... and a short fourth pass at a lower rate (the shelf test split stood at 0.945)
+    "negatives4": {
+        **_NATIVE,
+        "epochs": 8,
+        "seed": 9,
+        "lr": 0.00015,
+        "val_every": 4,
+        "max_val_images": 200,
+        "num_threads": 2,
+        "time_limit_s": 2600.0,
+    },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
     "refine": {
         **_NATIVE,
@@ -307,6 +329,8 @@ CHAIN = (
     ("shelves2", "run_shelves", "run_shelves2", "mixedshelf.yaml"),
     ("negatives", "run_shelves2", "run_negatives", "mixedneg.yaml"),
     ("negatives2", "run_negatives", "run_negatives2", "mixedneg.yaml"),
+    ("negatives3", "run_negatives2", "run_negatives3", "mixedneg.yaml"),
+    ("negatives4", "run_negatives3", "run_negatives4", "mixedneg.yaml"),
 )
 
 
@@ -332,10 +356,10 @@ def stage_continue(work: Path, key: str) -> Path:
     return r.best
 
 
-#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2). Stages 3–4 (native, refine)
+#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2–4). Stages 3–4 (native, refine)
 #: scored higher on the synthetic test split than stage 2 but found fewer of the test rig's
 #: switches from 2 m (see the model card); the shelves stages do better on both.
-PACKAGED = "run_negatives2"
+PACKAGED = "run_negatives4"
 
 
 #: The test splits ``eval`` scores: result key → (dataset folder, imgsz).
