@@ -206,7 +206,7 @@ RECIPE = {
         "num_threads": 2,
         "time_limit_s": 7200.0,
     },
-    # ... and a short fourth pass at a lower rate (the shelf test split stood at 0.945)
+    # ... and a short fourth pass at a lower rate
     "negatives4": {
         **_NATIVE,
         "epochs": 8,
