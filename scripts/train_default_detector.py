@@ -20,12 +20,13 @@ train split (oversampled ×4), selecting on synthetic val; ``polish`` continues 
 ``shelves`` continues from ``polish`` on 320 px crops of the shelf sets' 640 px renders (small,
 distant switches keep their pixels), validating at 640; ``shelves2`` continues once more at half
 the rate; ``negatives`` continues on those crops plus the hard-negative set's and ``negatives2``
-to ``negatives4`` three times more at lower rates. ``eval`` scores ``PACKAGED``'s ``best.safetensors`` on the synthetic
-test splits and the held-out real photos and copies the weights + metrics into the package. ``all`` runs the
-stages the packaged model came through. Not packaged, run only when asked for
-(``--stage native`` …): ``native`` and ``refine`` (stage 2 continued on crops of the walls-only
-640 px set) and ``yolov8n`` (a full-width YOLOv8n from scratch on those crops) score higher than
-stage 2 on the synthetic test split but find fewer of the test rig's switches from 2 m.
+to ``negatives4`` three times more at lower rates. ``eval`` scores ``PACKAGED``'s
+``best.safetensors`` on the synthetic test splits and the held-out real photos and copies the
+weights + metrics into the package. ``all`` runs the stages the packaged model came through.
+Not packaged, run only when asked for (``--stage native`` …): ``native`` and ``refine`` (stage 2
+continued on crops of the walls-only 640 px set) and ``yolov8n`` (a full-width YOLOv8n from
+scratch on those crops) score higher than stage 2 on the synthetic test split but find fewer of
+the test rig's switches from 2 m.
 """
 
 from __future__ import annotations
@@ -79,6 +80,9 @@ _NATIVE = {
     "num_threads": 1,
     "time_limit_s": 5400.0,
 }
+
+# the shelves and negatives stages: validated on 200 images, 2 threads (quiet machine)
+_SHELVES = {**_NATIVE, "max_val_images": 200, "num_threads": 2}
 
 RECIPE = {
     "sim_images": 1600,
@@ -154,67 +158,55 @@ RECIPE = {
     # continues the packaged stage 2 on crops of 6,400 renders of 3,200 scenes (a quarter of them
     # cube shelves like the test rig), validating at 640 (2 threads, quiet machine)
     "shelves": {
-        **_NATIVE,
+        **_SHELVES,
         "epochs": 15,
         "seed": 4,
         "val_every": 3,
-        "max_val_images": 200,
-        "num_threads": 2,
         "time_limit_s": 5400.0,
     },
     # ... and once more from its best at half the rate
     "shelves2": {
-        **_NATIVE,
+        **_SHELVES,
         "epochs": 10,
         "seed": 5,
         "lr": 0.0005,
         "val_every": 2,
-        "max_val_images": 200,
-        "num_threads": 2,
         "time_limit_s": 3000.0,
     },
     # continues shelves2 on its crops plus the hard-negative set's, at its rate
     "negatives": {
-        **_NATIVE,
+        **_SHELVES,
         "epochs": 8,
         "seed": 6,
         "lr": 0.0005,
         "val_every": 2,
-        "max_val_images": 200,
-        "num_threads": 2,
         "time_limit_s": 3600.0,
     },
     # ... and once more from its best at a lower rate
     "negatives2": {
-        **_NATIVE,
+        **_SHELVES,
         "epochs": 8,
         "seed": 7,
         "lr": 0.0003,
         "val_every": 2,
-        "max_val_images": 200,
-        "num_threads": 2,
         "time_limit_s": 3600.0,
     },
     # ... and a longer third pass over the same crops (val mAP50 still rose at negatives2's end)
     "negatives3": {
-        **_NATIVE,
+        **_SHELVES,
         "epochs": 20,
         "seed": 8,
         "lr": 0.00025,
         "val_every": 4,
-        "max_val_images": 200,
-        "num_threads": 2,
         "time_limit_s": 7200.0,
     },
     # ... and a short fourth pass at a lower rate
     "negatives4": {
-        **_NATIVE,
+        **_SHELVES,
         "epochs": 8,
         "seed": 9,
         "lr": 0.00015,
         "val_every": 4,
-        "max_val_images": 200,
-        "num_threads": 2,
         "time_limit_s": 2600.0,
     },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
@@ -356,9 +348,10 @@ def stage_continue(work: Path, key: str) -> Path:
     return r.best
 
 
-#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2–4). Stages 3–4 (native, refine)
-#: scored higher on the synthetic test split than stage 2 but found fewer of the test rig's
-#: switches from 2 m (see the model card); the shelves stages do better on both.
+#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2–4).
+#: Stages 3–4 (native, refine) scored higher on the synthetic test split than stage 2 but found
+#: fewer of the test rig's switches from 2 m (see the model card); the shelves stages do better
+#: on both.
 PACKAGED = "run_negatives4"
 
 
