@@ -20,9 +20,9 @@ train split (oversampled ×4), selecting on synthetic val; ``polish`` continues 
 ``shelves`` continues from ``polish`` on 320 px crops of the shelf sets' 640 px renders (small,
 distant switches keep their pixels), validating at 640; ``shelves2`` continues once more at half
 the rate; ``negatives`` continues on those crops plus the hard-negative set's and ``negatives2``
-to ``negatives4`` three times more at lower rates. ``eval`` scores ``PACKAGED``'s
-``best.safetensors`` on the synthetic test splits and the held-out real photos and copies the
-weights + metrics into the package. ``all`` runs the stages the packaged model came through.
+to ``negatives5`` four times more (the last restarting at a higher rate). ``eval`` scores
+``PACKAGED``'s ``best.safetensors`` on the synthetic test splits and the held-out real photos
+and copies the weights + metrics into the package. ``all`` runs the stages the packaged model came through.
 Not packaged, run only when asked for (``--stage native`` …): ``native`` and ``refine`` (stage 2
 continued on crops of the walls-only 640 px set) and ``yolov8n`` (a full-width YOLOv8n from
 scratch on those crops) score higher than stage 2 on the synthetic test split but find fewer of
@@ -209,6 +209,16 @@ RECIPE = {
         "val_every": 4,
         "time_limit_s": 2600.0,
     },
+    # ... and a fifth, longer pass restarting at a higher rate (the model underfits: mAP50 on
+    # its own training renders is within 0.01 of val)
+    "negatives5": {
+        **_SHELVES,
+        "epochs": 16,
+        "seed": 10,
+        "lr": 0.0002,
+        "val_every": 4,
+        "time_limit_s": 5400.0,
+    },
     # fourth stage: the same crops, 4x more (unaccumulated) optimizer steps at a lower rate
     "refine": {
         **_NATIVE,
@@ -323,6 +333,7 @@ CHAIN = (
     ("negatives2", "run_negatives", "run_negatives2", "mixedneg.yaml"),
     ("negatives3", "run_negatives2", "run_negatives3", "mixedneg.yaml"),
     ("negatives4", "run_negatives3", "run_negatives4", "mixedneg.yaml"),
+    ("negatives5", "run_negatives4", "run_negatives5", "mixedneg.yaml"),
 )
 
 
@@ -348,11 +359,11 @@ def stage_continue(work: Path, key: str) -> Path:
     return r.best
 
 
-#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2–4).
+#: The run whose best is packaged (stages 1, 2, shelves, shelves2, negatives, negatives2–5).
 #: Stages 3–4 (native, refine) scored higher on the synthetic test split than stage 2 but found
 #: fewer of the test rig's switches from 2 m (see the model card); the shelves stages do better
 #: on both.
-PACKAGED = "run_negatives4"
+PACKAGED = "run_negatives5"
 
 
 #: The test splits ``eval`` scores: result key → (dataset folder, imgsz).

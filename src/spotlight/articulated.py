@@ -57,6 +57,7 @@ __all__ = [
     "gripper_frame",
     "gripper_roll",
     "handle_axis",
+    "locate_handle",
     "match_handles",
     "opening_trajectory",
 ]
@@ -331,6 +332,83 @@ def _above(pts: np.ndarray, height: np.ndarray, cut: float) -> tuple[np.ndarray,
     return pts[sel], float(np.median(height[sel]))
 
 
+class _HandleGeometry(NamedTuple):
+    """The front plane (``normal·x + offset = 0``) and the handle's bar, world frame, m."""
+
+    normal: Vec3
+    offset: float
+    inlier_ratio: float
+    n_front: int
+    bar: np.ndarray  # (N, 3) bar points
+    center: Vec3  # the bar's centre: its median on the plane, lifted by the protrusion
+
+
+def _handle_geometry(
+    frame: RGBDFrame, front: BBox, handle: BBox, rng: np.random.Generator, plane_threshold: float
+) -> _HandleGeometry:
+    handle_pts = frame.points(bbox=handle).points_world
+    if len(handle_pts) < MIN_HANDLE_POINTS:
+        raise PoseError(
+            f"estimate_articulation: too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})"
+        )
+    normal, offset, inlier_ratio, n_front, sigma = _front_plane(
+        frame, front, handle, rng, plane_threshold
+    )
+    # the handle protrudes: separate bar from front points in height above the plane
+    height = handle_pts @ normal + offset
+    bar, protrusion = _bar_points(handle_pts, height, sigma, plane_threshold)
+    center = np.median(bar - np.outer(bar @ normal + offset, normal), axis=0) + protrusion * normal
+    return _HandleGeometry(normal, offset, inlier_ratio, n_front, bar, center)
+
+
+def _check_boxes(front_bbox: object, handle_bbox: object) -> None:
+    if not isinstance(front_bbox, BBox) or not isinstance(handle_bbox, BBox):
+        raise InvalidInputError(
+            "front_bbox/handle_bbox: expected BBox values", argument="handle_bbox"
+        )
+    if _ioa(front_bbox, handle_bbox) < 0.5:
+        raise InvalidInputError(
+            f"handle_bbox: {handle_bbox} is not inside the front box {front_bbox} (IoA {_ioa(front_bbox, handle_bbox):.2f})",
+            argument="handle_bbox",
+        )
+
+
+def locate_handle(
+    frame: RGBDFrame,
+    front_bbox: BBox,
+    handle_bbox: BBox,
+    *,
+    plane_threshold: float = 0.01,
+    rng: np.random.Generator | int | None = 0,
+) -> ElementPose:
+    """The handle's centre and its front's outward normal from one RGB-D view.
+
+    The same centre as :attr:`Articulation.handle_center` (the bar's median on the front plane,
+    lifted by its protrusion), without the hinge: ``front_bbox`` need only hold enough of the
+    front around the handle (a close-up's handle box grown threefold will do), so a close look
+    after a drive re-locates a handle estimated from afar.
+
+    Args:
+        frame: Posed RGB-D frame.
+        front_bbox: Pixels of the front around the handle (the plane is fitted outside
+            ``handle_bbox``).
+        handle_bbox: The handle's box, pixels; must lie inside ``front_bbox``.
+        plane_threshold: RANSAC inlier distance of the front plane, m.
+        rng: Seed or generator of the RANSAC.
+
+    Returns:
+        World-frame centre (m) and the front's outward unit normal (towards the camera).
+
+    Raises:
+        InvalidInputError: The handle box is not inside the front box.
+        PoseError: Too few valid handle or front points, or no plane.
+    """
+    _check_boxes(front_bbox, handle_bbox)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    g = _handle_geometry(frame, front_bbox, handle_bbox, gen, plane_threshold)
+    return ElementPose(g.center, g.normal)
+
+
 def estimate_articulation(
     frame: RGBDFrame,
     front_bbox: BBox,
@@ -359,30 +437,13 @@ def estimate_articulation(
         InvalidInputError: The handle box is not inside the front box, or a bad threshold.
         PoseError: Too few valid handle or front points, or no plane.
     """
-    if not isinstance(front_bbox, BBox) or not isinstance(handle_bbox, BBox):
-        raise InvalidInputError(
-            "front_bbox/handle_bbox: expected BBox values", argument="handle_bbox"
-        )
-    if _ioa(front_bbox, handle_bbox) < 0.5:
-        raise InvalidInputError(
-            f"handle_bbox: {handle_bbox} is not inside the front box {front_bbox} (IoA {_ioa(front_bbox, handle_bbox):.2f})",
-            argument="handle_bbox",
-        )
+    _check_boxes(front_bbox, handle_bbox)
     thr = check_in_range("eccentricity_threshold", eccentricity_threshold, 0.0, 0.5)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     u = as_unit_vector("up", up)
-    handle_pts = frame.points(bbox=handle_bbox).points_world
-    if len(handle_pts) < MIN_HANDLE_POINTS:
-        raise PoseError(
-            f"estimate_articulation: too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})"
-        )
-    normal, offset, inlier_ratio, n_front, sigma = _front_plane(
+    normal, offset, inlier_ratio, n_front, bar, center = _handle_geometry(
         frame, front_bbox, handle_bbox, gen, plane_threshold
     )
-    # the handle protrudes: separate bar from front points in height above the plane
-    height = handle_pts @ normal + offset
-    bar, protrusion = _bar_points(handle_pts, height, sigma, plane_threshold)
-    center = np.median(bar - np.outer(bar @ normal + offset, normal), axis=0) + protrusion * normal
     axis_info = handle_axis(bar, up=u)
 
     # the front's lateral edges, in the plane's (lateral, vertical) frame with vertical = up

@@ -17,6 +17,7 @@ from spotlight.articulated import (
     gripper_frame,
     gripper_roll,
     handle_axis,
+    locate_handle,
     match_handles,
     opening_trajectory,
 )
@@ -294,3 +295,21 @@ def test_noisy_depth_and_a_loose_box_keep_the_handle_centre_on_the_bar(
     assert abs(float((art.handle_center - centre) @ art.normal)) < 0.01
     assert float(np.linalg.norm(art.handle_center - centre)) < 0.015
     assert art.kind is ArticulationKind.DOOR
+
+
+def test_locate_handle_from_the_front_around_the_handle_matches_the_articulation() -> None:
+    frame, front, handle, centre = _front_scene(-0.3)
+    art = estimate_articulation(frame, front, handle)
+    around = handle.expand(3.0).clip(frame.intrinsics.width, frame.intrinsics.height)
+    seen = locate_handle(frame, around, handle)
+    # the bar's centre 5 cm proud of the front, like the whole-front estimate, not the front
+    assert float(np.linalg.norm(seen.center - centre)) < 0.005
+    assert float(np.linalg.norm(seen.center - art.handle_center)) < 0.005
+    assert float(seen.normal @ art.normal) > 0.999
+
+
+def test_locate_handle_reports_a_handle_outside_its_front() -> None:
+    frame, front, handle, _ = _front_scene(-0.3)
+    elsewhere = BBox(0, 0, 10, 10)
+    with pytest.raises(InvalidInputError, match="handle_bbox"):
+        locate_handle(frame, elsewhere, handle)

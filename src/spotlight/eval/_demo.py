@@ -12,10 +12,14 @@ from typing import Any
 
 from spotlight._progress import progress_iter
 from spotlight._steps import drive_near, gaze_pose
-from spotlight.articulated import Articulation, estimate_articulation, opening_trajectory
-from spotlight.errors import PoseError
+from spotlight.articulated import (
+    Articulation,
+    estimate_articulation,
+    locate_handle,
+    opening_trajectory,
+)
+from spotlight.errors import InvalidInputError, PoseError
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig
-from spotlight.pose import estimate_pose
 from spotlight.types import MotionPrimitive
 
 __all__ = ["run_demo"]
@@ -24,6 +28,7 @@ logger = logging.getLogger(__name__)
 
 DOOR_VIEW_DISTANCE = 2.8  # m: the whole leaf in the hand camera's 60° view
 DOOR_GRASP_DISTANCE = 0.75  # m: base distance from the handle while opening
+HANDLE_CONTEXT = 3.0  # the close-up's leaf region: the handle box grown by this factor
 
 
 def _operate_switches(
@@ -125,8 +130,10 @@ def _reanchor(robot: Any, art: Articulation, base: Any, handle_id: str) -> Artic
     """Look at the handle again after the drive and shift the articulation onto where it is now.
 
     The drive from the far view to the grasp pose changes the base's localisation error by
-    centimetres (:class:`~spotlight.sim.SimulatedRobot`), more than the grasp tolerates; the
-    hinge axis from the far view stays, its position follows the handle seen up close.
+    centimetres (:class:`~spotlight.sim.SimulatedRobot`), more than the grasp tolerates, along
+    the leaf's normal as much as across it; the hinge axis's direction from the far view stays,
+    its position follows the handle's centre seen up close (the same bar centre as the far
+    view's, from the leaf around the handle).
     """
     if not robot.move_camera(
         gaze_pose(base, art.handle_center, height=float(art.handle_center[2]), forward=0.3)
@@ -136,13 +143,14 @@ def _reanchor(robot: Any, art: Articulation, base: Any, handle_id: str) -> Artic
     truth = [t for t in robot.last_render.truth if t.element_id == handle_id]
     if not truth:
         return art
+    box = truth[0].bbox
     try:
-        seen = estimate_pose(frame, truth[0].bbox)
-    except PoseError as exc:
+        around = box.expand(HANDLE_CONTEXT).clip(frame.intrinsics.width, frame.intrinsics.height)
+        seen = locate_handle(frame, around, box)
+    except (PoseError, InvalidInputError) as exc:
         logger.info("handle not re-located up close (%s); keeping the far estimate", exc)
         return art
     shift = seen.center - art.handle_center
-    shift -= (shift @ art.normal) * art.normal  # keep the far view's depth of the leaf plane
     p = art.primitive
     moved = MotionPrimitive(p.type, p.axis, p.origin + shift, p.label)
     return dataclasses.replace(art, primitive=moved, handle_center=art.handle_center + shift)
