@@ -269,12 +269,10 @@ def _front_plane(
     )
     pts = fp.points_world[keep]
     if len(pts) < 3:
-        raise PoseError(
-            f"estimate_articulation: only {len(pts)} valid front points outside the handle box"
-        )
+        raise PoseError(f"only {len(pts)} valid front points outside the handle box")
     fit = fit_plane_ransac(pts, threshold=threshold, iterations=300, rng=rng)
     if not fit.success:
-        raise PoseError(f"estimate_articulation: no front plane ({fit.reason})")
+        raise PoseError(f"no front plane ({fit.reason})")
     n = fit.normal
     if n @ (frame.T_world_camera.translation - pts.mean(axis=0)) < 0:
         n = -n
@@ -348,9 +346,7 @@ def _handle_geometry(
 ) -> _HandleGeometry:
     handle_pts = frame.points(bbox=handle).points_world
     if len(handle_pts) < MIN_HANDLE_POINTS:
-        raise PoseError(
-            f"estimate_articulation: too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})"
-        )
+        raise PoseError(f"too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})")
     normal, offset, inlier_ratio, n_front, sigma = _front_plane(
         frame, front, handle, rng, plane_threshold
     )
