@@ -22,11 +22,11 @@ distant switches keep their pixels), validating at 640; ``shelves2`` continues o
 the rate; ``negatives`` continues on those crops plus the hard-negative set's and ``negatives2``
 to ``negatives5`` four times more (the last restarting at a higher rate). ``eval`` scores
 ``PACKAGED``'s ``best.safetensors`` on the synthetic test splits and the held-out real photos
-and copies the weights + metrics into the package. ``all`` runs the stages the packaged model came through.
-Not packaged, run only when asked for (``--stage native`` …): ``native`` and ``refine`` (stage 2
-continued on crops of the walls-only 640 px set) and ``yolov8n`` (a full-width YOLOv8n from
-scratch on those crops) score higher than stage 2 on the synthetic test split but find fewer of
-the test rig's switches from 2 m.
+and copies the weights + metrics into the package. ``all`` runs the stages the packaged model
+came through. Not packaged, run only when asked for (``--stage native`` …): ``native`` and
+``refine`` (stage 2 continued on crops of the walls-only 640 px set) and ``yolov8n`` (a
+full-width YOLOv8n from scratch on those crops) score higher than stage 2 on the synthetic test
+split but find fewer of the test rig's switches from 2 m.
 """
 
 from __future__ import annotations

@@ -344,6 +344,7 @@ class _HandleGeometry(NamedTuple):
 def _handle_geometry(
     frame: RGBDFrame, front: BBox, handle: BBox, rng: np.random.Generator, plane_threshold: float
 ) -> _HandleGeometry:
+    check_positive("plane_threshold", plane_threshold)
     handle_pts = frame.points(bbox=handle).points_world
     if len(handle_pts) < MIN_HANDLE_POINTS:
         raise PoseError(f"too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})")
@@ -396,11 +397,11 @@ def locate_handle(
         World-frame centre (m) and the front's outward unit normal (towards the camera).
 
     Raises:
-        InvalidInputError: The handle box is not inside the front box.
+        InvalidInputError: The handle box is not inside the front box, or ``plane_threshold <= 0``.
         PoseError: Too few valid handle or front points, or no plane.
     """
     _check_boxes(front_bbox, handle_bbox)
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    gen = np.random.default_rng(rng)  # a Generator passes through
     g = _handle_geometry(frame, front_bbox, handle_bbox, gen, plane_threshold)
     return ElementPose(g.center, g.normal)
 
@@ -435,7 +436,7 @@ def estimate_articulation(
     """
     _check_boxes(front_bbox, handle_bbox)
     thr = check_in_range("eccentricity_threshold", eccentricity_threshold, 0.0, 0.5)
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    gen = np.random.default_rng(rng)  # a Generator passes through
     u = as_unit_vector("up", up)
     normal, offset, inlier_ratio, n_front, bar, center = _handle_geometry(
         frame, front_bbox, handle_bbox, gen, plane_threshold

@@ -308,8 +308,10 @@ def test_locate_handle_from_the_front_around_the_handle_matches_the_articulation
     assert float(seen.normal @ art.normal) > 0.999
 
 
-def test_locate_handle_reports_a_handle_outside_its_front() -> None:
+def test_locate_handle_reports_a_handle_outside_its_front_and_a_bad_threshold() -> None:
     frame, front, handle, _ = _front_scene(-0.3)
     elsewhere = BBox(0, 0, 10, 10)
     with pytest.raises(InvalidInputError, match="handle_bbox"):
         locate_handle(frame, elsewhere, handle)
+    with pytest.raises(InvalidInputError, match="plane_threshold"):
+        locate_handle(frame, front, handle, plane_threshold=0.0)
