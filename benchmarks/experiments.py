@@ -112,9 +112,10 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
     import torch
 
     from spotlight import bbox_refine
-    from spotlight._steps import drive_near, horizontal_fov
+    from spotlight._steps import horizontal_fov
     from spotlight.detect import YoloDetector
     from spotlight.pipeline import Candidate, Pipeline
+    from spotlight.robot.motion import drive_near
     from spotlight.sim import SimulatedRobot, SimulatedVLM, make_world
 
     torch.set_num_threads(1)

@@ -60,6 +60,7 @@ __all__ = [
     "locate_handle",
     "match_handles",
     "opening_trajectory",
+    "shift_articulation",
 ]
 
 MIN_IOA = 0.9
@@ -598,3 +599,13 @@ def apply_opening(articulation: Articulation, opened: float) -> Articulation:
     shift = amount * a.axis
     prim = MotionPrimitive(a.primitive.type, a.axis, a.origin + shift, label=a.primitive.label)
     return dataclasses.replace(a, primitive=prim, handle_center=a.handle_center + shift)
+
+
+def shift_articulation(articulation: Articulation, shift: Any) -> Articulation:
+    """The same articulation translated by ``shift`` (3,), m: a handle re-located after a drive."""
+    d = as_array("shift", shift, (3,))
+    p = articulation.primitive
+    moved = MotionPrimitive(p.type, p.axis, p.origin + d, p.label)
+    return dataclasses.replace(
+        articulation, primitive=moved, handle_center=articulation.handle_center + d
+    )

@@ -1,40 +1,53 @@
-"""The Pipeline: the thin composition of detection, box refinement, pose, affordance and action.
+"""The Pipeline: the one composition of detection, box refinement, pose, affordance and action.
 
 It owns no algorithm: every step calls a pure function of another module and keeps the
 intermediates in a frozen result, so a failed attempt can be inspected and drawn
-(``spotlight.viz``).
+(``spotlight.viz``). Three entry points share it: :meth:`Pipeline.operate` (find, understand
+and operate a switch), :meth:`Pipeline.actuate` (execute a known primitive on a switch whose
+pose a map stores, re-localised close up: what wiring discovery does) and
+:meth:`Pipeline.open` (a swing door or a drawer).
 """
 
 from __future__ import annotations
 
 import enum
 import logging
+import math
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from spotlight import affordance, bbox_refine, pose
+from spotlight import affordance, articulated, bbox_refine, pose
 from spotlight._steps import (
     close_up_distance,
-    drive_near,
-    execute_all,
-    gaze_pose,
     horizontal_fov,
     metric_size,
     nearest_index,
     target_point,
     touches_border,
 )
+from spotlight.articulated import Articulation
 from spotlight.bbox_refine import RefineConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
 from spotlight.geometry import HAND_CAMERA, look_at
 from spotlight.pose import PoseConfig
-from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
+from spotlight.robot.motion import (
+    DriftCorrection,
+    Footprint,
+    base_pose_candidates,
+    drive_near,
+    execute_all,
+    gaze_pose,
+    look_from_base,
+    shift_primitive,
+)
 from spotlight.types import (
     BBox,
     Detection,
@@ -48,11 +61,13 @@ if TYPE_CHECKING:
     from spotlight.affordance import SwitchAffordance, VLMClient
 
 __all__ = [
+    "ActuateConfig",
+    "ActuateResult",
     "AffordResult",
     "Candidate",
-    "DetectConfig",
     "InteractionResult",
     "LocateResult",
+    "OpenConfig",
     "Pipeline",
     "PipelineConfig",
     "RefineResult",
@@ -71,6 +86,71 @@ class DetectConfig(BaseModel):
     iou: float = Field(0.7, ge=0.0, le=1.0)
     imgsz: int = Field(640, ge=32, le=4096)
     max_det: int = Field(50, ge=1)
+
+
+class ActuateConfig(BaseModel):
+    """How :meth:`Pipeline.actuate` reaches a mapped switch, re-finds it and executes a primitive."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    stand_off: float = Field(
+        0.75, gt=0.0, le=3.0, description="preferred base distance from the switch, m"
+    )
+    footprint: float = Field(
+        0.3, ge=0.0, le=1.0, description="base footprint radius that obstacles must clear, m"
+    )
+    max_base_tries: int = Field(12, ge=1, le=100, description="most base motions per actuation")
+    relocalize: bool = Field(True, description="re-find the switch before executing")
+    look_distance: float = Field(
+        0.9, gt=0.0, le=3.0, description="camera distance of the first, wide look, m"
+    )
+    close_distance: float = Field(
+        0.45, gt=0.0, le=2.0, description="camera distance of the close look, m"
+    )
+    search_radius: float = Field(
+        0.3,
+        gt=0.0,
+        le=2.0,
+        description="a detection counts as the switch within this distance of the stored pose, m",
+    )
+    max_offset: float = Field(
+        0.6, gt=0.0, description="largest accepted offset of the re-found switch, m"
+    )
+    max_normal_deg: float = Field(
+        30.0, gt=0.0, le=90.0, description="largest accepted tilt of the re-found normal, degrees"
+    )
+
+
+class OpenConfig(BaseModel):
+    """How :meth:`Pipeline.open` looks at a door or drawer, grasps its handle and opens it."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    view_distance: float = Field(
+        2.8, gt=0.0, le=6.0, description="base distance of the far look (the whole leaf in view), m"
+    )
+    view_height: float = Field(1.3, gt=0.0, le=3.0, description="camera height of the far look, m")
+    camera_forward: float = Field(
+        0.3, ge=0.0, le=1.5, description="hand camera ahead of the base centre, m"
+    )
+    grasp_distance: float = Field(
+        0.75, gt=0.0, le=2.0, description="base distance from the handle while opening, m"
+    )
+    handle_context: float = Field(
+        3.0,
+        gt=1.0,
+        le=10.0,
+        description="the close-up's front region: the handle box grown by this factor",
+    )
+    angle: float = Field(
+        1.5707963267948966, gt=0.0, le=3.141592653589793, description="door opening angle, rad"
+    )
+    distance: float = Field(0.3, gt=0.0, le=1.0, description="drawer pull distance, m")
+    steps: int = Field(6, ge=1, le=100, description="trajectory waypoints after the grasp")
+    target_radius: float = Field(
+        0.3, gt=0.0, description="a handle matches the target within this radius, m"
+    )
+    handle_labels: tuple[str, ...] = ("handle",)
+    front_labels: tuple[str, ...] = ("door", "drawer", "front")
+    timeout_s: float = Field(30.0, gt=0.0, description="timeout of the opening motion, s")
 
 
 class PipelineConfig(BaseModel):
@@ -145,6 +225,9 @@ class PipelineConfig(BaseModel):
         le=1.5,
         description="hand camera ahead of the base centre for the coarse look, m",
     )
+
+    actuate: ActuateConfig = ActuateConfig()
+    open: OpenConfig = OpenConfig()
 
     @classmethod
     def from_file(cls, path: str | Path) -> PipelineConfig:
@@ -235,6 +318,7 @@ class InteractionResult:
     refine: RefineResult | None = None
     afford: AffordResult | None = None
     outcomes: list[InteractionOutcome] = field(default_factory=list)
+    articulation: Articulation | None = None  # open(): the door's or drawer's estimated motion
     failed_stage: Stage | None = None
     reason: str = ""
     timings_s: dict[str, float] = field(default_factory=dict)
@@ -245,6 +329,25 @@ class InteractionResult:
         return (
             self.failed_stage is None and bool(self.outcomes) and all(o.ok for o in self.outcomes)
         )
+
+
+@dataclass(frozen=True, slots=True)
+class ActuateResult:
+    """What one :meth:`Pipeline.actuate` did: the last outcome, where the base stood, what it saw.
+
+    ``observed`` is the switch's pose as re-found (``None`` when it was not, and the stored pose
+    was used); ``offset`` its distance from the stored pose, m.
+    """
+
+    outcome: InteractionOutcome
+    base: SE2Pose | None = None
+    observed: ElementPose | None = None
+    offset: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the primitive was executed successfully."""
+        return self.outcome.ok
 
 
 class _StageFailedError(Exception):
@@ -261,11 +364,14 @@ class Pipeline:
         config: A :class:`PipelineConfig`.
         detector: A ``YoloDetector`` (or anything with its ``detect``: :class:`SupportsDetect`).
         vlm: A :class:`~spotlight.affordance.VLMClient`.
+        articulated_detector: The detector of door/drawer fronts and handles :meth:`open` uses
+            (labels ``config.open.handle_labels`` / ``front_labels``); ``None``: no doors.
     """
 
     config: PipelineConfig
     detector: SupportsDetect
     vlm: VLMClient
+    articulated_detector: SupportsDetect | None = None
 
     @classmethod
     def default(cls, *, vlm: VLMClient, config: PipelineConfig | None = None) -> Pipeline:
@@ -301,15 +407,11 @@ class Pipeline:
 
     def approach(self, robot: Robot, target: Any) -> InteractionOutcome:
         """Drive to ``approach_distance`` in front of a known element and aim the camera at it (coarse look)."""
-        element = target if isinstance(target, ElementPose) else getattr(target, "pose", None)
-        if not isinstance(element, ElementPose):
-            raise InvalidInputError(
-                "target: approach needs an ElementPose (centre and normal)", argument="target"
-            )
+        element = _element_pose(target, "approach")
         moved, base = drive_near(
             robot, element, distance=self.config.approach_distance, timeout_s=self.config.timeout_s
         )
-        if not moved.ok:
+        if not moved.ok or base is None:
             return moved
         T = gaze_pose(
             base,
@@ -442,6 +544,248 @@ class Pipeline:
             if failed:
                 raise _StageFailedError(Stage.INTERACTION, failed[0].reason)
 
+    # -- a switch the map knows ------------------------------------------------------------------
+    def actuate(
+        self,
+        robot: Robot,
+        element: ElementPose,
+        primitive: MotionPrimitive,
+        *,
+        obstacles: Sequence[Any] = (),
+        bases: Sequence[SE2Pose] = (),
+        drift: DriftCorrection | None = None,
+    ) -> ActuateResult:
+        """Execute ``primitive``, computed at the stored pose ``element``, on a switch a map knows.
+
+        Base poses facing the switch are tried in turn (``bases`` first, e.g. the one that worked
+        last time, then :func:`~spotlight.robot.motion.base_pose_candidates` at
+        ``config.actuate.stand_off`` clear of ``obstacles``). From the first one reached, the
+        switch is re-found (:meth:`relocalize`), the primitive moved by the offset
+        (:func:`~spotlight.robot.motion.shift_primitive`), executed, and the arm stowed; a base
+        from which the primitive is out of reach gives way to the next. With ``drift`` every
+        re-found switch also corrects the drift estimate (``robot`` is then its
+        :class:`~spotlight.robot.motion.DriftCorrectedRobot`).
+
+        Raises:
+            RobotError: Whatever the robot raises propagates.
+        """
+        cfg = self.config.actuate
+        try:
+            found = base_pose_candidates(
+                element, distance=cfg.stand_off, footprint=Footprint(cfg.footprint, obstacles)
+            )
+        except InvalidInputError:  # a vertical normal: no "in front" on the floor
+            found = []
+        candidates = list(bases) + [b for b in found if b not in bases]
+        last = ActuateResult(InteractionOutcome(OutcomeStatus.UNREACHABLE, "no free base pose"))
+        for base in candidates[: cfg.max_base_tries]:
+            moved = robot.move_base(base, timeout_s=self.config.timeout_s)
+            if not moved.ok:
+                last = ActuateResult(moved, base)
+                continue
+            seen: ElementPose | None = None
+            if cfg.relocalize:
+                looked, seen = self.relocalize(robot, element, base)
+                if not looked:
+                    last = ActuateResult(
+                        InteractionOutcome(
+                            OutcomeStatus.UNREACHABLE, "cannot look at the switch from here"
+                        ),
+                        base,
+                    )
+                    continue
+            offset = None if seen is None else float(np.linalg.norm(seen.center - element.center))
+            if seen is not None and drift is not None:
+                seen = drift.update(seen, element)
+            at, prim = (element, primitive) if seen is None else (
+                seen, shift_primitive(primitive, element, seen)
+            )  # fmt: skip
+            outcome = robot.execute(prim, at=at, timeout_s=self.config.timeout_s)
+            robot.stow()
+            last = ActuateResult(outcome, base, seen, offset)
+            if outcome.status is not OutcomeStatus.UNREACHABLE:
+                return last
+        return last
+
+    def relocalize(
+        self, robot: Robot, element: ElementPose, base: SE2Pose
+    ) -> tuple[bool, ElementPose | None]:
+        """Re-find a mapped switch from the base at ``base``: a wide look, then a close one.
+
+        Each look aims the hand camera at the switch (:func:`~spotlight.robot.motion.look_from_base`),
+        detects, refines and estimates poses (:meth:`observe`) and keeps the candidate nearest
+        where the switch is expected within ``config.actuate.search_radius`` (a quarter of it
+        for the close look, centred on what the wide look found).
+
+        Returns:
+            Whether the camera could look at all, and the switch's pose as seen now (``None``
+            when it was not found, or found implausibly far or tilted from ``element``).
+        """
+        cfg = self.config.actuate
+        wide = self._look(robot, element, base, cfg.look_distance, cfg.search_radius)
+        if isinstance(wide, ElementPose):
+            close = self._look(robot, wide, base, cfg.close_distance, 0.25 * cfg.search_radius)
+        else:
+            close = self._look(robot, element, base, cfg.close_distance, cfg.search_radius)
+            if not isinstance(close, ElementPose):
+                looked = wide is not _CANNOT_LOOK or close is not _CANNOT_LOOK
+                logger.info("re-localising: switch not found; using the stored pose")
+                return looked, None
+        seen = close if isinstance(close, ElementPose) else wide
+        assert isinstance(seen, ElementPose)
+        offset = float(np.linalg.norm(seen.center - element.center))
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(seen.normal @ element.normal)))))
+        if offset > cfg.max_offset or tilt > cfg.max_normal_deg:
+            logger.info("re-localising: implausible offset %.2f m / %.0f°; ignored", offset, tilt)
+            return True, None
+        logger.debug("re-localised: offset %.3f m", offset)
+        return True, seen
+
+    def _look(
+        self, robot: Robot, expected: ElementPose, base: SE2Pose, distance: float, radius: float
+    ) -> ElementPose | object | None:
+        """Aim the camera at ``expected`` from ``distance`` m; the nearest candidate within ``radius``."""
+        if not robot.move_camera(
+            look_from_base(expected, base, distance=distance), timeout_s=self.config.timeout_s
+        ).ok:
+            return _CANNOT_LOOK
+        _, candidates = self.observe(robot.capture(self.config.camera))
+        i = nearest_index([c.pose.center for c in candidates], expected.center, radius=radius)
+        return None if i is None else candidates[i].pose
+
+    # -- doors and drawers -----------------------------------------------------------------------
+    def open(self, robot: Robot, target: Any) -> InteractionResult:
+        """Open the door or drawer whose handle is nearest ``target`` (a world point or pose).
+
+        A far look at the whole front finds the handle and its front (``articulated_detector``),
+        :func:`~spotlight.articulated.estimate_articulation` gives the hinge or the pull axis,
+        the base drives within reach, a close look re-locates the handle
+        (:func:`~spotlight.articulated.locate_handle`) and the robot follows
+        :func:`~spotlight.articulated.opening_trajectory` (it must be
+        :class:`~spotlight.robot.SupportsTrajectory`). Never raises for a failure of the robot,
+        the detector or the estimation: the result names the stage (``REFINEMENT`` for the
+        articulation) and the robot is stowed.
+
+        Raises:
+            InvalidInputError: If the pipeline has no ``articulated_detector``, the robot cannot
+                follow a trajectory, or ``target`` is not a point or pose.
+        """
+        if self.articulated_detector is None:
+            raise InvalidInputError(
+                "articulated_detector: open needs a door/drawer and handle detector",
+                argument="articulated_detector",
+            )
+        if not isinstance(robot, SupportsTrajectory):
+            raise InvalidInputError(
+                "robot: open needs a robot with follow_trajectory (SupportsTrajectory)",
+                argument="robot",
+            )
+        element = _element_pose(target, "open")
+        point = element.center
+        timings: dict[str, float] = {}
+        parts: dict[str, Any] = {}
+        try:
+            self._open(robot, element, parts, timings)
+        except _StageFailedError as exc:
+            _safe_stow(robot)
+            logger.info(
+                "open %s failed at %s: %s", point.round(3).tolist(), exc.stage.value, exc.reason
+            )
+            return InteractionResult(
+                target, **parts, failed_stage=exc.stage, reason=exc.reason, timings_s=timings
+            )
+        _safe_stow(robot)
+        return InteractionResult(target, **parts, timings_s=timings)
+
+    def _open(
+        self,
+        robot: Robot,
+        handle: ElementPose,
+        parts: dict[str, Any],
+        timings: dict[str, float],
+    ) -> None:
+        cfg = self.config.open
+        with _stage(Stage.DETECTION, timings):
+            moved, base = drive_near(
+                robot, handle, distance=cfg.view_distance, timeout_s=self.config.timeout_s
+            )
+            if not moved.ok or base is None:
+                raise _StageFailedError(Stage.DETECTION, "no base pose to view the front from")
+            robot.move_camera(
+                gaze_pose(base, handle.center, height=cfg.view_height, forward=cfg.camera_forward),
+                timeout_s=self.config.timeout_s,
+            )
+            frame = robot.capture(self.config.camera)
+            front_box, handle_box = self._front_and_handle(frame, handle.center)
+        with _stage(Stage.REFINEMENT, timings):
+            parts["articulation"] = art = articulated.estimate_articulation(
+                frame, front_box, handle_box
+            )
+        with _stage(Stage.INTERACTION, timings):
+            moved, base = drive_near(
+                robot, art.handle_pose, distance=cfg.grasp_distance, timeout_s=self.config.timeout_s
+            )
+            if not moved.ok or base is None:
+                raise _StageFailedError(
+                    Stage.INTERACTION, "no base pose within reach of the handle"
+                )
+            parts["articulation"] = art = self._reanchor_handle(robot, art, base)
+            waypoints = articulated.opening_trajectory(
+                art, angle=cfg.angle, steps=cfg.steps, distance=cfg.distance, include_grasp=True
+            )
+            assert isinstance(robot, SupportsTrajectory)  # checked by open()
+            parts["outcomes"] = [outcome] = [
+                robot.follow_trajectory(waypoints, timeout_s=cfg.timeout_s)
+            ]
+            if not outcome.ok:
+                raise _StageFailedError(Stage.INTERACTION, outcome.reason)
+
+    def _front_and_handle(self, frame: RGBDFrame, point: Any) -> tuple[BBox, BBox]:
+        """The detected handle nearest ``point`` (in the image) and the front that contains it."""
+        cfg = self.config.open
+        assert self.articulated_detector is not None
+        dets = self.articulated_detector.detect(frame.rgb, **self.config.locate_detect.model_dump())
+        fronts = [d for d in dets if d.label in cfg.front_labels]
+        handles = [d for d in dets if d.label in cfg.handle_labels]
+        pairs = [
+            (f.bbox, h.bbox)
+            for f, h in articulated.match_handles(fronts, handles)
+            if isinstance(f, Detection) and isinstance(h, Detection)
+        ]
+        handle = _nearest_box(frame, [h for _, h in pairs], point, cfg.target_radius)
+        if handle is None:
+            raise _StageFailedError(Stage.DETECTION, "no handle with its front near the target")
+        return next(f for f, h in pairs if h == handle), handle
+
+    def _reanchor_handle(self, robot: Robot, art: Articulation, base: SE2Pose) -> Articulation:
+        """Look at the handle again after the drive and shift the articulation onto where it is now.
+
+        The drive from the far look to the grasp pose changes the base's localisation error by
+        centimetres, more than a grasp tolerates; the hinge axis's direction from the far look
+        stays, its position follows the handle's centre seen up close.
+        """
+        cfg = self.config.open
+        assert self.articulated_detector is not None
+        height = float(art.handle_center[2])
+        look = gaze_pose(base, art.handle_center, height=height, forward=cfg.camera_forward)
+        if not robot.move_camera(look, timeout_s=self.config.timeout_s).ok:
+            return art
+        frame = robot.capture(self.config.camera)
+        dets = self.articulated_detector.detect(frame.rgb, **self.config.detect.model_dump())
+        boxes = [d.bbox for d in dets if d.label in cfg.handle_labels]
+        box = _nearest_box(frame, boxes, art.handle_center, cfg.target_radius)
+        if box is None:
+            return art
+        around = box.expand(cfg.handle_context).clip(
+            frame.intrinsics.width, frame.intrinsics.height
+        )
+        try:
+            seen = articulated.locate_handle(frame, around, box)
+        except (PoseError, InvalidInputError) as exc:
+            logger.info("handle not re-located up close (%s); keeping the far estimate", exc)
+            return art
+        return articulated.shift_articulation(art, seen.center - art.handle_center)
+
 
 def _reanchor(
     views: list[ViewResult], coarse: ElementPose, radius: float, search_radius: float
@@ -460,6 +804,34 @@ def _reanchor(
         v if k is None else replace(v, candidate=v.candidates[k], accepted=True)
         for v, k in zip(views, picks, strict=True)
     ]
+
+
+def _element_pose(target: Any, verb: str) -> ElementPose:
+    """``target`` as an ElementPose (itself or its ``.pose``).
+
+    Raises:
+        InvalidInputError: If it is neither.
+    """
+    element = target if isinstance(target, ElementPose) else getattr(target, "pose", None)
+    if not isinstance(element, ElementPose):
+        raise InvalidInputError(
+            f"target: {verb} needs an ElementPose (centre and normal)", argument="target"
+        )
+    return element
+
+
+def _nearest_box(frame: RGBDFrame, boxes: Sequence[BBox], point: Any, radius: float) -> BBox | None:
+    """The box whose centre is nearest ``point`` (world, (3,)) in ``frame``, within ``radius`` m at its depth."""
+    p_cam = frame.T_world_camera.inverse().apply(np.asarray(point, dtype=np.float64))
+    if p_cam[2] <= 0 or not boxes:
+        return None
+    u, v = frame.intrinsics.project(p_cam[None, :])[0]
+    pixels = [math.hypot((b.x1 + b.x2) / 2 - u, (b.y1 + b.y2) / 2 - v) for b in boxes]
+    i = int(np.argmin(pixels))
+    return boxes[i] if pixels[i] * p_cam[2] / frame.intrinsics.fx <= radius else None
+
+
+_CANNOT_LOOK = object()  # relocalize: the camera could not be aimed from this base
 
 
 def _best_view(views: list[ViewResult]) -> ViewResult:

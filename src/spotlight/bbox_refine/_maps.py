@@ -124,7 +124,9 @@ class _Integrals:
         return out
 
     @staticmethod
-    def _along(a: FloatArray, pre: FloatArray, r: FloatArray, x: FloatArray) -> FloatArray:
+    def _along(
+        a: FloatArray, pre: FloatArray, r: npt.NDArray[np.intp], x: FloatArray
+    ) -> FloatArray:
         n = a.shape[1]
         x = np.minimum(np.maximum(x, 0.0), n - 1.0)
         i0 = np.minimum(np.floor(x).astype(np.intp), max(n - 2, 0))
@@ -164,14 +166,15 @@ class _Integrals:
         s0 = v[:k] - v[k : 2 * k]
         s1 = v[2 * k : 3 * k] - v[3 * k :]
         # where the side is clamped (outside the map) fall back to the value at the end
-        out = ((1 - fr) * s0 + fr * s1) / length
+        mean = ((1 - fr) * s0 + fr * s1) / length
         hi = a.shape[1] - 1.0
         c = np.minimum(np.maximum(t1, 0.0), hi)
         short = np.minimum(np.maximum(t2, 0.0), hi) - c < 1e-6
         if np.any(short):
             ci = np.rint(c).astype(np.intp)
-            out = np.where(short, (1 - fr) * a[r0, ci] + fr * a[r1, ci], out)
-        return out
+            mean = np.where(short, (1 - fr) * a[r0, ci] + fr * a[r1, ci], mean)
+        sides: FloatArray = mean
+        return sides
 
     def _csum(self, a: FloatArray) -> FloatArray:
         key = id(a)
@@ -256,7 +259,7 @@ def _long_contours(edges: npt.NDArray[Any], min_extent: float) -> BoolArray:
     extent = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
     keep = extent >= min_extent
     keep[0] = False
-    out: BoolArray = keep[labels]
+    out: BoolArray = keep[np.asarray(labels)]
     return out
 
 

@@ -76,7 +76,7 @@ def filter_nested(detections: Sequence[Detection]) -> list[Detection]:
         & (cy[None, :] <= xyxy[:, None, 3])
     )
     smaller = area[:, None] < area[None, :]
-    drop = (contains & smaller).any(1)
+    drop: list[bool] = np.asarray((contains & smaller).any(axis=1), dtype=bool).tolist()
     return [d for d, dr in zip(detections, drop, strict=True) if not dr]
 
 

@@ -11,24 +11,11 @@ from pathlib import Path
 from typing import Any
 
 from spotlight._progress import progress_iter
-from spotlight._steps import drive_near, gaze_pose
-from spotlight.articulated import (
-    Articulation,
-    estimate_articulation,
-    locate_handle,
-    opening_trajectory,
-)
-from spotlight.errors import InvalidInputError, PoseError
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig
-from spotlight.types import MotionPrimitive
 
 __all__ = ["run_demo"]
 
 logger = logging.getLogger(__name__)
-
-DOOR_VIEW_DISTANCE = 2.8  # m: the whole leaf in the hand camera's 60° view
-DOOR_GRASP_DISTANCE = 0.75  # m: base distance from the handle while opening
-HANDLE_CONTEXT = 3.0  # the close-up's leaf region: the handle box grown by this factor
 
 
 def _operate_switches(
@@ -63,51 +50,20 @@ def _operate_switches(
     return rows
 
 
-def _open_door(robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, Any]:
-    """Estimate a door's hinge from one RGB-D view and open it along the estimated arc.
+def _open_door(pipe: Pipeline, robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, Any]:
+    """Open a door with :meth:`Pipeline.open`, aimed at its handle as the scene graph maps it."""
+    from spotlight.sim import update_articulated_node
 
-    The packaged detector finds switches only (the paper used a separate door/handle detector),
-    so the door leaf and handle boxes come from the simulator's ground truth.
-    """
-    from spotlight.sim import front_bbox, update_articulated_node
-
-    door = world.door(door_id)
-    handle = world.element(door.handle_id).pose
-    moved, base = drive_near(robot, handle, distance=DOOR_VIEW_DISTANCE)
-    if not moved.ok:
-        return {"door": door_id, "opened": False, "reason": "no base pose to view the door from"}
-    robot.move_camera(gaze_pose(base, handle.center, height=1.3, forward=0.3))
-    frame = robot.capture("hand_camera")
-    front = front_bbox(world, door_id, robot.true_T_world_camera, robot.intrinsics)
-    truth = [t for t in robot.last_render.truth if t.element_id == door.handle_id]
-    if front is None or not truth:
-        return {"door": door_id, "opened": False, "reason": "door or handle not in view"}
-    try:
-        art = estimate_articulation(frame, front, truth[0].bbox)
-    except PoseError as exc:
-        return {"door": door_id, "opened": False, "reason": str(exc)}
-    moved, base = drive_near(robot, art.handle_pose, distance=DOOR_GRASP_DISTANCE)
-    if not moved.ok:
-        return {
-            "door": door_id,
-            "opened": False,
-            "reason": "no base pose within reach of the handle",
-        }
-    art = _reanchor(robot, art, base, door.handle_id)
-    outcome = robot.follow_trajectory(
-        opening_trajectory(art, angle=math.pi / 2, steps=6, include_grasp=True)
-    )
-    robot.stow()
-    angle = world.door(door_id).angle
+    handle = graph.node(world.door(door_id).handle_id)
+    result = pipe.open(robot, handle.pose)
+    angle = world.door(door_id).angle  # the simulator's truth: reported, not used
+    art = result.articulation
     update_articulated_node(graph, door_id, state=angle, articulation=art)
-    return {
-        "door": door_id,
-        "opened": outcome.ok,
-        "angle_deg": round(math.degrees(angle), 1),
-        "kind": art.kind.value,
-        "lever_m": round(art.lever, 3),
-        "reason": outcome.reason,
-    }
+    row: dict[str, Any] = {"door": door_id, "opened": result.success, "reason": result.reason}
+    if art is not None:
+        row.update(angle_deg=round(math.degrees(angle), 1), kind=art.kind.value)
+        row.update(lever_m=round(art.lever, 3))
+    return row
 
 
 def _figures(out_dir: Path, world: Any, graph: Any) -> list[str]:
@@ -126,36 +82,6 @@ def _figures(out_dir: Path, world: Any, graph: Any) -> list[str]:
     return written
 
 
-def _reanchor(robot: Any, art: Articulation, base: Any, handle_id: str) -> Articulation:
-    """Look at the handle again after the drive and shift the articulation onto where it is now.
-
-    The drive from the far view to the grasp pose changes the base's localisation error by
-    centimetres (:class:`~spotlight.sim.SimulatedRobot`), more than the grasp tolerates, along
-    the leaf's normal as much as across it; the hinge axis's direction from the far view stays,
-    its position follows the handle's centre seen up close (the same bar centre as the far
-    view's, from the leaf around the handle).
-    """
-    if not robot.move_camera(
-        gaze_pose(base, art.handle_center, height=float(art.handle_center[2]), forward=0.3)
-    ).ok:
-        return art
-    frame = robot.capture("hand_camera")
-    truth = [t for t in robot.last_render.truth if t.element_id == handle_id]
-    if not truth:
-        return art
-    box = truth[0].bbox
-    try:
-        around = box.expand(HANDLE_CONTEXT).clip(frame.intrinsics.width, frame.intrinsics.height)
-        seen = locate_handle(frame, around, box)
-    except (PoseError, InvalidInputError) as exc:
-        logger.info("handle not re-located up close (%s); keeping the far estimate", exc)
-        return art
-    shift = seen.center - art.handle_center
-    p = art.primitive
-    moved = MotionPrimitive(p.type, p.axis, p.origin + shift, p.label)
-    return dataclasses.replace(art, primitive=moved, handle_center=art.handle_center + shift)
-
-
 def run_demo(
     out: str | Path, *, seed: int = 0, detector: Any = None, progress: bool = True
 ) -> dict[str, Any]:
@@ -171,7 +97,13 @@ def run_demo(
     ``world_map.png`` and ``scene_graph.png`` when matplotlib is installed). Returns the summary.
     """
     from spotlight.explore import discover_wiring
-    from spotlight.sim import SimulatedRobot, SimulatedVLM, initial_scene_graph, make_world
+    from spotlight.sim import (
+        OracleArticulatedDetector,
+        SimulatedRobot,
+        SimulatedVLM,
+        initial_scene_graph,
+        make_world,
+    )
 
     t0 = time.perf_counter()
     out_dir = Path(out)
@@ -182,6 +114,8 @@ def run_demo(
     pipe = (
         Pipeline.default(vlm=vlm) if detector is None else Pipeline(PipelineConfig(), detector, vlm)
     )
+    # no door detector ships yet: in simulation, an oracle stands in for one (doors issue)
+    pipe = dataclasses.replace(pipe, articulated_detector=OracleArticulatedDetector(robot))
     graph = initial_scene_graph(world, seed=seed, primitives=False)
     operated = _operate_switches(pipe, robot, graph, progress=progress)
     journal = out_dir / "journal.jsonl"
@@ -189,7 +123,7 @@ def run_demo(
     report = discover_wiring(
         robot, graph, vlm, strategy="verify", progress=progress, journal=journal
     )
-    door = _open_door(robot, world, graph, world.doors[0].door_id)
+    door = _open_door(pipe, robot, world, graph, world.doors[0].door_id)
     graph.to_json(out_dir / "scene_graph.json", indent=1)
     truth = set(world.wiring)
     summary = {

@@ -22,13 +22,13 @@ import numpy as np
 
 from spotlight._checks import check_positive, check_positive_int
 from spotlight._progress import progress_iter
-from spotlight._steps import gaze_pose
 from spotlight.errors import InvalidInputError
 from spotlight.eval._noise import BoxNoise
 from spotlight.eval._stats import normal_interval, wilson_interval
 from spotlight.geometry import orthonormal_basis
 from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig, Stage
 from spotlight.robot import SE2Pose
+from spotlight.robot.motion import gaze_pose
 from spotlight.types import ElementPose
 
 __all__ = [

@@ -18,12 +18,7 @@ interrupted by a robot failure resumes from it without repeating any interaction
 from __future__ import annotations
 
 from spotlight.explore._discover import discover_wiring
-from spotlight.explore._operate import (
-    DriftCorrection,
-    SwitchOperator,
-    locate_switch,
-    shift_primitive,
-)
+from spotlight.explore._operate import pipeline_operate
 from spotlight.explore._records import (
     JOURNAL_VERSION,
     InteractionRecord,
@@ -34,22 +29,18 @@ from spotlight.explore._records import (
     WiringReport,
     wiring_scores,
 )
-from spotlight.explore._robot import default_operate, plan_lamp_views
+from spotlight.explore._robot import plan_lamp_views
 
 __all__ = [
     "JOURNAL_VERSION",
-    "DriftCorrection",
     "InteractionRecord",
     "LampView",
     "OperateFn",
     "Strategy",
-    "SwitchOperator",
     "Verdict",
     "WiringReport",
-    "default_operate",
     "discover_wiring",
-    "locate_switch",
+    "pipeline_operate",
     "plan_lamp_views",
-    "shift_primitive",
     "wiring_scores",
 ]

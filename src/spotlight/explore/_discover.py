@@ -11,7 +11,7 @@ from spotlight._checks import check_in_range, check_positive, check_positive_int
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.explore._explorer import _CHANGED, _Explorer, _NoViewError
-from spotlight.explore._operate import SwitchOperator
+from spotlight.explore._operate import pipeline_operate
 from spotlight.explore._records import (
     _VLM,
     JOURNAL_VERSION,
@@ -21,10 +21,16 @@ from spotlight.explore._records import (
     WiringReport,
 )
 from spotlight.explore._robot import _Journal, plan_lamp_views
-from spotlight.robot import Robot
+from spotlight.pipeline import Pipeline
+from spotlight.robot import InteractionOutcome, Robot
 from spotlight.scene_graph import ControlEvidence, NodeKind, RelationKind, SceneGraph, SceneNode
 
 __all__ = ["discover_wiring"]
+
+
+def _unset_operate(*_: object) -> InteractionOutcome:  # replaced before the first operation
+    raise AssertionError("operate was not set")
+
 
 logger = logging.getLogger(__name__)
 
@@ -35,6 +41,7 @@ def discover_wiring(
     vlm: _VLM,
     *,
     operate: OperateFn | None = None,
+    pipeline: Pipeline | None = None,
     strategy: Strategy = "verify",
     margin: int = 3,
     max_cycles: int = 6,
@@ -60,9 +67,10 @@ def discover_wiring(
         graph: Scene graph with switch nodes (with poses and motion primitives) and lamp nodes.
         vlm: A VLM client with ``complete(prompt, images) -> str``.
         operate: ``operate(robot, switch, primitive) -> InteractionOutcome``; default
-            ``SwitchOperator.for_graph(graph)`` (base-pose search around the graph's furniture,
-            re-localisation of the switch before executing, stow). It gets a counting wrapper of
-            ``robot``, so its commands are counted.
+            :func:`pipeline_operate` (``pipeline``'s :meth:`~spotlight.Pipeline.actuate`: base
+            poses clear of the graph's furniture, the switch re-found by the detector before
+            executing, stow). It gets a counting wrapper of ``robot``, so its commands are counted.
+        pipeline: The pipeline of the default ``operate`` (default ``Pipeline.default(vlm=vlm)``).
         strategy: ``"single"`` (ask once per primitive and lamp) or ``"verify"`` (re-toggle until
             the votes for each (primitive, lamp) differ by ``margin``).
         margin: Vote margin that decides a pair under ``"verify"``.
@@ -168,7 +176,7 @@ def discover_wiring(
         robot,
         graph,
         vlm,
-        operate=operate or SwitchOperator.for_graph(graph),
+        operate=operate or _unset_operate,
         strategy=strategy,
         margin=margin,
         max_cycles=max_cycles,
@@ -184,6 +192,9 @@ def discover_wiring(
         switches=switches,
         lamps=lamps,
     )
+    if operate is None:
+        pipe = pipeline if pipeline is not None else Pipeline.default(vlm=vlm)
+        ex.operate = pipeline_operate(pipe, graph, drift=ex.drift if correct_drift else None)
     for s in progress_iter(switches, desc="exploring switches", progress=progress):
         try:
             ex.explore_switch(s)

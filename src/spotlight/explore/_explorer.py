@@ -13,7 +13,6 @@ import numpy as np
 
 from spotlight._typing import ImageU8
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
-from spotlight.explore._operate import DriftCorrection, _CorrectedRobot
 from spotlight.explore._records import (
     _VLM,
     InteractionRecord,
@@ -24,6 +23,7 @@ from spotlight.explore._records import (
 )
 from spotlight.explore._robot import _Counter, _CountingRobot, _Journal
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.robot.motion import DriftCorrectedRobot, DriftCorrection
 from spotlight.scene_graph import OrientedBox, SceneGraph, SceneNode
 from spotlight.types import BBox, RGBDFrame
 
@@ -79,7 +79,7 @@ class _Explorer:
         self.crop_size_m, self.crop_scale, self.min_crop_px = crop_size_m, crop_scale, min_crop_px
         self.switches, self.lamps = switches, lamps
         self.drift = DriftCorrection()
-        self.c = _Counter(_CorrectedRobot(robot, self.drift) if correct_drift else robot, vlm)
+        self.c = _Counter(DriftCorrectedRobot(robot, self.drift) if correct_drift else robot, vlm)
         self.counting_robot = _CountingRobot(self.c)
         self.obs: dict[str, _Obs] = {}
         self.view_ok: dict[str, LampView] = {}

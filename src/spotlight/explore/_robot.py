@@ -18,10 +18,10 @@ from spotlight.errors import InvalidInputError
 from spotlight.explore._records import _VLM, JOURNAL_VERSION, LampView
 from spotlight.geometry import HAND_CAMERA, Transform, look_at
 from spotlight.robot import InteractionOutcome, Robot, SE2Pose
-from spotlight.scene_graph import SceneGraph, SceneNode
+from spotlight.scene_graph import SceneGraph
 from spotlight.types import MotionPrimitive, RGBDFrame
 
-__all__ = ["_Counter", "_CountingRobot", "_Journal", "default_operate", "plan_lamp_views"]
+__all__ = ["_Counter", "_CountingRobot", "_Journal", "plan_lamp_views"]
 
 logger = logging.getLogger(__name__)
 
@@ -91,29 +91,6 @@ class _CountingRobot:
     def stow(self) -> InteractionOutcome:
         self._c.actions += 1
         return self._c.robot.stow()
-
-
-def default_operate(
-    robot: Robot, switch: SceneNode, primitive: MotionPrimitive, *, standoff: float = 0.75
-) -> InteractionOutcome:
-    """Drive in front of the switch, re-find it with the hand camera and execute one primitive.
-
-    A stateless :class:`~spotlight.explore.SwitchOperator` (no obstacle map, no remembered base
-    poses); :func:`~spotlight.explore.discover_wiring` uses ``SwitchOperator.for_graph(graph)``
-    by default, which also avoids the graph's furniture.
-
-    Args:
-        robot: The robot.
-        switch: A switch node with a pose.
-        primitive: One of its motion primitives (world frame).
-        standoff: Preferred base distance from the switch along its normal, metres.
-
-    Returns:
-        The outcome of ``execute`` (or of the last ``move_base`` when none succeeded).
-    """
-    from spotlight.explore._operate import SwitchOperator
-
-    return SwitchOperator(standoff=standoff)(robot, switch, primitive)
 
 
 def plan_lamp_views(

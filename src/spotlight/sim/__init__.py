@@ -35,6 +35,7 @@ from spotlight.sim._models import (
     SwitchElement,
     World,
 )
+from spotlight.sim._oracle import OracleArticulatedDetector
 from spotlight.sim._render import (
     ElementTruth,
     RenderedFrame,
@@ -60,6 +61,7 @@ __all__ = [
     "Material",
     "ModelAffordance",
     "OpeningResult",
+    "OracleArticulatedDetector",
     "RenderedFrame",
     "SensorModel",
     "SimulatedRobot",

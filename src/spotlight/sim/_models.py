@@ -315,7 +315,8 @@ class Drawer(BaseModel):
     def front_center(self, extension: float | None = None) -> np.ndarray:
         """World centre of the front's outer face at ``extension`` (default: current)."""
         e = self.extension if extension is None else extension
-        return np.asarray(self.closed_front_center) + e * _unit(self.axis)
+        out: np.ndarray = np.asarray(self.closed_front_center) + e * _unit(self.axis)
+        return out
 
     def handle_pose(self, extension: float | None = None) -> tuple[Vec3T, Vec3T]:
         """World (center, outward normal) of the handle bar."""
