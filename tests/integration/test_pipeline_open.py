@@ -53,9 +53,8 @@ def test_open_swings_a_door_from_the_mapped_handle(apartment) -> None:
 def test_open_without_a_visible_handle_fails_at_detection(apartment) -> None:
     world, robot, _, pipe = apartment
     door = world.doors[0]
-    nowhere = ElementPose(
-        np.asarray(world.element(door.handle_id).pose.center) + [0, 0, 5.0], [1, 0, 0]
-    )
+    above = np.asarray(world.element(door.handle_id).pose.center) + np.array([0.0, 0.0, 5.0])
+    nowhere = ElementPose(above, [1.0, 0.0, 0.0])
     result = pipe.open(robot, nowhere)
     assert not result.success and result.failed_stage is Stage.DETECTION
     assert world.door(door.door_id).angle == door.angle  # nothing moved
