@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -15,6 +15,7 @@ __all__ = [
     "as_array",
     "as_rgb_image",
     "as_unit_vector",
+    "check_config",
     "check_finite_number",
     "check_in_range",
     "check_positive",
@@ -187,3 +188,22 @@ def check_in_range(name: str, value: Any, low: float, high: float) -> float:
     if not low <= out <= high:
         raise InvalidInputError(f"{name}: must be in [{low}, {high}], got {out}", argument=name)
     return out
+
+
+_C = TypeVar("_C")
+
+
+def check_config(value: Any, cls: type[_C], name: str = "config") -> _C:
+    """Return ``value`` if it is a ``cls`` (an operator's pydantic config).
+
+    Raises:
+        InvalidInputError: Naming ``name`` if it is anything else (a dict, None, another config).
+    """
+    if not isinstance(value, cls):
+        raise InvalidInputError(
+            f"{name}: expected a {cls.__name__}, got {_describe(value)}",
+            argument=name,
+            expected=cls.__name__,
+            got=type(value).__name__,
+        )
+    return value

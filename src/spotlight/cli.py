@@ -122,11 +122,11 @@ def _cmd_detect(args: argparse.Namespace) -> int:
 
 
 def _cmd_refine(args: argparse.Namespace) -> int:
-    from spotlight.bbox_refine import refine_bbox
+    from spotlight.bbox_refine import RefineConfig, refine_bbox
     from spotlight.types import BBox
 
     rgb = _read_rgb(Path(args.image))
-    box = refine_bbox(rgb, BBox(*args.box), method=args.method)
+    box = refine_bbox(rgb, BBox(*args.box), config=RefineConfig(method=args.method)).box
     print(json.dumps({"input": list(args.box), "refined": box.xyxy().round(2).tolist()}))
     return 0
 

@@ -286,7 +286,7 @@ class Pipeline:
         for det in detections:
             box = self._refined(frame, det.bbox)
             try:
-                element = pose.estimate_pose(frame, box, **self.config.pose.model_dump())
+                element = pose.estimate_pose(frame, box, config=self.config.pose).pose
             except PoseError as exc:
                 logger.debug("no pose for %s: %s", box, exc)
                 continue
@@ -297,7 +297,7 @@ class Pipeline:
     def _refined(self, frame: RGBDFrame, box: BBox) -> BBox:
         if not self.config.refine_boxes:
             return box
-        return bbox_refine.refine_bbox(frame.rgb, box, **self.config.refine.model_dump())
+        return bbox_refine.refine_bbox(frame.rgb, box, config=self.config.refine).box
 
     def approach(self, robot: Robot, target: Any) -> InteractionOutcome:
         """Drive to ``approach_distance`` in front of a known element and aim the camera at it (coarse look)."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spotlight.bbox_refine import refine_bbox_detailed
+from spotlight.bbox_refine import refine_bbox
 from spotlight.types import BBox
 
 
@@ -33,7 +33,7 @@ def test_simulated_switch(element: str, yaw: float) -> None:
     rng = np.random.default_rng(1)
     before, after = [], []
     for _ in range(6):
-        res = refine_bbox_detailed(rgb, _perturb(truth, rng))
+        res = refine_bbox(rgb, _perturb(truth, rng))
         before.append(truth.iou(res.input_box))
         after.append(truth.iou(res.box))
         assert truth.iou(res.box) > truth.iou(res.input_box) - 0.05
@@ -52,7 +52,7 @@ def test_real_photos_not_made_worse_on_average(switch_dataset: Path) -> None:
             if not line.strip():
                 continue
             truth = BBox.from_yolo([float(v) for v in line.split()[1:]], w, h).clip(w, h)
-            res = refine_bbox_detailed(rgb, _perturb(truth, rng))
+            res = refine_bbox(rgb, _perturb(truth, rng))
             before.append(truth.iou(res.input_box))
             after.append(truth.iou(res.box))
     assert len(before) >= 12

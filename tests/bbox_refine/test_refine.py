@@ -1,11 +1,10 @@
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from spotlight.bbox_refine import (
     RefineConfig,
@@ -14,23 +13,11 @@ from spotlight.bbox_refine import (
     distance_map,
     line_mask,
     refine_bbox,
-    refine_bbox_detailed,
 )
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox
 
 from .conftest import PlateFactory, draw_plate
-
-
-def _kw_defaults(fn: object) -> dict[str, object]:
-    sig = inspect.signature(fn)  # type: ignore[arg-type]
-    return {n: p.default for n, p in sig.parameters.items() if p.kind is p.KEYWORD_ONLY}
-
-
-@pytest.mark.parametrize("fn", [refine_bbox, refine_bbox_detailed], ids=["refine_bbox", "detailed"])
-def test_config_matches_signature(fn: object) -> None:
-    fields = {n: f.default for n, f in RefineConfig.model_fields.items()}
-    assert _kw_defaults(fn) == fields
 
 
 def test_config_is_frozen_and_strict() -> None:
@@ -41,10 +28,11 @@ def test_config_is_frozen_and_strict() -> None:
         RefineConfig(unknown=1)  # type: ignore[call-arg]
 
 
-def test_pipeline_style_call_with_model_dump(plate: PlateFactory) -> None:
+def test_pipeline_style_call_with_config(plate: PlateFactory) -> None:
     img, truth = plate()
-    box = refine_bbox(img, BBox(95, 66, 206, 152), **RefineConfig().model_dump())
-    assert box.iou(truth) > 0.95
+    res = refine_bbox(img, BBox(95, 66, 206, 152), config=RefineConfig())
+    assert res.box.iou(truth) > 0.95
+    assert res.box == refine_bbox(img, BBox(95, 66, 206, 152)).box
 
 
 # --- accuracy on drawn plates ------------------------------------------------------------
@@ -61,7 +49,7 @@ PERTURBATIONS = {
 def test_default_snaps_to_outer_casing_edge(plate: PlateFactory, delta: tuple[int, ...]) -> None:
     img, truth = plate(noise=3.0)
     start = BBox(*(truth.xyxy() + np.array(delta, float)))
-    res = refine_bbox_detailed(img, start)
+    res = refine_bbox(img, start)
     assert not res.fell_back, res.reason
     assert res.box.iou(truth) > 0.95 > start.iou(truth)
     np.testing.assert_allclose(res.box.xyxy(), truth.xyxy(), atol=2.0)
@@ -72,7 +60,7 @@ def test_inner_rocker_does_not_pull_the_box_in(plate: PlateFactory) -> None:
     img, truth = plate(inner=True)
     w, h = truth.width, truth.height
     start = BBox(truth.x1 + 0.1 * w, truth.y1 + 0.1 * h, truth.x2 - 0.1 * w, truth.y2 - 0.1 * h)
-    box = refine_bbox(img, start)
+    box = refine_bbox(img, start).box
     assert box.iou(truth) > 0.95
 
 
@@ -81,23 +69,23 @@ def test_slightly_rotated_plate_reaches_the_corners(plate: PlateFactory, angle: 
     # the snap moves each side to the extreme end of the slanted edge
     img, truth = plate(angle_deg=angle, inner=False)
     start = BBox(*(truth.xyxy() + np.array([5.0, 6.0, -6.0, -4.0])))
-    box = refine_bbox(img, start)
+    box = refine_bbox(img, start).box
     assert box.iou(truth) > max(start.iou(truth) + 0.05, 0.9)
 
 
 def test_non_square_plate_keeps_its_shape(plate: PlateFactory) -> None:
     img, truth = plate(plate=(60, 80, 260, 160))  # 2.5 : 1
     start = BBox(*(truth.xyxy() + np.array([8.0, -5.0, -10.0, 4.0])))
-    assert refine_bbox(img, start).iou(truth) > 0.95
+    assert refine_bbox(img, start).box.iou(truth) > 0.95
     # the paper's squareness prior pulls such a box towards a square
-    paper = refine_bbox(img, start, method="paper")
-    assert paper.iou(truth) < refine_bbox(img, start).iou(truth)
+    paper = refine_bbox(img, start, config=RefineConfig(method="paper")).box
+    assert paper.iou(truth) < refine_bbox(img, start).box.iou(truth)
 
 
 def test_deterministic(plate: PlateFactory) -> None:
     img, truth = plate(noise=5.0)
     start = BBox(*(truth.xyxy() + 5.0))
-    assert refine_bbox(img, start) == refine_bbox(img, start)
+    assert refine_bbox(img, start).box == refine_bbox(img, start).box
 
 
 # --- the paper's method ------------------------------------------------------------------
@@ -105,7 +93,7 @@ def test_deterministic(plate: PlateFactory) -> None:
 
 def test_paper_method_whole_image_integer_box(plate: PlateFactory) -> None:
     img, truth = plate()
-    res = refine_bbox_detailed(img, BBox(95.3, 66.2, 206.1, 152.7), method="paper")
+    res = refine_bbox(img, BBox(95.3, 66.2, 206.1, 152.7), config=RefineConfig(method="paper"))
     assert res.method == "paper"
     assert res.line_mask.shape == img.shape[:2] == res.distance_map.shape
     assert res.offset == (0, 0) and res.scale == 1.0
@@ -148,7 +136,7 @@ def test_box_loss_lowest_on_the_lines() -> None:
 
 def test_result_mapping_to_image(plate: PlateFactory) -> None:
     img, truth = plate()
-    res = refine_bbox_detailed(img, BBox(*(truth.xyxy() + 4.0)))
+    res = refine_bbox(img, BBox(*(truth.xyxy() + 4.0)))
     assert isinstance(res, RefinementResult)
     assert res.line_mask.dtype == bool and res.line_mask.shape == res.distance_map.shape
     assert 0.0 <= float(res.distance_map.min()) and float(res.distance_map.max()) <= 1.0
@@ -202,17 +190,28 @@ def test_bad_images_raise(image: object) -> None:
     [{"lam": -1.0}, {"method": "fancy"}, {"work_size": -1}, {"min_sides": 5}],
     ids=["lam", "method", "work_size", "min_sides"],
 )
-def test_bad_settings_raise(plate: PlateFactory, kwargs: dict[str, object]) -> None:
+def test_bad_settings_raise(kwargs: dict[str, object]) -> None:
+    (field,) = kwargs
+    with pytest.raises(ValidationError, match=field) as info:
+        RefineConfig(**kwargs)  # type: ignore[arg-type]
+    assert info.value.errors()[0]["loc"] == (field,)
+
+
+@pytest.mark.parametrize(
+    "config", [{"lam": 0.5}, None, "paper"], ids=["dict", "none", "str"]
+)
+def test_non_config_raises_naming_config(plate: PlateFactory, config: object) -> None:
     img, truth = plate()
-    with pytest.raises(InvalidInputError):
-        refine_bbox(img, truth, **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="config") as info:
+        refine_bbox(img, truth, config=config)  # type: ignore[arg-type]
+    assert info.value.argument == "config"
 
 
 @pytest.mark.parametrize("method", ["default", "paper"])
 def test_box_partly_outside_is_clipped(plate: PlateFactory, method: str) -> None:
     img, truth = plate(plate=(0, 60, 100, 160))
     h, w = img.shape[:2]
-    res = refine_bbox_detailed(img, BBox(-30.0, 55.0, 104.0, 166.0), method=method)  # type: ignore[arg-type]
+    res = refine_bbox(img, BBox(-30.0, 55.0, 104.0, 166.0), config=RefineConfig(method=method))  # type: ignore[arg-type]
     assert res.input_box == BBox(0.0, 55.0, 104.0, 166.0)
     assert 0 <= res.box.x1 < res.box.x2 <= w and 0 <= res.box.y1 < res.box.y2 <= h
 
@@ -221,15 +220,15 @@ def test_grayscale_equals_rgb(plate: PlateFactory) -> None:
     img, truth = plate(noise=2.0)
     start = BBox(*(truth.xyxy() + np.array([5.0, -4.0, -6.0, 3.0])))
     gray = img[:, :, 0]
-    assert refine_bbox(gray, start) == refine_bbox(img, start)
-    assert refine_bbox(gray[:, :, None], start) == refine_bbox(img, start)
+    assert refine_bbox(gray, start).box == refine_bbox(img, start).box
+    assert refine_bbox(gray[:, :, None], start).box == refine_bbox(img, start).box
 
 
 @pytest.mark.parametrize("method", ["default", "paper"])
 def test_featureless_crop_falls_back(method: str) -> None:
     img = np.full((200, 300, 3), 128, np.uint8)
     start = BBox(100.0, 50.0, 180.0, 140.0)
-    res = refine_bbox_detailed(img, start, method=method)  # type: ignore[arg-type]
+    res = refine_bbox(img, start, config=RefineConfig(method=method))  # type: ignore[arg-type]
     assert res.fell_back
     assert res.box == start
     assert res.loss_after == res.loss_before
@@ -238,7 +237,7 @@ def test_featureless_crop_falls_back(method: str) -> None:
 def test_noise_only_never_collapses_or_explodes(rng: np.random.Generator) -> None:
     img = rng.integers(0, 256, (240, 320, 3), dtype=np.uint8)
     start = BBox(100.0, 80.0, 180.0, 150.0)
-    box = refine_bbox(img, start)
+    box = refine_bbox(img, start).box
     assert box.width >= 0.5 * start.width and box.height >= 0.5 * start.height
     assert box.width <= 1.5 * start.width and box.height <= 1.5 * start.height
 
@@ -260,7 +259,7 @@ def test_any_overlapping_box_stays_near_its_start(
         with pytest.raises(InvalidInputError):
             refine_bbox(img, BBox(x, y, x + w, y + h))
         return
-    res = refine_bbox_detailed(img, BBox(x, y, x + w, y + h))
+    res = refine_bbox(img, BBox(x, y, x + w, y + h))
     start, box = res.input_box, res.box
     assert 0 <= box.x1 < box.x2 <= W + 1 and 0 <= box.y1 < box.y2 <= H + 1
     tol = 0.25 * np.array([start.width, start.height, start.width, start.height]) + 1.0

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spotlight.bbox_refine import refine_bbox_detailed
+from spotlight.bbox_refine import RefineConfig, refine_bbox
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox
 
@@ -15,7 +15,7 @@ def test_plot_refinement_three_panels(plate: PlateFactory, method: str) -> None:
     from spotlight.viz import plot_refinement
 
     img, truth = plate()
-    res = refine_bbox_detailed(img, BBox(*(truth.xyxy() + 5.0)), method=method)  # type: ignore[arg-type]
+    res = refine_bbox(img, BBox(*(truth.xyxy() + 5.0)), config=RefineConfig(method=method))  # type: ignore[arg-type]
     fig = plot_refinement(img, res, truth=truth)
     try:
         axes = fig.axes
@@ -34,6 +34,6 @@ def test_plot_refinement_rejects_bad_input(plate: PlateFactory) -> None:
     img, truth = plate()
     with pytest.raises(InvalidInputError, match="result"):
         plot_refinement(img, object())  # type: ignore[arg-type]
-    res = refine_bbox_detailed(img, truth)
+    res = refine_bbox(img, truth)
     with pytest.raises(InvalidInputError, match="image"):
         plot_refinement(np.zeros((4, 4), np.float32), res)

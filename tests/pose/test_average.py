@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from spotlight.errors import InvalidInputError, PoseError
-from spotlight.pose import average_poses, estimate_pose_detailed, quality_weight
+from spotlight.pose import average_poses, estimate_pose, quality_weight
 from spotlight.types import ElementPose
 
 TRUTH = ElementPose(np.array([1.0, 0.5, 1.1]), np.array([-1.0, 0.0, 0.0]))
@@ -61,9 +61,9 @@ def test_two_views_trust_the_better_weight() -> None:
 
 
 def test_estimates_carry_their_quality_weights(make_wall, rng: np.random.Generator) -> None:
-    good = estimate_pose_detailed(*make_wall(noise=0.001, rng=rng)[:2])
+    good = estimate_pose(*make_wall(noise=0.001, rng=rng)[:2])
     poor_frame, poor_box, _ = make_wall(noise=0.001, dropout=0.7, rng=rng)
-    poor = estimate_pose_detailed(poor_frame, poor_box)
+    poor = estimate_pose(poor_frame, poor_box)
     assert quality_weight(good.quality) > quality_weight(poor.quality)
     fused = average_poses([good, poor], method="robust")
     assert isinstance(fused, ElementPose)

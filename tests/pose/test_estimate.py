@@ -1,15 +1,14 @@
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.geometry import CameraIntrinsics, look_at
-from spotlight.pose import PoseConfig, estimate_pose, estimate_pose_detailed
+from spotlight.pose import PoseConfig, PoseEstimate, estimate_pose
 from spotlight.types import BBox, ElementPose, RGBDFrame
 
 
@@ -17,14 +16,7 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(a @ b, -1, 1))))
 
 
-def test_config_matches_signature() -> None:
-    for fn in (estimate_pose, estimate_pose_detailed):
-        kw = {
-            n: p.default
-            for n, p in inspect.signature(fn).parameters.items()
-            if p.kind is p.KEYWORD_ONLY
-        }
-        assert kw == {n: f.default for n, f in PoseConfig.model_fields.items()}
+def test_config_is_frozen_and_strict() -> None:
     cfg = PoseConfig()
     assert PoseConfig.model_config["frozen"] is True
     assert PoseConfig.model_config["extra"] == "forbid"
@@ -35,7 +27,7 @@ def test_config_matches_signature() -> None:
 
 def test_noise_free_wall_is_exact(make_wall) -> None:
     frame, box, truth = make_wall()
-    est = estimate_pose_detailed(frame, box)
+    est = estimate_pose(frame, box)
     assert _angle_deg(est.pose.normal, truth.normal) < 0.01
     assert np.linalg.norm(est.pose.center - truth.center) < 1e-3
     assert est.quality.inlier_ratio == 1.0
@@ -48,7 +40,7 @@ def test_noise_free_wall_is_exact(make_wall) -> None:
 
 def test_noisy_wall_with_dropout(make_wall, rng: np.random.Generator) -> None:
     frame, box, truth = make_wall(noise=0.0015, dropout=0.2, rng=rng)
-    est = estimate_pose_detailed(frame, box)
+    est = estimate_pose(frame, box)
     assert _angle_deg(est.pose.normal, truth.normal) < 1.0
     assert np.linalg.norm(est.pose.center - truth.center) < 0.004
     q = est.quality
@@ -59,22 +51,22 @@ def test_noisy_wall_with_dropout(make_wall, rng: np.random.Generator) -> None:
 
 def test_protruding_knob_does_not_tilt_the_normal(make_wall, rng: np.random.Generator) -> None:
     frame, box, truth = make_wall(knob_radius=0.025, knob_height=0.02, noise=0.001, rng=rng)
-    est = estimate_pose_detailed(frame, box)
+    est = estimate_pose(frame, box)
     assert _angle_deg(est.pose.normal, truth.normal) < 1.0
     # default "surface": the centre lies on the plate, not on the knob's face
     assert est.quality.center_source == "surface"
     assert np.linalg.norm(est.pose.center - truth.center) < 0.003
     # "depth" (the authors' way) lands on the knob face, 2 cm in front
-    depth = estimate_pose(frame, box, center_mode="depth")
+    depth = estimate_pose(frame, box, config=PoseConfig(center_mode="depth")).pose
     assert abs((depth.center - truth.center) @ truth.normal - 0.02) < 0.004
-    plane = estimate_pose(frame, box, center_mode="plane")
+    plane = estimate_pose(frame, box, config=PoseConfig(center_mode="plane")).pose
     assert abs((plane.center - truth.center) @ truth.normal) < 0.003
 
 
 def test_surface_prefers_the_plate_over_a_big_button(make_wall, rng: np.random.Generator) -> None:
     # a button covering ~45 % of the plate, 4 mm proud: the fitted plane may take either face
     frame, box, truth = make_wall(knob_radius=0.03, knob_height=0.004, noise=0.0008, rng=rng)
-    est = estimate_pose_detailed(frame, box)
+    est = estimate_pose(frame, box)
     assert abs((est.pose.center - truth.center) @ truth.normal) < 0.0015
 
 
@@ -87,7 +79,7 @@ def test_nan_inf_zero_are_ignored_and_counted(make_wall) -> None:
     depth[v0 + 2, u0 : u0 + 3] = 0.0
     depth[v0 + 3, u0 : u0 + 2] = -1.0
     bad = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
-    est = estimate_pose_detailed(bad, box, plane_bbox_scale=1.0, max_points=10**6)
+    est = estimate_pose(bad, box, config=PoseConfig(plane_bbox_scale=1.0, max_points=10**6))
     assert (est.quality.n_nan, est.quality.n_inf, est.quality.n_nonpositive) == (5, 4, 5)
     assert est.quality.n_invalid == 14
     assert np.isfinite(est.pose.center).all()
@@ -101,7 +93,7 @@ def test_centre_falls_back_to_plane_when_centre_has_no_depth(make_wall) -> None:
     cu, cv = (round(c) for c in box.center)
     depth[cv - 4 : cv + 5, cu - 4 : cu + 5] = np.nan
     holed = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
-    est = estimate_pose_detailed(holed, box, center_mode="depth")
+    est = estimate_pose(holed, box, config=PoseConfig(center_mode="depth"))
     assert est.quality.center_source == "plane"
     assert np.linalg.norm(est.pose.center - truth.center) < 1e-3
     assert abs(est.quality.center_depth - frame.depth[cv, cu]) < 1e-3
@@ -148,10 +140,18 @@ def test_non_rigid_transform_is_rejected(intrinsics: CameraIntrinsics) -> None:
     ],
     ids=["threshold", "stride", "mode", "confidence"],
 )
-def test_bad_keyword_arguments(make_wall, kwargs: dict[str, object], arg: str) -> None:
+def test_bad_settings(kwargs: dict[str, object], arg: str) -> None:
+    with pytest.raises(ValidationError, match=arg) as info:
+        PoseConfig(**kwargs)  # type: ignore[arg-type]
+    assert info.value.errors()[0]["loc"] == (arg,)
+
+
+@pytest.mark.parametrize("config", [{"stride": 2}, None, "plane"], ids=["dict", "none", "str"])
+def test_non_config_raises_naming_config(make_wall, config: object) -> None:
     frame, box, _ = make_wall()
-    with pytest.raises(InvalidInputError, match=arg):
-        estimate_pose(frame, box, **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="config") as info:
+        estimate_pose(frame, box, config=config)  # type: ignore[arg-type]
+    assert info.value.argument == "config"
 
 
 def test_bad_frame_and_box(make_wall) -> None:
@@ -166,18 +166,19 @@ def test_bad_frame_and_box(make_wall) -> None:
 
 def test_deterministic(make_wall, rng: np.random.Generator) -> None:
     frame, box, _ = make_wall(noise=0.002, rng=rng)
-    a = estimate_pose(frame, box, seed=3)
-    b = estimate_pose(frame, box, seed=3)
-    assert a == b
+    a = estimate_pose(frame, box, config=PoseConfig(seed=3))
+    b = estimate_pose(frame, box, config=PoseConfig(seed=3))
+    assert isinstance(a, PoseEstimate)
+    assert a.pose == b.pose and a.quality == b.quality
 
 
 def test_config_round_trip_drives_the_function(make_wall) -> None:
     frame, box, _ = make_wall(noise=0.001)
     cfg = PoseConfig(plane_bbox_scale=2.0, center_mode="plane", max_points=10**6)
-    est = estimate_pose_detailed(frame, box, **cfg.model_dump())
+    est = estimate_pose(frame, box, config=cfg)
     assert est.quality.center_source == "plane"
     assert est.quality.n_pixels > box.area * 3.5
-    capped = estimate_pose_detailed(frame, box, max_points=1000)
+    capped = estimate_pose(frame, box, config=PoseConfig(max_points=1000))
     assert capped.quality.n_pixels <= 1000
 
 
@@ -202,7 +203,7 @@ def test_any_box_gives_a_pose_or_a_clear_error(
         np.zeros((240, 320, 3), np.uint8), depth, intrinsics, look_at([0, 0, 1], [1, 0, 1])
     )
     try:
-        est = estimate_pose_detailed(frame, BBox(x1, y1, x1 + w, y1 + h))
+        est = estimate_pose(frame, BBox(x1, y1, x1 + w, y1 + h))
     except (PoseError, InvalidInputError) as exc:
         message = str(exc)
         assert message, "errors must say what was wrong"

@@ -4,7 +4,7 @@ Two methods share one objective, ``L = L_dist + lam * L_rect``: ``L_dist`` is th
 the four box sides, of the mean of a normalised distance-to-line map ``D`` sampled along the
 side, and ``L_rect`` is a shape prior.
 
-``method="paper"``
+``RefineConfig(method="paper")``
     The authors' pipeline, reproduced faithfully as the baseline: Canny(50, 150, aperture 3)
     on the whole colour image, probabilistic Hough lines (rho 1, theta 1°, threshold 30,
     minimum length 50, maximum gap 10) drawn 1 px wide, exact Euclidean distance transform,
@@ -12,7 +12,7 @@ side, and ``L_rect`` is a shape prior.
     prior ``1 - min(w, h) / max(w, h)``, Nelder-Mead (``xatol=1e-8``) from the detector box
     inside the image bounds, result cast to ``int``.
 
-``method="default"``
+``RefineConfig(method="default")`` (the default)
     The same objective on a crop around the box, with the changes that the benchmark
     (``benchmarks/bbox_refine.py``, ``docs/bbox-refinement.md``) found to matter: the crop is
     rescaled so that the box is 96 px; Canny thresholds come from the crop's own gradient
@@ -32,13 +32,13 @@ Examples:
     >>> img[30:91, 50:111] = 230  # a plate on pixels 50..110 x 30..90: extent 49.5..110.5
     >>> truth = BBox(49.5, 29.5, 110.5, 90.5)
     >>> detector = BBox(45.0, 36.0, 116.0, 86.0)
-    >>> round(detector.iou(truth), 2), round(refine_bbox(img, detector).iou(truth), 2)
+    >>> round(detector.iou(truth), 2), round(refine_bbox(img, detector).box.iou(truth), 2)
     (0.72, 0.97)
 """
 
 from __future__ import annotations
 
-from spotlight.bbox_refine._api import refine_bbox, refine_bbox_detailed
+from spotlight.bbox_refine._api import refine_bbox
 from spotlight.bbox_refine._config import RefineConfig, RefinementResult
 from spotlight.bbox_refine._maps import box_loss, distance_map, line_mask
 
@@ -49,5 +49,4 @@ __all__ = [
     "distance_map",
     "line_mask",
     "refine_bbox",
-    "refine_bbox_detailed",
 ]

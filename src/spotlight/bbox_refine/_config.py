@@ -37,7 +37,7 @@ F32 = npt.NDArray[np.float32]
 
 
 class RefineConfig(BaseModel):
-    """Settings of :func:`refine_bbox`; the keyword arguments have the same names and defaults.
+    """Settings of :func:`refine_bbox` (pydantic, frozen; an impossible value names its field).
 
     Only ``method`` and ``lam`` apply to ``method="paper"``; the other fields tune the default
     method (most exist so that each design choice can be switched off and measured).
@@ -120,7 +120,7 @@ class RefineConfig(BaseModel):
 
 @dataclass(frozen=True, slots=True)
 class RefinementResult:
-    """What :func:`refine_bbox_detailed` returns, intermediates included (for figures).
+    """What :func:`refine_bbox` returns: the box and the intermediates (for figures).
 
     Attributes:
         box: The refined box, full-image pixel coordinates (the input box when ``fell_back``).

@@ -369,7 +369,7 @@ class SwitchOperator:
         if found is None:
             return None
         try:
-            return estimate_pose(frame, found[0]), found[1]
+            return estimate_pose(frame, found[0]).pose, found[1]
         except PoseError as exc:
             logger.info("re-localising %s: %s", switch.id, exc)
             return None

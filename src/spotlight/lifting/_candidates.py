@@ -16,7 +16,7 @@ from spotlight._typing import FloatArray, PointsF64, Vec3
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.lifting._cluster import cluster_dbscan, cluster_single_linkage
 from spotlight.lifting._lift import LiftedDetections, lift_detections
-from spotlight.pose import estimate_pose
+from spotlight.pose import PoseConfig, estimate_pose
 from spotlight.types import Detection, ElementPose, RGBDFrame
 
 __all__ = ["ElementCandidate", "cluster_detections", "lift_and_cluster"]
@@ -192,7 +192,7 @@ def lift_and_cluster(
     class_aware: bool = True,
     merge_distance: float = 0.05,
     estimate_poses: bool = False,
-    pose_kwargs: dict[str, Any] | None = None,
+    pose_config: PoseConfig | None = None,
 ) -> list[ElementCandidate]:
     """Detections from many posed frames → clustered world-frame element candidates.
 
@@ -209,8 +209,8 @@ def lift_and_cluster(
         merge_distance: De-duplication radius, metres.
         estimate_poses: Also run :func:`spotlight.pose.estimate_pose` on each candidate's best
             detection (``pose`` stays None where that raises :class:`PoseError`).
-        pose_kwargs: Keyword arguments for :func:`~spotlight.pose.estimate_pose`
-            (e.g. ``PoseConfig().model_dump()``).
+        pose_config: Settings of :func:`~spotlight.pose.estimate_pose` (default
+            ``PoseConfig()``).
 
     Returns:
         :class:`ElementCandidate` list, best first.
@@ -239,14 +239,14 @@ def lift_and_cluster(
     if not estimate_poses:
         return cands
     fr = list(frames)
-    kw = dict(pose_kwargs or {})
+    pose_cfg = PoseConfig() if pose_config is None else pose_config
     out = []
     for c in cands:
         if c.detection is None:  # pragma: no cover - detections are always attached here
             out.append(c)
             continue
         try:
-            pose = estimate_pose(fr[c.frame_index], c.detection.bbox, **kw)
+            pose = estimate_pose(fr[c.frame_index], c.detection.bbox, config=pose_cfg).pose
         except PoseError as exc:
             logger.warning("no pose for candidate at %s: %s", np.round(c.center, 3).tolist(), exc)
             pose = None

@@ -2,7 +2,8 @@
 
 The pieces of the paper's pose stage (Sec. III-C): :func:`fit_plane_ransac` (vectorised numpy
 RANSAC with a least-squares refit), :func:`estimate_pose` (box centre + plane normal in the world
-frame, with :func:`estimate_pose_detailed` returning the :class:`EstimateQuality`),
+frame, returned as a :class:`PoseEstimate` with its :class:`EstimateQuality`; settings in
+:class:`PoseConfig`),
 :func:`refinement_viewpoints` (the authors' close-up camera poses, or a ring),
 :func:`gate_view` (accept a view only within 5 cm of the coarse estimate), :func:`consensus_gate`
 (its fallback for odometry drift: the close-ups that agree with each other) and
@@ -15,7 +16,7 @@ Examples:
     >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
     >>> frame = RGBDFrame(np.zeros((48, 64, 3), np.uint8), np.full((48, 64), 0.5, np.float32),
     ...                   K, np.eye(4))
-    >>> est = estimate_pose_detailed(frame, BBox(20, 14, 44, 34))
+    >>> est = estimate_pose(frame, BBox(20, 14, 44, 34))
     >>> est.quality.inlier_ratio
     1.0
     >>> len(refinement_viewpoints(est.pose, 4))
@@ -30,7 +31,6 @@ from spotlight.pose._estimate import (
     PoseConfig,
     PoseEstimate,
     estimate_pose,
-    estimate_pose_detailed,
 )
 from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
 from spotlight.pose._views import (
@@ -51,7 +51,6 @@ __all__ = [
     "average_poses",
     "consensus_gate",
     "estimate_pose",
-    "estimate_pose_detailed",
     "fit_plane_ransac",
     "gate_view",
     "quality_weight",

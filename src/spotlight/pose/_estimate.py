@@ -9,8 +9,9 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
+from spotlight._checks import check_config
 from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.geometry import intersect_ray_plane
@@ -22,7 +23,6 @@ __all__ = [
     "PoseConfig",
     "PoseEstimate",
     "estimate_pose",
-    "estimate_pose_detailed",
 ]
 
 logger = logging.getLogger(__name__)
@@ -31,9 +31,9 @@ CenterMode = Literal["depth", "plane", "surface"]
 
 
 class PoseConfig(BaseModel):
-    """Settings of :func:`estimate_pose`; the field names and defaults are its keyword arguments.
+    """Settings of :func:`estimate_pose` (pydantic, frozen; an impossible value names its field).
 
-    Use as ``estimate_pose(frame, box, **cfg.model_dump())``.
+    Use as ``estimate_pose(frame, box, config=PoseConfig(center_mode="plane"))``.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -113,11 +113,14 @@ class EstimateQuality:
 
 @dataclass(frozen=True, slots=True)
 class PoseEstimate:
-    """:func:`estimate_pose_detailed` output: the pose, its quality and the plane fit (world frame)."""
+    """:func:`estimate_pose` output: the pose, its quality and the plane fit (world frame)."""
 
     pose: ElementPose
     quality: EstimateQuality
     plane: PlaneFit
+
+
+_DEFAULT = PoseConfig()
 
 
 def _crop_bounds(bbox: BBox, width: int, height: int) -> tuple[int, int, int, int]:
@@ -139,29 +142,12 @@ def _window_depth(frame: RGBDFrame, u: float, v: float, half: int) -> float:
     return float(np.median(z)) if z.size else float("nan")
 
 
-def estimate_pose_detailed(
-    frame: RGBDFrame,
-    bbox: BBox,
-    *,
-    ransac_threshold: float = 0.004,
-    ransac_iterations: int = 300,
-    ransac_sample_size: int = 3,
-    ransac_confidence: float | None = 0.999,
-    plane_bbox_scale: float = 1.5,
-    stride: int = 1,
-    max_points: int = 8000,
-    center_window: int = 2,
-    center_mode: CenterMode = "surface",
-    surface_bbox_scale: float = 0.8,
-    surface_min_support: float = 0.15,
-    min_inlier_ratio: float = 0.0,
-    seed: int = 0,
-) -> PoseEstimate:
+def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT) -> PoseEstimate:
     """Estimate an element's world-frame centre and interaction normal from one RGB-D frame.
 
     The normal is the least-squares refit of a RANSAC plane through the valid depth points of
     the box (scaled by ``plane_bbox_scale``), oriented out of the surface (towards the camera).
-    The centre is where the box centre's ray meets
+    The centre is where the box centre's ray meets (``center_mode``)
 
     * ``"surface"`` (default): the back-most surface parallel to that plane that holds at least
       ``surface_min_support`` of the points in the box scaled by ``surface_bbox_scale`` — the
@@ -177,28 +163,26 @@ def estimate_pose_detailed(
     Args:
         frame: The posed RGB-D frame (its ``T_world_camera`` gives the world frame).
         bbox: The element's box, full-image pixels (clipped to the image).
-        ransac_threshold: Plane inlier distance, metres.
-        ransac_iterations: Most RANSAC hypotheses.
-        ransac_sample_size: Points per hypothesis (>= 3).
-        ransac_confidence: Early-stop confidence in (0, 1), or None to run all iterations.
-        plane_bbox_scale: Fit the plane on the box scaled by this factor about its centre.
-        stride: Use every ``stride``-th pixel along both axes for the plane fit.
-        max_points: Raise the stride until the fit region has at most this many pixels.
-        center_window: Half-size in pixels of the centre-depth window.
-        center_mode: ``"depth"``, ``"plane"`` or ``"surface"`` (see above).
-        surface_bbox_scale: ``"surface"``: use the points of the box scaled by this factor.
-        surface_min_support: ``"surface"``: least share of those points a surface needs.
-        min_inlier_ratio: Raise :class:`PoseError` when the plane's inlier share is below this.
-        seed: RANSAC seed.
+        config: The settings (see :class:`PoseConfig`).
 
     Returns:
-        :class:`PoseEstimate` with the :class:`~spotlight.types.ElementPose` (world frame),
-        its :class:`EstimateQuality` and the :class:`PlaneFit`.
+        :class:`PoseEstimate`: ``.pose`` is the :class:`~spotlight.types.ElementPose` (world
+        frame), with its :class:`EstimateQuality` and the :class:`PlaneFit`.
 
     Raises:
         PoseError: If the box has no valid depth, fewer than 3 valid points, only collinear
             points, or a plane with too little support.
-        InvalidInputError: For a bad argument (e.g. a box outside the image).
+        InvalidInputError: For a bad argument (e.g. a box outside the image, a ``config`` that
+            is not a :class:`PoseConfig`).
+
+    Examples:
+        >>> from spotlight.geometry import CameraIntrinsics
+        >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
+        >>> frame = RGBDFrame(np.zeros((48, 64, 3), np.uint8), np.full((48, 64), 0.5, np.float32),
+        ...                   K, np.eye(4))
+        >>> pose = estimate_pose(frame, BBox(20, 14, 44, 34)).pose
+        >>> (pose.normal.round(6) + 0.0).tolist(), round(float(pose.center[2]), 6)
+        ([0.0, 0.0, -1.0], 0.5)
     """
     if not isinstance(frame, RGBDFrame):
         raise InvalidInputError(
@@ -208,23 +192,11 @@ def estimate_pose_detailed(
         raise InvalidInputError(
             f"bbox: expected a BBox, got {type(bbox).__name__}", argument="bbox"
         )
-    _validate_config(
-        ransac_threshold=ransac_threshold,
-        ransac_iterations=ransac_iterations,
-        ransac_sample_size=ransac_sample_size,
-        ransac_confidence=ransac_confidence,
-        plane_bbox_scale=plane_bbox_scale,
-        stride=stride,
-        max_points=max_points,
-        center_window=center_window,
-        center_mode=center_mode,
-        surface_bbox_scale=surface_bbox_scale,
-        surface_min_support=surface_min_support,
-        min_inlier_ratio=min_inlier_ratio,
-        seed=seed,
-    )
+    cfg = check_config(config, PoseConfig)
+    stride = cfg.stride
+    max_points = cfg.max_points
     H, W = frame.shape
-    fit_box = bbox if plane_bbox_scale == 1.0 else bbox.expand(plane_bbox_scale)
+    fit_box = bbox if cfg.plane_bbox_scale == 1.0 else bbox.expand(cfg.plane_bbox_scale)
     u0, v0, u1, v1 = _crop_bounds(fit_box, W, H)
     w_px, h_px = max(u1 - u0, 0), max(v1 - v0, 0)
     if w_px * h_px > max_points:
@@ -249,12 +221,12 @@ def estimate_pose_detailed(
         raise PoseError(f"fewer than 3 valid depth points in {where}: got {n_valid}")
     plane = fit_plane_ransac(
         pts,
-        threshold=ransac_threshold,
-        iterations=ransac_iterations,
-        sample_size=ransac_sample_size,
-        rng=np.random.default_rng(seed),
-        confidence=ransac_confidence,
-        min_inlier_ratio=min_inlier_ratio,
+        threshold=cfg.ransac_threshold,
+        iterations=cfg.ransac_iterations,
+        sample_size=cfg.ransac_sample_size,
+        rng=np.random.default_rng(cfg.seed),
+        confidence=cfg.ransac_confidence,
+        min_inlier_ratio=cfg.min_inlier_ratio,
     )
     if not plane.success:
         if "collinear" in plane.reason or "identical" in plane.reason:
@@ -271,10 +243,10 @@ def estimate_pose_detailed(
     u, v = bbox.center
     K = frame.intrinsics
     ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
-    source: CenterMode = center_mode
-    z = _window_depth(frame, u, v, center_window) if center_mode == "depth" else float("nan")
-    if center_mode == "surface":
-        inner = bbox if surface_bbox_scale == 1.0 else bbox.expand(surface_bbox_scale)
+    source: CenterMode = cfg.center_mode
+    z = _window_depth(frame, u, v, cfg.center_window) if cfg.center_mode == "depth" else float("nan")
+    if cfg.center_mode == "surface":
+        inner = bbox if cfg.surface_bbox_scale == 1.0 else bbox.expand(cfg.surface_bbox_scale)
         uv = fp.uv
         sel = (
             (uv[:, 0] >= inner.x1)
@@ -284,7 +256,7 @@ def estimate_pose_detailed(
         )
         q = pts[sel]
         s_pts = q[:, 0] * normal[0] + q[:, 1] * normal[1] + q[:, 2] * normal[2]
-        s_off = _surface_offset(s_pts, ransac_threshold, surface_min_support)
+        s_off = _surface_offset(s_pts, cfg.ransac_threshold, cfg.surface_min_support)
         if s_off is None:
             source = "plane"
         else:
@@ -346,63 +318,3 @@ def _surface_offset(s: npt.NDArray[np.float64], thr: float, min_support: float) 
     j = i + int(np.argmax(support[i:j_end]))
     lo, hi = np.searchsorted(ss, [ss[j] - h, ss[j] + h])
     return float(np.median(ss[lo:hi])) if hi > lo else float(ss[j])
-
-
-def _validate_config(**kwargs: object) -> None:
-    """Check keyword arguments against :class:`PoseConfig`; raise InvalidInputError naming one."""
-    try:
-        PoseConfig.model_validate(kwargs)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        name = str(err["loc"][0]) if err["loc"] else "config"
-        raise InvalidInputError(
-            f"{name}: {err['msg']} (got {kwargs.get(name)!r})", argument=name
-        ) from exc
-
-
-def estimate_pose(
-    frame: RGBDFrame,
-    bbox: BBox,
-    *,
-    ransac_threshold: float = 0.004,
-    ransac_iterations: int = 300,
-    ransac_sample_size: int = 3,
-    ransac_confidence: float | None = 0.999,
-    plane_bbox_scale: float = 1.5,
-    stride: int = 1,
-    max_points: int = 8000,
-    center_window: int = 2,
-    center_mode: CenterMode = "surface",
-    surface_bbox_scale: float = 0.8,
-    surface_min_support: float = 0.15,
-    min_inlier_ratio: float = 0.0,
-    seed: int = 0,
-) -> ElementPose:
-    """Estimate an element's world-frame pose from one RGB-D frame; see :func:`estimate_pose_detailed`.
-
-    Examples:
-        >>> from spotlight.geometry import CameraIntrinsics
-        >>> K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
-        >>> frame = RGBDFrame(np.zeros((48, 64, 3), np.uint8), np.full((48, 64), 0.5, np.float32),
-        ...                   K, np.eye(4))
-        >>> pose = estimate_pose(frame, BBox(20, 14, 44, 34))
-        >>> (pose.normal.round(6) + 0.0).tolist(), round(float(pose.center[2]), 6)
-        ([0.0, 0.0, -1.0], 0.5)
-    """
-    return estimate_pose_detailed(
-        frame,
-        bbox,
-        ransac_threshold=ransac_threshold,
-        ransac_iterations=ransac_iterations,
-        ransac_sample_size=ransac_sample_size,
-        ransac_confidence=ransac_confidence,
-        plane_bbox_scale=plane_bbox_scale,
-        stride=stride,
-        max_points=max_points,
-        center_window=center_window,
-        center_mode=center_mode,
-        surface_bbox_scale=surface_bbox_scale,
-        surface_min_support=surface_min_support,
-        min_inlier_ratio=min_inlier_ratio,
-        seed=seed,
-    ).pose

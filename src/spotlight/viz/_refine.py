@@ -42,7 +42,7 @@ def plot_refinement(
 
     Args:
         image: (H, W, 3) or (H, W) uint8 image the refinement ran on.
-        result: What :func:`spotlight.bbox_refine.refine_bbox_detailed` returned.
+        result: What :func:`spotlight.bbox_refine.refine_bbox` returned.
         truth: Optional ground-truth box (full-image pixels), drawn in yellow.
         margin: Context shown around the boxes in the third panel, as a fraction of the
             box's longer side.
