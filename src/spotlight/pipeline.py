@@ -30,6 +30,7 @@ from spotlight._steps import (
     target_point,
     touches_border,
 )
+from spotlight.affordance import AffordanceConfig
 from spotlight.bbox_refine import RefineConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
 from spotlight.geometry import HAND_CAMERA, look_at
@@ -93,6 +94,7 @@ class PipelineConfig(BaseModel):
     refine_boxes: bool = True
     refine: RefineConfig = RefineConfig()
     pose: PoseConfig = PoseConfig()
+    affordance: AffordanceConfig = AffordanceConfig()
     viewpoints: int = Field(4, ge=1, le=32, description="close-up refinement views (paper: 4)")
     view_distance: float = Field(
         0.3, gt=0.0, le=2.0, description="camera-to-element distance of the close-up views, m"
@@ -384,7 +386,9 @@ class Pipeline:
         crop = affordance.crop_image(
             view.frame.rgb, view.candidate.bbox, margin=self.config.crop_margin
         )
-        aff = affordance.predict_affordance(self.vlm, crop)
+        aff = affordance.predict_affordance(
+            self.vlm, crop, config=self.config.affordance
+        ).affordance
         prims = affordance.motion_primitives(aff, element_pose, offset=self.config.press_offset)
         return AffordResult(crop, aff, prims)
 

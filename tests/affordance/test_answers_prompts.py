@@ -5,7 +5,17 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from spotlight.affordance import StateChange, SwitchAffordance, parse_affordance, prompts
+from spotlight.affordance import (
+    AFFORDANCE_PROMPT,
+    PAPER_AFFORDANCE_PROMPT,
+    PAPER_STATE_CHANGE_PROMPT,
+    STATE_CHANGE_PROMPT,
+    StateChange,
+    SwitchAffordance,
+    affordance_prompt,
+    parse_affordance,
+    state_change_prompt,
+)
 from spotlight.errors import InvalidInputError
 
 
@@ -36,20 +46,16 @@ def test_normalisation_and_validation() -> None:
 
 
 def test_paper_prompt_verbatim() -> None:
-    assert prompts.PAPER_AFFORDANCE_PROMPT == (
+    assert PAPER_AFFORDANCE_PROMPT == (
         "Describe light switch: button type (push button switch/rotating switch/none), button count "
         "(single/double/none), button position (wrt. other button!) (buttons stacked vertically/buttons "
         "side-by-side/none), interaction inference from symbols (top/bot push/left/right push/center "
         "push/no symbols present). Format: <button type>, <button count>, <button position (wrt. other "
         "button!)>, <interaction inference from symbols>. answer all lower case, use no extra characters"
     )
-    assert prompts.PAPER_STATE_CHANGE_PROMPT.startswith(
-        "tell me if the lamps light: on/off state changes."
-    )
-    assert "\\different eposure" in prompts.PAPER_STATE_CHANGE_PROMPT
-    assert (
-        "Finish off your answer with the most fitting option" in prompts.PAPER_STATE_CHANGE_PROMPT
-    )
+    assert PAPER_STATE_CHANGE_PROMPT.startswith("tell me if the lamps light: on/off state changes.")
+    assert "\\different eposure" in PAPER_STATE_CHANGE_PROMPT
+    assert "Finish off your answer with the most fitting option" in PAPER_STATE_CHANGE_PROMPT
 
 
 def test_default_prompts_list_the_vocabulary() -> None:
@@ -66,16 +72,16 @@ def test_default_prompts_list_the_vocabulary() -> None:
         "left_right",
         "center",
     ):
-        assert f'"{v}"' in prompts.AFFORDANCE_PROMPT
+        assert f'"{v}"' in AFFORDANCE_PROMPT
     for v in ("off_to_on", "on_to_off", "no_change", "uncertain", "VERDICT:", "exposure"):
-        assert v in prompts.STATE_CHANGE_PROMPT
+        assert v in STATE_CHANGE_PROMPT
     # the example in the default prompt is itself a valid answer
-    example = prompts.AFFORDANCE_PROMPT.split("Example: ")[1].splitlines()[0]
+    example = AFFORDANCE_PROMPT.split("Example: ")[1].splitlines()[0]
     assert parse_affordance(example).button_count == 2
 
 
 def test_variants() -> None:
-    assert prompts.affordance_prompt("paper") == prompts.PAPER_AFFORDANCE_PROMPT
-    assert prompts.state_change_prompt() == prompts.STATE_CHANGE_PROMPT
+    assert affordance_prompt("paper") == PAPER_AFFORDANCE_PROMPT
+    assert state_change_prompt() == STATE_CHANGE_PROMPT
     with pytest.raises(InvalidInputError, match="variant"):
-        prompts.affordance_prompt("fancy")  # type: ignore[arg-type]
+        affordance_prompt("fancy")  # type: ignore[arg-type]

@@ -1,8 +1,7 @@
-"""Record/replay cache, predict_affordance / detect_state_change, photometric pre-check."""
+"""Record/replay cache, predict_affordance / query_state_change, photometric pre-check."""
 
 from __future__ import annotations
 
-import inspect
 import json
 import threading
 from collections.abc import Mapping, Sequence
@@ -12,24 +11,27 @@ from typing import Any
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from spotlight.affordance import (
+    AFFORDANCE_PROMPT,
+    PAPER_AFFORDANCE_PROMPT,
+    PAPER_STATE_CHANGE_PROMPT,
+    STATE_CHANGE_PROMPT,
     AffordanceConfig,
+    AffordanceQuery,
     CachedVLMClient,
     OpenAICompatibleClient,
     StateChange,
     StateChangeConfig,
     SwitchAffordance,
     VLMClient,
-    cache_key,
     crop_image,
-    detect_state_change,
     photometric_change,
     predict_affordance,
-    prompts,
-    query_affordance,
     query_state_change,
 )
+from spotlight.affordance._cache import cache_key
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
 from spotlight.types import BBox
 
@@ -66,28 +68,33 @@ GOOD = '{"switch_type": "push_button", "button_count": 2, "arrangement": "stacke
 
 def test_predict_affordance_paths(image: np.ndarray) -> None:
     c = Scripted(GOOD)
-    a = predict_affordance(c, image)
+    q = predict_affordance(c, image)
+    assert isinstance(q, AffordanceQuery) and q.attempts == 1 and q.answers == (GOOD,)
+    a = q.affordance
     assert a == SwitchAffordance(
         switch_type="push_button", button_count=2, arrangement="stacked", symbol_hint="none"
     )
     prompt, n, schema = c.calls[0]
-    assert prompt == prompts.AFFORDANCE_PROMPT
+    assert prompt == AFFORDANCE_PROMPT
     assert n == 1
     assert schema == SwitchAffordance.json_schema()
     c2 = Scripted("push button switch, single, none, top/bot push")
     assert (
-        predict_affordance(c2, image, variant="paper", structured=False).symbol_hint == "top_bottom"
+        predict_affordance(
+            c2, image, config=AffordanceConfig(variant="paper", structured=False)
+        ).affordance.symbol_hint
+        == "top_bottom"
     )
-    assert c2.calls[0][0] == prompts.PAPER_AFFORDANCE_PROMPT
+    assert c2.calls[0][0] == PAPER_AFFORDANCE_PROMPT
     assert c2.calls[0][2] is None
 
 
 def test_reask_once_then_raise(image: np.ndarray) -> None:
     c = Scripted("I don't know", GOOD)
-    q = query_affordance(c, image)
+    q = predict_affordance(c, image)
     assert q.affordance.button_count == 2
     assert q.answers == ("I don't know", GOOD)
-    assert len(q.prompts) == 2
+    assert len(q.prompts) == 2 and q.attempts == 2
     assert "previous answer could not be used" in q.prompts[1]
     c3 = Scripted("no idea", "still no idea", GOOD)
     with pytest.raises(VLMResponseError) as info:
@@ -95,10 +102,10 @@ def test_reask_once_then_raise(image: np.ndarray) -> None:
     assert info.value.raw == "still no idea"
     assert len(c3.calls) == 2
     c4 = Scripted(VLMResponseError("cut off", raw="push butt"), GOOD)
-    assert predict_affordance(c4, image).arrangement == "stacked"
+    assert predict_affordance(c4, image).affordance.arrangement == "stacked"
     c5 = Scripted("nope")
     with pytest.raises(VLMResponseError):
-        predict_affordance(c5, image, max_reasks=0)
+        predict_affordance(c5, image, config=AffordanceConfig(max_reasks=0))
     assert len(c5.calls) == 1
 
 
@@ -112,23 +119,37 @@ def test_transport_errors_not_reasked(image: np.ndarray) -> None:
 def test_bad_crop(image: np.ndarray) -> None:
     with pytest.raises(InvalidInputError, match="crop"):
         predict_affordance(Scripted(GOOD), image.astype(np.float32))
-    with pytest.raises(InvalidInputError, match="max_reasks"):
-        predict_affordance(Scripted(GOOD), image, max_reasks=-1)
+    with pytest.raises(ValidationError, match="max_reasks"):
+        AffordanceConfig(max_reasks=-1)
 
 
-def test_config_matches_signatures() -> None:
-    for fn, cfg in (
-        (predict_affordance, AffordanceConfig),
-        (query_affordance, AffordanceConfig),
-        (detect_state_change, StateChangeConfig),
-        (query_state_change, StateChangeConfig),
-    ):
-        kw = {
-            n: p.default
-            for n, p in inspect.signature(fn).parameters.items()
-            if p.kind is p.KEYWORD_ONLY and n != "region"
-        }
-        assert kw == {n: f.default for n, f in cfg.model_fields.items()}, fn.__name__
+@pytest.mark.parametrize(
+    ("cls", "kwargs", "field"),
+    [
+        (AffordanceConfig, {"max_reasks": -1}, "max_reasks"),
+        (AffordanceConfig, {"max_reasks": 6}, "max_reasks"),
+        (AffordanceConfig, {"variant": "fancy"}, "variant"),
+        (StateChangeConfig, {"max_reasks": -1}, "max_reasks"),
+        (StateChangeConfig, {"precheck_threshold": 1.5}, "precheck_threshold"),
+        (StateChangeConfig, {"variant": "fancy"}, "variant"),
+    ],
+    ids=["reasks-neg", "reasks-big", "variant", "sc-reasks", "sc-threshold", "sc-variant"],
+)
+def test_bad_settings_name_the_field(cls: type, kwargs: dict[str, object], field: str) -> None:
+    with pytest.raises(ValidationError, match=field) as info:
+        cls(**kwargs)
+    assert info.value.errors()[0]["loc"] == (field,)
+    with pytest.raises(ValidationError, match="extra"):
+        cls(unknown=1)
+
+
+def test_non_config_raises_naming_config(image: np.ndarray) -> None:
+    with pytest.raises(InvalidInputError, match="config") as info:
+        predict_affordance(Scripted(GOOD), image, config={"max_reasks": 0})  # type: ignore[arg-type]
+    assert info.value.argument == "config"
+    with pytest.raises(InvalidInputError, match="config") as info:
+        query_state_change(Scripted(GOOD), image, image, config=AffordanceConfig())  # type: ignore[arg-type]
+    assert info.value.argument == "config"
 
 
 def lamp_pair(
@@ -173,27 +194,28 @@ def test_photometric_bad_input(image: np.ndarray) -> None:
         photometric_change(image, image, BBox(1000, 1000, 1010, 1010))
 
 
-def test_detect_state_change_with_and_without_precheck(rng: np.random.Generator) -> None:
+def test_query_state_change_with_and_without_precheck(rng: np.random.Generator) -> None:
     b, a, box = lamp_pair(rng, lamp_on_after=False, exposure=1.3)
     c = Scripted("The lamp turned on. VERDICT: off_to_on")
-    q = query_state_change(c, b, a, region=box, precheck=True)
+    q = query_state_change(c, b, a, region=box, config=StateChangeConfig(precheck=True))
     assert q.change == StateChange(change="no_change")
     assert q.skipped_vlm
     assert not c.calls
-    assert detect_state_change(c, b, a).change == "off_to_on"
+    assert query_state_change(c, b, a).change.change == "off_to_on"
     prompt, n, schema = c.calls[0]
     assert n == 2
-    assert prompt == prompts.STATE_CHANGE_PROMPT
+    assert prompt == STATE_CHANGE_PROMPT
     assert schema is None
     b, a, box = lamp_pair(rng, lamp_on_after=True, exposure=1.0)
-    q = query_state_change(c, b, a, region=box, precheck=True)
+    q = query_state_change(c, b, a, region=box, config=StateChangeConfig(precheck=True))
     assert not q.skipped_vlm
     assert q.change.change == "off_to_on"
     assert q.photometric is not None
     c2 = Scripted('{"change": "on_to_off"}')
-    assert detect_state_change(c2, b, a, structured=True, variant="paper").change == "on_to_off"
+    paper = StateChangeConfig(structured=True, variant="paper")
+    assert query_state_change(c2, b, a, config=paper).change.change == "on_to_off"
     assert c2.calls[0][2] == StateChange.json_schema()
-    assert c2.calls[0][0] == prompts.PAPER_STATE_CHANGE_PROMPT
+    assert c2.calls[0][0] == PAPER_STATE_CHANGE_PROMPT
 
 
 def test_crop_image(image: np.ndarray) -> None:
@@ -289,7 +311,7 @@ def test_cache_over_http_costs_nothing_on_rerun(
     stub.reply(Reply(body=completion(GOOD)))
     with OpenAICompatibleClient(base_url=stub.url, model="m", api_key="k") as http:
         cached = CachedVLMClient(http, tmp_path)
-        a1 = predict_affordance(cached, image)
-        a2 = predict_affordance(cached, image)
+        a1 = predict_affordance(cached, image).affordance
+        a2 = predict_affordance(cached, image).affordance
     assert a1 == a2
     assert len(stub.seen) == 1

@@ -10,15 +10,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from spotlight.affordance import (
-    ARRANGEMENTS,
-    CHANGES,
-    SWITCH_TYPES,
-    SYMBOL_HINTS,
     StateChange,
     SwitchAffordance,
     parse_affordance,
     parse_state_change,
 )
+from spotlight.affordance._answers import ARRANGEMENTS, CHANGES, SWITCH_TYPES, SYMBOL_HINTS
 from spotlight.errors import InvalidInputError, VLMResponseError
 
 P, R, ROT, TOG, NOT = "push_button", "rocker", "rotary", "toggle", "not_a_switch"

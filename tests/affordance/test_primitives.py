@@ -8,11 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spotlight import types as core_types
-from spotlight.affordance import MotionPrimitive, MotionType, SwitchAffordance, motion_primitives
-from spotlight.affordance import primitives as prim_mod
+from spotlight.affordance import SwitchAffordance, motion_primitives
 from spotlight.errors import AffordanceError, InvalidInputError
 from spotlight.geometry import orthonormal_basis
-from spotlight.types import ElementPose
+from spotlight.types import ElementPose, MotionPrimitive, MotionType
 
 D = 0.015
 
@@ -38,6 +37,8 @@ def offsets(prims: list[MotionPrimitive], pose: ElementPose = WALL) -> set[tuple
 
 
 def test_reexported_not_redefined() -> None:
+    from spotlight.affordance import _primitives as prim_mod
+
     assert prim_mod.MotionPrimitive is core_types.MotionPrimitive
     assert prim_mod.MotionType is core_types.MotionType
 

@@ -528,7 +528,7 @@ def test_predict_affordance_end_to_end_reask(stub: StubServer, image: np.ndarray
     bad = '{"switch_type": "lever", "button_count": 1, "arrangement": "single", "symbol_hint": "none"}'
     stub.reply(Reply(body=completion(bad)), Reply(body=completion(GOOD)))
     with make(stub) as c:
-        aff = predict_affordance(c, image)
+        aff = predict_affordance(c, image).affordance
     assert aff.switch_type == "rocker"
     assert aff.symbol_hint == "top_bottom"
     assert len(stub.seen) == 2

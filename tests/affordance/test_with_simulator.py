@@ -6,12 +6,14 @@ import numpy as np
 import pytest
 
 from spotlight.affordance import (
+    AffordanceConfig,
+    StateChangeConfig,
     SwitchAffordance,
     VLMClient,
     crop_image,
-    detect_state_change,
     motion_primitives,
-    query_affordance,
+    predict_affordance,
+    query_state_change,
 )
 
 sim = pytest.importorskip("spotlight.sim")
@@ -62,8 +64,10 @@ def test_rig_answers_parse_and_map(
 ) -> None:
     correct = 0
     for _, expect, crop, pose in rig_crops:
-        q = query_affordance(
-            vlm, crop, variant=variant, structured=structured
+        q = predict_affordance(
+            vlm,
+            crop,
+            config=AffordanceConfig(variant=variant, structured=structured),  # type: ignore[arg-type]
         )  # never raises: every style parses
         assert len(q.answers) == 1  # no re-ask was needed
         correct += q.affordance.switch_type == expect.switch_type
@@ -84,10 +88,12 @@ def test_lamp_answers_parse(vlm: VLMClient) -> None:
     lamp.state = True
     after = sim.render(world, T, K, rng=np.random.default_rng(1)).frame.rgb
     verdicts = {
-        detect_state_change(vlm, before, after, variant=v, structured=s).change
+        query_state_change(
+            vlm, before, after, config=StateChangeConfig(variant=v, structured=s)
+        ).change.change
         for v in ("default", "paper")
         for s in (True, False)
         for _ in range(3)
     }
     assert verdicts == {"off_to_on"}
-    assert detect_state_change(vlm, after, before).change == "on_to_off"
+    assert query_state_change(vlm, after, before).change.change == "on_to_off"

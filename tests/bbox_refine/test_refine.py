@@ -197,9 +197,7 @@ def test_bad_settings_raise(kwargs: dict[str, object]) -> None:
     assert info.value.errors()[0]["loc"] == (field,)
 
 
-@pytest.mark.parametrize(
-    "config", [{"lam": 0.5}, None, "paper"], ids=["dict", "none", "str"]
-)
+@pytest.mark.parametrize("config", [{"lam": 0.5}, None, "paper"], ids=["dict", "none", "str"])
 def test_non_config_raises_naming_config(plate: PlateFactory, config: object) -> None:
     img, truth = plate()
     with pytest.raises(InvalidInputError, match="config") as info:

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from spotlight import sim
-from spotlight.affordance import parse_affordance, parse_state_change
-from spotlight.affordance.prompts import (
+from spotlight.affordance import (
     AFFORDANCE_PROMPT,
     PAPER_AFFORDANCE_PROMPT,
     STATE_CHANGE_PROMPT,
+    parse_affordance,
+    parse_state_change,
 )
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at

@@ -1,15 +1,17 @@
 """Affordance: ask a VLM what a switch affords, parse the answer, map it to motion primitives.
 
-The pieces (all re-exported here):
+Everything public is exported here (the submodules are private):
 
-* :mod:`~spotlight.affordance.answers` — typed answers :class:`SwitchAffordance`, :class:`StateChange`;
-* :mod:`~spotlight.affordance.parse` — :func:`parse_affordance`, :func:`parse_state_change`;
-* :mod:`~spotlight.affordance.primitives` — :func:`motion_primitives`;
-* :mod:`~spotlight.affordance.prompts` — the authors' prompts and improved defaults;
-* :mod:`~spotlight.affordance.vlm` — :class:`VLMClient` Protocol, :class:`OpenAICompatibleClient`;
-* :mod:`~spotlight.affordance.cache` — :class:`CachedVLMClient` (record / replay);
-* :mod:`~spotlight.affordance.predict` — :func:`predict_affordance`, :func:`detect_state_change`,
-  :func:`photometric_change`.
+* operators, each ``op(data, config=OpConfig()) -> result``: :func:`predict_affordance`
+  (:class:`AffordanceConfig` → :class:`AffordanceQuery`, ``.affordance``) and
+  :func:`query_state_change` (:class:`StateChangeConfig` → :class:`StateChangeQuery`,
+  ``.change``); the photometric lamp pre-check :func:`photometric_change`; :func:`crop_image`;
+* typed answers :class:`SwitchAffordance`, :class:`StateChange` and the pure parsers
+  :func:`parse_affordance`, :func:`parse_state_change`;
+* :func:`motion_primitives` (answer + pose → :class:`~spotlight.types.MotionPrimitive` list);
+* the prompts: the authors' verbatim (``PAPER_*``) and the improved defaults;
+* transport: the :class:`VLMClient` Protocol, :class:`OpenAICompatibleClient` (and its async
+  twin), :class:`CachedVLMClient` (record / replay), batch helpers.
 
 Examples:
     >>> from spotlight.affordance import parse_affordance, motion_primitives
@@ -21,42 +23,32 @@ Examples:
 
 from __future__ import annotations
 
-from spotlight.affordance import prompts
-from spotlight.affordance.answers import (
-    ARRANGEMENTS,
-    CHANGES,
-    SWITCH_TYPES,
-    SYMBOL_HINTS,
-    Arrangement,
-    Change,
-    StateChange,
-    SwitchAffordance,
-    SwitchType,
-    SymbolHint,
-)
-from spotlight.affordance.cache import CachedVLMClient, CacheMode, cache_key
-from spotlight.affordance.parse import parse_affordance, parse_state_change
-from spotlight.affordance.predict import (
+from spotlight.affordance._answers import StateChange, SwitchAffordance
+from spotlight.affordance._cache import CachedVLMClient
+from spotlight.affordance._parse import parse_affordance, parse_state_change
+from spotlight.affordance._predict import (
     AffordanceConfig,
     AffordanceQuery,
     PhotometricChange,
     StateChangeConfig,
     StateChangeQuery,
     crop_image,
-    detect_state_change,
     photometric_change,
     predict_affordance,
-    query_affordance,
     query_state_change,
 )
-from spotlight.affordance.primitives import (
-    DEFAULT_OFFSET,
-    MotionPrimitive,
-    MotionType,
-    motion_primitives,
+from spotlight.affordance._primitives import motion_primitives
+from spotlight.affordance._prompts import (
+    AFFORDANCE_PROMPT,
+    PAPER_AFFORDANCE_PROMPT,
+    PAPER_CLASS_PROMPT,
+    PAPER_STATE_CHANGE_PROMPT,
+    STATE_CHANGE_PROMPT,
+    PromptVariant,
+    affordance_prompt,
+    state_change_prompt,
 )
-from spotlight.affordance.vlm import (
-    DEFAULT_BASE_URL,
+from spotlight.affordance._vlm import (
     AsyncOpenAICompatibleClient,
     AsyncVLMClient,
     OpenAICompatibleClient,
@@ -68,44 +60,35 @@ from spotlight.affordance.vlm import (
 )
 
 __all__ = [
-    "ARRANGEMENTS",
-    "CHANGES",
-    "DEFAULT_BASE_URL",
-    "DEFAULT_OFFSET",
-    "SWITCH_TYPES",
-    "SYMBOL_HINTS",
+    "AFFORDANCE_PROMPT",
+    "PAPER_AFFORDANCE_PROMPT",
+    "PAPER_CLASS_PROMPT",
+    "PAPER_STATE_CHANGE_PROMPT",
+    "STATE_CHANGE_PROMPT",
     "AffordanceConfig",
     "AffordanceQuery",
-    "Arrangement",
     "AsyncOpenAICompatibleClient",
     "AsyncVLMClient",
-    "CacheMode",
     "CachedVLMClient",
-    "Change",
-    "MotionPrimitive",
-    "MotionType",
     "OpenAICompatibleClient",
     "PhotometricChange",
+    "PromptVariant",
     "StateChange",
     "StateChangeConfig",
     "StateChangeQuery",
     "SwitchAffordance",
-    "SwitchType",
-    "SymbolHint",
     "VLMClient",
     "VLMClientConfig",
     "VLMRequest",
     "acomplete_many",
-    "cache_key",
+    "affordance_prompt",
     "complete_many",
     "crop_image",
-    "detect_state_change",
     "motion_primitives",
     "parse_affordance",
     "parse_state_change",
     "photometric_change",
     "predict_affordance",
-    "prompts",
-    "query_affordance",
     "query_state_change",
+    "state_change_prompt",
 ]

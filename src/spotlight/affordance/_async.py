@@ -1,4 +1,4 @@
-"""The asyncio client and :func:`acomplete_many` (re-exported by :mod:`spotlight.affordance.vlm`)."""
+"""The asyncio client and :func:`acomplete_many` (re-exported by :mod:`spotlight.affordance`)."""
 
 from __future__ import annotations
 

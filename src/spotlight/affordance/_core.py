@@ -26,7 +26,7 @@ from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
 
 __all__: list[str] = []
 
-logger = logging.getLogger("spotlight.affordance.vlm")
+logger = logging.getLogger(__name__)
 
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 _KEY_REQUIRED_HOSTS = ("api.openai.com", ".openai.azure.com", "api.groq.com", "openrouter.ai")

@@ -90,7 +90,7 @@ def discover_wiring(
         correct_drift: Estimate the robot's localisation drift from the switches it re-finds
             (:class:`DriftCorrection`) and command, and read frames, in the map frame.
         min_crop_px: Smallest crop side in pixels.
-        prompt: State-change prompt (default: ``affordance.prompts.state_change_prompt()``).
+        prompt: State-change prompt (default: ``affordance.state_change_prompt()``).
         progress: Show a progress bar over the switches.
 
     Returns:
@@ -102,7 +102,7 @@ def discover_wiring(
         RobotError: Whatever the robot raises propagates; the journal keeps everything learned
             so far and a second call with the same journal resumes.
     """
-    from spotlight.affordance.prompts import state_change_prompt
+    from spotlight.affordance import state_change_prompt
 
     if strategy not in ("single", "verify"):
         raise InvalidInputError(

@@ -1,7 +1,7 @@
 """VLM transport: the :class:`VLMClient` Protocol and an OpenAI-compatible client on httpx.
 
 The clients only move text: they send a prompt and RGB images and return the answer's content.
-Parsing lives in :mod:`spotlight.affordance.parse`. Any server speaking OpenAI Chat Completions
+Parsing lives in :mod:`spotlight.affordance`. Any server speaking OpenAI Chat Completions
 works (OpenAI, Azure-style base URLs, vLLM, Ollama ``/v1``, LM Studio, llama.cpp ``llama-server``);
 see ``docs/vlm-servers.md``.
 

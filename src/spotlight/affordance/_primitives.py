@@ -27,12 +27,12 @@ from typing import Any
 
 from spotlight._checks import as_unit_vector, check_positive
 from spotlight._typing import Vec3
-from spotlight.affordance.answers import SwitchAffordance
+from spotlight.affordance._answers import SwitchAffordance
 from spotlight.errors import AffordanceError, InvalidInputError
 from spotlight.geometry import orthonormal_basis
 from spotlight.types import ElementPose, MotionPrimitive, MotionType
 
-__all__ = ["DEFAULT_OFFSET", "MotionPrimitive", "MotionType", "motion_primitives"]
+__all__ = ["DEFAULT_OFFSET", "motion_primitives"]
 
 DEFAULT_OFFSET = 0.015
 """Metres: half the 3 cm gripper width, the authors' offset for every eccentric press."""

@@ -1,7 +1,7 @@
 """Prompts: the authors' originals (``PAPER_*``, verbatim, for comparability) and improved defaults.
 
 The defaults spell out every allowed value (the vocabulary of
-:class:`~spotlight.affordance.answers.SwitchAffordance` / ``StateChange``), ask for JSON, and, for
+:class:`~spotlight.affordance.SwitchAffordance` / ``StateChange``), ask for JSON, and, for
 the lamp check, warn about exposure and ask for a final verdict line. They work with and without
 structured output (``response_format``): the parsers read JSON, the verdict line or prose.
 """

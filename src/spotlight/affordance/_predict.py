@@ -1,6 +1,7 @@
 """Prompt + client + parser, tied together; and a cheap photometric lamp pre-check.
 
-:func:`predict_affordance`, :func:`detect_state_change`, :func:`photometric_change`.
+:func:`predict_affordance`, :func:`query_state_change` (each with its config beside it),
+:func:`photometric_change`, :func:`crop_image`.
 """
 
 from __future__ import annotations
@@ -12,18 +13,18 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from spotlight._checks import check_in_range
+from spotlight._checks import check_config, check_in_range
 from spotlight._typing import ImageU8
 from spotlight.affordance._images import check_rgb
-from spotlight.affordance.answers import StateChange, SwitchAffordance
-from spotlight.affordance.parse import parse_affordance, parse_state_change
-from spotlight.affordance.prompts import (
+from spotlight.affordance._answers import StateChange, SwitchAffordance
+from spotlight.affordance._parse import parse_affordance, parse_state_change
+from spotlight.affordance._prompts import (
     REASK_SUFFIX,
     PromptVariant,
     affordance_prompt,
     state_change_prompt,
 )
-from spotlight.affordance.vlm import VLMClient
+from spotlight.affordance._vlm import VLMClient
 from spotlight.errors import InvalidInputError, VLMResponseError
 from spotlight.types import BBox
 
@@ -34,10 +35,8 @@ __all__ = [
     "StateChangeConfig",
     "StateChangeQuery",
     "crop_image",
-    "detect_state_change",
     "photometric_change",
     "predict_affordance",
-    "query_affordance",
     "query_state_change",
 ]
 
@@ -47,34 +46,64 @@ _SATURATED = 0.97  # luminance (0..1) treated as clipped
 
 
 class AffordanceConfig(BaseModel):
-    """Keyword arguments of :func:`predict_affordance` / :func:`query_affordance` (same names)."""
+    """Settings of :func:`predict_affordance` (pydantic, frozen; an impossible value names its field)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    variant: PromptVariant = "default"
-    structured: bool = True
-    max_reasks: int = Field(default=1, ge=0, le=5)
+    variant: PromptVariant = Field(
+        "default",
+        description="'default' (JSON prompt) or 'paper' (the authors' comma-format prompt).",
+    )
+    structured: bool = Field(
+        True, description="Request structured output with SwitchAffordance.json_schema()."
+    )
+    max_reasks: int = Field(
+        1,
+        ge=0,
+        le=5,
+        description="After an unusable answer (VLMResponseError from the client or the parser), "
+        "ask again this many times with a note on what went wrong.",
+    )
 
 
 class StateChangeConfig(BaseModel):
-    """Keyword arguments of :func:`detect_state_change` / :func:`query_state_change` (same names)."""
+    """Settings of :func:`query_state_change` (pydantic, frozen; an impossible value names its field)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    variant: PromptVariant = "default"
-    structured: bool = False
-    max_reasks: int = Field(default=1, ge=0, le=5)
-    precheck: bool = False
-    precheck_threshold: float = Field(default=0.03, ge=0.0, le=1.0)
+    variant: PromptVariant = Field(
+        "default", description="'default' (verdict-line prompt) or 'paper' (the authors' prompt)."
+    )
+    structured: bool = Field(False, description='Request structured output {"change": ...}.')
+    max_reasks: int = Field(1, ge=0, le=5, description="Re-asks after an unusable answer.")
+    precheck: bool = Field(
+        False,
+        description="Run photometric_change first and answer no_change without a VLM call when "
+        "the brightness did not change.",
+    )
+    precheck_threshold: float = Field(
+        0.03, ge=0.0, le=1.0, description="threshold of the photometric pre-check."
+    )
 
 
 @dataclass(frozen=True)
 class AffordanceQuery:
-    """An affordance with its intermediates: the prompts sent and every raw answer."""
+    """What :func:`predict_affordance` returns: the affordance, the prompts sent, every raw answer.
+
+    Attributes:
+        affordance: The parsed answer.
+        answers: Every raw answer text, in order (the last one parsed).
+        prompts: The prompt of each attempt (re-asks carry a note on what went wrong).
+    """
 
     affordance: SwitchAffordance
     answers: tuple[str, ...]
     prompts: tuple[str, ...]
+
+    @property
+    def attempts(self) -> int:
+        """How many times the VLM was asked (1 + re-asks)."""
+        return len(self.prompts)
 
 
 @dataclass(frozen=True)
@@ -106,7 +135,13 @@ class PhotometricChange:
 
 @dataclass(frozen=True)
 class StateChangeQuery:
-    """A lamp verdict with its intermediates (``answers`` is empty when the pre-check skipped the VLM)."""
+    """What :func:`query_state_change` returns: the verdict and its intermediates.
+
+    Attributes:
+        change: Exactly one :class:`StateChange`.
+        answers: Every raw answer text (empty when the pre-check skipped the VLM).
+        photometric: The :func:`photometric_change` pre-check, when it ran.
+    """
 
     change: StateChange
     answers: tuple[str, ...]
@@ -116,6 +151,10 @@ class StateChangeQuery:
     def skipped_vlm(self) -> bool:
         """Whether the photometric pre-check decided without asking the VLM."""
         return not self.answers
+
+
+_AFFORDANCE = AffordanceConfig()
+_STATE_CHANGE = StateChangeConfig()
 
 
 def _ask(
@@ -146,61 +185,32 @@ def _ask(
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _check_reasks(max_reasks: Any) -> int:
-    if isinstance(max_reasks, bool) or not isinstance(max_reasks, int) or max_reasks < 0:
-        raise InvalidInputError(
-            f"max_reasks: expected an integer >= 0, got {max_reasks!r}", argument="max_reasks"
-        )
-    return max_reasks
-
-
-def query_affordance(
-    client: VLMClient,
-    crop: ImageU8,
-    *,
-    variant: PromptVariant = "default",
-    structured: bool = True,
-    max_reasks: int = 1,
-) -> AffordanceQuery:
-    """Like :func:`predict_affordance`, returning the raw answers and prompts too."""
-    img = check_rgb("crop", crop)
-    prompt = affordance_prompt(variant)
-    schema = SwitchAffordance.json_schema() if structured else None
-    aff, answers, prompts = _ask(
-        client, prompt, [img], schema, parse_affordance, _check_reasks(max_reasks)
-    )
-    return AffordanceQuery(aff, answers, prompts)
-
-
 def predict_affordance(
-    client: VLMClient,
-    crop: ImageU8,
-    *,
-    variant: PromptVariant = "default",
-    structured: bool = True,
-    max_reasks: int = 1,
-) -> SwitchAffordance:
+    client: VLMClient, crop: ImageU8, *, config: AffordanceConfig = _AFFORDANCE
+) -> AffordanceQuery:
     """Ask ``client`` what the switch in ``crop`` affords.
 
     Args:
-        client: Any :class:`~spotlight.affordance.vlm.VLMClient`.
+        client: Any :class:`~spotlight.affordance.VLMClient`.
         crop: (H, W, 3) uint8 RGB close-up of the element (see :func:`crop_image`).
-        variant: ``"default"`` (JSON prompt) or ``"paper"`` (the authors' comma-format prompt).
-        structured: Request structured output with :meth:`SwitchAffordance.json_schema`.
-        max_reasks: After an unusable answer (:class:`~spotlight.errors.VLMResponseError` from the
-            client or the parser), ask again this many times with a note on what went wrong.
+        config: Prompt variant, structured output and re-asks (see :class:`AffordanceConfig`).
 
     Returns:
-        The parsed affordance.
+        An :class:`AffordanceQuery`: ``.affordance`` is the parsed
+        :class:`SwitchAffordance`, with the prompts sent and the raw answers.
 
     Raises:
-        InvalidInputError: If ``crop`` is not a uint8 RGB image.
+        InvalidInputError: If ``crop`` is not a uint8 RGB image or ``config`` is not an
+            :class:`AffordanceConfig`.
         VLMResponseError: If the last answer is still unusable.
         VLMError: Transport failures (not re-asked; the client already retried).
     """
-    return query_affordance(
-        client, crop, variant=variant, structured=structured, max_reasks=max_reasks
-    ).affordance
+    cfg = check_config(config, AffordanceConfig)
+    img = check_rgb("crop", crop)
+    prompt = affordance_prompt(cfg.variant)
+    schema = SwitchAffordance.json_schema() if cfg.structured else None
+    aff, answers, prompts = _ask(client, prompt, [img], schema, parse_affordance, cfg.max_reasks)
+    return AffordanceQuery(aff, answers, prompts)
 
 
 def _luma(img: ImageU8) -> np.ndarray[Any, np.dtype[np.float64]]:
@@ -279,77 +289,42 @@ def query_state_change(
     after: ImageU8,
     *,
     region: BBox | None = None,
-    variant: PromptVariant = "default",
-    structured: bool = False,
-    max_reasks: int = 1,
-    precheck: bool = False,
-    precheck_threshold: float = 0.03,
+    config: StateChangeConfig = _STATE_CHANGE,
 ) -> StateChangeQuery:
-    """Like :func:`detect_state_change`, returning the raw answers and the pre-check too."""
-    b = check_rgb("before", before)
-    a = check_rgb("after", after)
-    photo = None
-    if precheck or region is not None:
-        photo = photometric_change(b, a, region, threshold=precheck_threshold)
-        if precheck and not photo.changed:
-            logger.debug("photometric pre-check: no change (delta %.4f); VLM skipped", photo.delta)
-            return StateChangeQuery(StateChange(change="no_change"), (), photo)
-    schema = StateChange.json_schema() if structured else None
-    change, answers, _ = _ask(
-        client,
-        state_change_prompt(variant),
-        [b, a],
-        schema,
-        parse_state_change,
-        _check_reasks(max_reasks),
-    )
-    return StateChangeQuery(change, answers, photo)
-
-
-def detect_state_change(
-    client: VLMClient,
-    before: ImageU8,
-    after: ImageU8,
-    *,
-    region: BBox | None = None,
-    variant: PromptVariant = "default",
-    structured: bool = False,
-    max_reasks: int = 1,
-    precheck: bool = False,
-    precheck_threshold: float = 0.03,
-) -> StateChange:
     """Ask ``client`` whether a lamp changed between ``before`` and ``after`` (one image pair).
 
     Args:
-        client: Any :class:`~spotlight.affordance.vlm.VLMClient`.
+        client: Any :class:`~spotlight.affordance.VLMClient`.
         before: (H, W, 3) uint8 RGB view of the lamp before operating a switch.
         after: The same view after.
-        region: Optional lamp box, used by the photometric pre-check.
-        variant: ``"default"`` (verdict-line prompt) or ``"paper"`` (the authors' prompt).
-        structured: Request structured output ``{"change": ...}``.
-        max_reasks: Re-asks after an unusable answer.
-        precheck: Run :func:`photometric_change` first and answer ``no_change`` without a VLM call
-            when the brightness did not change.
-        precheck_threshold: ``threshold`` of the pre-check.
+        region: Optional lamp box (pixels), used by the photometric pre-check; when given, the
+            pre-check runs (and is returned) even with ``config.precheck`` off.
+        config: Prompt variant, structured output, re-asks and the pre-check (see
+            :class:`StateChangeConfig`).
 
     Returns:
-        Exactly one :class:`StateChange`.
+        A :class:`StateChangeQuery`: ``.change`` is exactly one :class:`StateChange`, with the
+        raw answers and the pre-check.
 
     Raises:
-        InvalidInputError: For bad images.
+        InvalidInputError: For bad images or a ``config`` that is not a
+            :class:`StateChangeConfig`.
         VLMResponseError: If the last answer is unusable.
     """
-    return query_state_change(
-        client,
-        before,
-        after,
-        region=region,
-        variant=variant,
-        structured=structured,
-        max_reasks=max_reasks,
-        precheck=precheck,
-        precheck_threshold=precheck_threshold,
-    ).change
+    cfg = check_config(config, StateChangeConfig)
+    b = check_rgb("before", before)
+    a = check_rgb("after", after)
+    photo = None
+    if cfg.precheck or region is not None:
+        photo = photometric_change(b, a, region, threshold=cfg.precheck_threshold)
+        if cfg.precheck and not photo.changed:
+            logger.debug("photometric pre-check: no change (delta %.4f); VLM skipped", photo.delta)
+            return StateChangeQuery(StateChange(change="no_change"), (), photo)
+    schema = StateChange.json_schema() if cfg.structured else None
+    change, answers, _ = _ask(
+        client, state_change_prompt(cfg.variant), [b, a], schema, parse_state_change, cfg.max_reasks
+    )
+    return StateChangeQuery(change, answers, photo)
 
 
 def crop_image(rgb: ImageU8, bbox: BBox, *, margin: float = 0.1) -> ImageU8:

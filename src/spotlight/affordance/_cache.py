@@ -1,4 +1,4 @@
-"""An on-disk answer cache and record/replay wrapper for any :class:`~spotlight.affordance.vlm.VLMClient`.
+"""An on-disk answer cache and record/replay wrapper for any :class:`~spotlight.affordance.VLMClient`.
 
 Each answer is one JSON file named by the SHA-256 of ``(model, prompt, schema, image bytes)``,
 written atomically (temporary file in the same folder, then :func:`os.replace`), so concurrent
@@ -22,7 +22,7 @@ from typing import Any, Literal, TypeAlias
 
 from spotlight._typing import ImageU8
 from spotlight.affordance._images import check_rgb, image_digest_bytes
-from spotlight.affordance.vlm import VLMClient
+from spotlight.affordance._vlm import VLMClient
 from spotlight.errors import InvalidInputError, VLMError
 
 __all__ = ["CacheMode", "CachedVLMClient", "cache_key"]

@@ -29,7 +29,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from spotlight.affordance import _vocab as vocab
-from spotlight.affordance.answers import StateChange, SwitchAffordance
+from spotlight.affordance._answers import StateChange, SwitchAffordance
 from spotlight.errors import InvalidInputError, VLMResponseError
 
 __all__ = ["parse_affordance", "parse_state_change"]
