@@ -327,7 +327,7 @@ def bench_photometric(
 
 
 def _uncompensated(b: Any, a: Any, box: BBox, thr: float) -> Any:
-    from spotlight.affordance.predict import PhotometricChange
+    from spotlight.affordance import PhotometricChange
 
     H, W = b.shape[:2]
     r = box.clip(W, H)
@@ -440,7 +440,7 @@ def bench_simulated_vlm() -> dict[str, Any]:
     except (ImportError, AttributeError):
         print("\n4. SimulatedVLM: not available in spotlight.sim yet; skipped")
         return {"available": False}
-    from spotlight.affordance import crop_image, query_affordance
+    from spotlight.affordance import AffordanceConfig, crop_image, predict_affordance
 
     world = sim.make_world("test_rig", seed=0)
     vlm = SimulatedVLM(world, seed=0)
@@ -463,7 +463,8 @@ def bench_simulated_vlm() -> dict[str, Any]:
                 symbol_hint=m.symbol_hint,
             )  # type: ignore[arg-type]
             try:
-                got = query_affordance(vlm, crop, variant=variant, structured=structured).affordance  # type: ignore[arg-type]
+                cfg = AffordanceConfig(variant=variant, structured=structured)  # type: ignore[arg-type]
+                got = predict_affordance(vlm, crop, config=cfg).affordance
             except VLMResponseError:
                 refused += 1
                 continue

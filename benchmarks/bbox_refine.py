@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import print_table, write_result
 
-from spotlight.bbox_refine import refine_bbox_detailed
+from spotlight.bbox_refine import RefineConfig, refine_bbox
 from spotlight.types import BBox
 
 REPO = Path(__file__).resolve().parents[1]
@@ -40,7 +40,7 @@ REAL = SHARED / "datasets" / "switch_detection"
 SIGMA = 0.08
 WORSE = 0.02
 
-#: name -> keyword overrides of refine_bbox; each switches one design choice of the default
+#: name -> RefineConfig field overrides; each switches one design choice of the default
 #: back to what the paper (or a naive version) does.
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
@@ -161,9 +161,10 @@ def evaluate(
 
     cv2.setRNGSeed(0)  # HoughLinesP (the paper's method) draws from OpenCV's global RNG
     before, after, times, cpu, fell = [], [], [], [], 0
+    cfg = RefineConfig(**kwargs)
     for case, box in zip(cases, boxes, strict=True):
         t0, c0 = time.perf_counter(), time.process_time()
-        res = refine_bbox_detailed(case.image, box, **kwargs)
+        res = refine_bbox(case.image, box, config=cfg)
         times.append((time.perf_counter() - t0) * 1e3)
         cpu.append((time.process_time() - c0) * 1e3)
         before.append(case.truth.iou(res.input_box))
@@ -197,7 +198,7 @@ def interleaved_timing(cases: list[Case], boxes: list[BBox], repeats: int = 3) -
             walls, cpus = [], []
             for _ in range(repeats if method == "default" else 1):
                 t0, c0 = time.perf_counter(), time.process_time()
-                refine_bbox_detailed(case.image, box, method=method)
+                refine_bbox(case.image, box, config=RefineConfig(method=method))
                 walls.append((time.perf_counter() - t0) * 1e3)
                 cpus.append((time.process_time() - c0) * 1e3)
             out[method].append(min(walls))

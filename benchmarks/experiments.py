@@ -144,7 +144,7 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
                 continue
             cx, cy = truth.bbox.center
             det = min(dets, key=lambda d: math.hypot(d.bbox.center[0] - cx, d.bbox.center[1] - cy))
-            ref = bbox_refine.refine_bbox(frame.rgb, det.bbox, **pipe.config.refine.model_dump())
+            ref = bbox_refine.refine_bbox(frame.rgb, det.bbox, config=pipe.config.refine).box
             rows.append(
                 {
                     "model": el.model,

@@ -57,7 +57,6 @@ from spotlight.pose import (
     PoseEstimate,
     average_poses,
     estimate_pose,
-    estimate_pose_detailed,
     fit_plane_ransac,
     gate_view,
     refinement_viewpoints,
@@ -248,7 +247,7 @@ def bench_estimate(quick: bool) -> dict[str, Any]:
     cx, cy = out.truth[0].bbox.center if out.truth else (320.0, 240.0)
     box = BBox(cx - 50, cy - 50, cx + 50, cy + 50)
     t = time_call(lambda: estimate_pose(out.frame, box), repeats=20 if quick else 60, warmup=5)
-    est = estimate_pose_detailed(out.frame, box)
+    est = estimate_pose(out.frame, box)
     return {
         "box_px": "100x100",
         "valid_points": est.quality.n_valid,
@@ -293,7 +292,7 @@ def _frame_with_reported_pose(out: Any, T_reported: Transform) -> RGBDFrame:
 def collect_views(trials: int, seed: int) -> list[dict[str, Any]]:
     """Render coarse + 4 close-up frames per (trial, switch); the boxes and reported poses."""
     K: CameraIntrinsics = sim.default_intrinsics(640, 480)
-    base = PoseConfig().model_dump()
+    base = PoseConfig()
     cases = []
     for trial in range(trials):
         world = sim.make_world("test_rig", seed=seed + trial)
@@ -314,7 +313,9 @@ def collect_views(trials: int, seed: int) -> list[dict[str, Any]]:
                 continue
             coarse_frame = _frame_with_reported_pose(out, _noisy(T_true, rng, 0.002, 0.2))
             try:
-                coarse = estimate_pose(coarse_frame, _perturb(box, rng, 3.0, 0.0), **base)
+                coarse = estimate_pose(
+                    coarse_frame, _perturb(box, rng, 3.0, 0.0), config=base
+                ).pose
             except PoseError:
                 continue
             views = []
@@ -349,12 +350,13 @@ def evaluate(
     """Per case, N and method: normal and centre error (None when no view survived)."""
     records = []
     rng = np.random.default_rng(seed)  # the same box perturbations for every configuration
+    config = PoseConfig(**cfg)
     for c in cases:
         truth: ElementPose = c["truth"]
         try:
             coarse = estimate_pose(
-                c["coarse_frame"], _perturb(c["coarse_box"], rng, jitter, 0.0), **cfg
-            )
+                c["coarse_frame"], _perturb(c["coarse_box"], rng, jitter, 0.0), config=config
+            ).pose
         except PoseError:
             coarse = None
         ests: list[PoseEstimate | None] = []
@@ -364,7 +366,7 @@ def evaluate(
                 continue
             vbox = _perturb(v[1], rng, jitter, bad_box)
             try:
-                e = estimate_pose_detailed(v[0], vbox, **cfg)
+                e = estimate_pose(v[0], vbox, config=config)
             except PoseError:
                 ests.append(None)
                 continue

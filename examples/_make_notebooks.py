@@ -24,11 +24,11 @@ NOTEBOOKS: dict[str, list[tuple[str, str]]] = {
         ),
         (
             "code",
-            "truth = {t.element_id: t.bbox for t in out.truth}\nfor d in dets:\n    refined = sl.bbox_refine.refine_bbox(rgb, d.bbox)\n    best = max(truth.values(), key=lambda b: b.iou(d.bbox))\n    print(f'IoU to truth: detector {d.bbox.iou(best):.3f} -> refined {refined.iou(best):.3f}')",
+            "truth = {t.element_id: t.bbox for t in out.truth}\nfor d in dets:\n    refined = sl.bbox_refine.refine_bbox(rgb, d.bbox).box\n    best = max(truth.values(), key=lambda b: b.iou(d.bbox))\n    print(f'IoU to truth: detector {d.bbox.iou(best):.3f} -> refined {refined.iou(best):.3f}')",
         ),
         (
             "code",
-            "pose = sl.pose.estimate_pose(out.frame, sl.bbox_refine.refine_bbox(rgb, dets[0].bbox)) if dets else None\npose",
+            "pose = sl.pose.estimate_pose(out.frame, sl.bbox_refine.refine_bbox(rgb, dets[0].bbox).box).pose if dets else None\npose",
         ),
     ],
     "02_pipeline_in_simulation.ipynb": [

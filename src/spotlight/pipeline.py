@@ -32,6 +32,7 @@ from spotlight._steps import (
 )
 from spotlight.affordance import AffordanceConfig
 from spotlight.bbox_refine import RefineConfig
+from spotlight.detect import DetectConfig
 from spotlight.errors import AffordanceError, InvalidInputError, PoseError, RobotError, VLMError
 from spotlight.geometry import HAND_CAMERA, look_at
 from spotlight.pose import PoseConfig
@@ -51,7 +52,6 @@ if TYPE_CHECKING:
 __all__ = [
     "AffordResult",
     "Candidate",
-    "DetectConfig",
     "InteractionResult",
     "LocateResult",
     "Pipeline",
@@ -62,16 +62,6 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
-
-
-class DetectConfig(BaseModel):
-    """Keyword arguments of ``YoloDetector.detect``."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-    conf: float = Field(0.25, ge=0.0, le=1.0)
-    iou: float = Field(0.7, ge=0.0, le=1.0)
-    imgsz: int = Field(640, ge=32, le=4096)
-    max_det: int = Field(50, ge=1)
 
 
 class PipelineConfig(BaseModel):

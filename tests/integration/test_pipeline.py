@@ -14,9 +14,9 @@ import pytest
 from spotlight import sim
 from spotlight.errors import InvalidInputError, RobotError
 from spotlight.eval import robot_placement
+from spotlight.detect import DetectConfig
 from spotlight.pipeline import (
     Candidate,
-    DetectConfig,
     InteractionResult,
     LocateResult,
     Pipeline,

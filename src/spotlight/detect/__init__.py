@@ -14,17 +14,12 @@ from __future__ import annotations
 
 # Training / evaluation names (train, evaluate, metrics) are exported below by their module owner.
 from spotlight.detect import metrics
-from spotlight.detect._checkpoint import (
-    LoadedCheckpoint,
-    RestrictedUnpickler,
-    load_checkpoint,
-    read_torch_pickle,
-    save_safetensors,
-)
+from spotlight.detect._checkpoint import LoadedCheckpoint, load_checkpoint, read_torch_pickle
+from spotlight.detect._config import DetectConfig
 from spotlight.detect._detector import YoloDetector
-from spotlight.detect._model import SCALES, ModelConfig, YoloV8, build_model, make_anchors
-from spotlight.detect._nms import NmsResult, box_iou, nms, non_max_suppression, xywh2xyxy
-from spotlight.detect._onnx import OnnxDetector, export_onnx
+from spotlight.detect._model import ModelConfig, YoloV8, build_model
+from spotlight.detect._nms import NmsResult, box_iou, nms, non_max_suppression
+from spotlight.detect._onnx import OnnxDetector
 from spotlight.detect._postfilter import (
     filter_area,
     filter_detections,
@@ -35,33 +30,28 @@ from spotlight.detect._preprocess import LetterboxInfo, letterbox, scale_boxes, 
 from spotlight.detect.train import evaluate, train
 
 __all__ = [
-    "SCALES",
+    "DetectConfig",
     "LetterboxInfo",
     "LoadedCheckpoint",
     "ModelConfig",
     "NmsResult",
     "OnnxDetector",
-    "RestrictedUnpickler",
     "YoloDetector",
     "YoloV8",
     "box_iou",
     "build_model",
     "evaluate",
-    "export_onnx",
     "filter_area",
     "filter_detections",
     "filter_nested",
     "filter_squareness",
     "letterbox",
     "load_checkpoint",
-    "make_anchors",
     "metrics",
     "nms",
     "non_max_suppression",
     "read_torch_pickle",
-    "save_safetensors",
     "scale_boxes",
     "to_input_tensor",
     "train",
-    "xywh2xyxy",
 ]

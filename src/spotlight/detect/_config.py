@@ -1,0 +1,27 @@
+"""Settings of a detection call (the keyword arguments of ``YoloDetector.detect``)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["DetectConfig"]
+
+
+class DetectConfig(BaseModel):
+    """Settings of ``YoloDetector.detect`` (pydantic, frozen; an impossible value names its field).
+
+    Pass as ``detector.detect(rgb, **cfg.model_dump())``; the field names are the method's
+    keyword arguments.
+
+    Attributes:
+        conf: Least confidence kept, in [0, 1].
+        iou: NMS IoU threshold, in [0, 1].
+        imgsz: Letterbox size in pixels (the network input is ``imgsz`` × ``imgsz``).
+        max_det: Most detections returned per image.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    conf: float = Field(0.25, ge=0.0, le=1.0)
+    iou: float = Field(0.7, ge=0.0, le=1.0)
+    imgsz: int = Field(640, ge=32, le=4096)
+    max_det: int = Field(50, ge=1)
