@@ -313,9 +313,7 @@ def collect_views(trials: int, seed: int) -> list[dict[str, Any]]:
                 continue
             coarse_frame = _frame_with_reported_pose(out, _noisy(T_true, rng, 0.002, 0.2))
             try:
-                coarse = estimate_pose(
-                    coarse_frame, _perturb(box, rng, 3.0, 0.0), config=base
-                ).pose
+                coarse = estimate_pose(coarse_frame, _perturb(box, rng, 3.0, 0.0), config=base).pose
             except PoseError:
                 continue
             views = []

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from spotlight import sim
+from spotlight.detect import DetectConfig
 from spotlight.errors import InvalidInputError, RobotError
 from spotlight.eval import robot_placement
-from spotlight.detect import DetectConfig
 from spotlight.pipeline import (
     Candidate,
     InteractionResult,

@@ -15,8 +15,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spotlight._checks import check_config, check_in_range
 from spotlight._typing import ImageU8
-from spotlight.affordance._images import check_rgb
 from spotlight.affordance._answers import StateChange, SwitchAffordance
+from spotlight.affordance._images import check_rgb
 from spotlight.affordance._parse import parse_affordance, parse_state_change
 from spotlight.affordance._prompts import (
     REASK_SUFFIX,

@@ -244,7 +244,11 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     K = frame.intrinsics
     ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
     source: CenterMode = cfg.center_mode
-    z = _window_depth(frame, u, v, cfg.center_window) if cfg.center_mode == "depth" else float("nan")
+    z = (
+        _window_depth(frame, u, v, cfg.center_window)
+        if cfg.center_mode == "depth"
+        else float("nan")
+    )
     if cfg.center_mode == "surface":
         inner = bbox if cfg.surface_bbox_scale == 1.0 else bbox.expand(cfg.surface_bbox_scale)
         uv = fp.uv
