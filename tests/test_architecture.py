@@ -1,6 +1,6 @@
 """The house rules the code is held to, checked on the AST of ``src/spotlight``.
 
-- Only ``pipeline.py`` composes: no other function calls two of the four operators.
+- Only the ``pipeline`` package composes: no other function calls two of the four operators.
 - Classes stay small (≤ 250 lines) and signatures short (≤ 10 parameters, pydantic configs
   apart).
 """
@@ -59,7 +59,7 @@ def _is_pydantic_model(cls: ast.ClassDef) -> bool:
 def test_only_the_pipeline_composes_the_operators() -> None:
     offenders = []
     for rel, tree in _modules():
-        if rel == "pipeline.py":
+        if rel.startswith("pipeline/"):
             continue
         for fn in _functions(tree):
             used = _own_calls(fn) & OPERATORS
@@ -98,12 +98,9 @@ def test_signatures_are_short() -> None:
     assert not long, f"functions over {MAX_PARAMETERS} parameters:\n" + "\n".join(long)
 
 
-@pytest.mark.parametrize("rule", [test_only_the_pipeline_composes_the_operators])
-def test_the_rules_catch_a_violation(rule, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The AST walk is not vacuous: a module that composes two operators is reported."""
-    bad = ast.parse("def f(d, i, b, fr):\n    d.detect(i)\n    refine_bbox(i, b)\n")
-    monkeypatch.setattr(__import__(__name__), "_modules", lambda: [("x.py", bad)], raising=False)
-    globals_ = rule.__globals__
-    monkeypatch.setitem(globals_, "_modules", lambda: [("x.py", bad)])
-    with pytest.raises(AssertionError, match="x.py"):
-        rule()
+def test_the_composition_rule_catches_a_violation(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The AST walk is not vacuous: a module outside the pipeline composing two operators fails."""
+    bad = ast.parse("def f(d, image, box):\n    d.detect(image)\n    refine_bbox(image, box)\n")
+    monkeypatch.setitem(globals(), "_modules", lambda: [("explore/x.py", bad)])
+    with pytest.raises(AssertionError, match=r"explore/x\.py:1 f"):
+        test_only_the_pipeline_composes_the_operators()

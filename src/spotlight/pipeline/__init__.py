@@ -10,7 +10,7 @@ door or a drawer).
 
 from __future__ import annotations
 
-from spotlight.pipeline._config import ActuateConfig, DetectConfig, OpenConfig, PipelineConfig
+from spotlight.pipeline._config import ActuateConfig, OpenConfig, PipelineConfig
 from spotlight.pipeline._pipeline import Pipeline
 from spotlight.pipeline._results import (
     ActuateResult,
@@ -28,7 +28,6 @@ __all__ = [
     "ActuateResult",
     "AffordResult",
     "Candidate",
-    "DetectConfig",
     "InteractionResult",
     "LocateResult",
     "OpenConfig",

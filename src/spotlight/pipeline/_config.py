@@ -7,22 +7,14 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from spotlight.affordance import AffordanceConfig
 from spotlight.bbox_refine import RefineConfig
+from spotlight.detect import DetectConfig
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import HAND_CAMERA
 from spotlight.pose import PoseConfig
 
-__all__ = ["ActuateConfig", "DetectConfig", "OpenConfig", "PipelineConfig"]
-
-
-class DetectConfig(BaseModel):
-    """Keyword arguments of ``YoloDetector.detect``."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-    conf: float = Field(0.25, ge=0.0, le=1.0)
-    iou: float = Field(0.7, ge=0.0, le=1.0)
-    imgsz: int = Field(640, ge=32, le=4096)
-    max_det: int = Field(50, ge=1)
+__all__ = ["ActuateConfig", "OpenConfig", "PipelineConfig"]
 
 
 class ActuateConfig(BaseModel):
@@ -110,6 +102,7 @@ class PipelineConfig(BaseModel):
     refine_boxes: bool = True
     refine: RefineConfig = RefineConfig()
     pose: PoseConfig = PoseConfig()
+    affordance: AffordanceConfig = AffordanceConfig()
     viewpoints: int = Field(4, ge=1, le=32, description="close-up refinement views (paper: 4)")
     view_distance: float = Field(
         0.3, gt=0.0, le=2.0, description="camera-to-element distance of the close-up views, m"

@@ -16,10 +16,11 @@ from spotlight._steps import (
     target_point,
     touches_border,
 )
+from spotlight.detect import DetectConfig
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.geometry import look_at
 from spotlight.pipeline._actuate import actuate_mapped, relocalize_mapped
-from spotlight.pipeline._config import DetectConfig, PipelineConfig
+from spotlight.pipeline._config import PipelineConfig
 from spotlight.pipeline._open import open_front
 from spotlight.pipeline._results import (
     ActuateResult,
@@ -80,7 +81,7 @@ class Pipeline:
         for det in detections:
             box = self._refined(frame, det.bbox)
             try:
-                element = pose.estimate_pose(frame, box, **self.config.pose.model_dump())
+                element = pose.estimate_pose(frame, box, config=self.config.pose).pose
             except PoseError as exc:
                 logger.debug("no pose for %s: %s", box, exc)
                 continue
@@ -91,7 +92,7 @@ class Pipeline:
     def _refined(self, frame: RGBDFrame, box: BBox) -> BBox:
         if not self.config.refine_boxes:
             return box
-        return bbox_refine.refine_bbox(frame.rgb, box, **self.config.refine.model_dump())
+        return bbox_refine.refine_bbox(frame.rgb, box, config=self.config.refine).box
 
     def approach(self, robot: Robot, target: Any) -> InteractionOutcome:
         """Drive to ``approach_distance`` in front of a known element and aim the camera at it (coarse look)."""
@@ -174,7 +175,9 @@ class Pipeline:
         crop = affordance.crop_image(
             view.frame.rgb, view.candidate.bbox, margin=self.config.crop_margin
         )
-        aff = affordance.predict_affordance(self.vlm, crop)
+        aff = affordance.predict_affordance(
+            self.vlm, crop, config=self.config.affordance
+        ).affordance
         prims = affordance.motion_primitives(aff, element_pose, offset=self.config.press_offset)
         return AffordResult(crop, aff, prims)
 
