@@ -16,7 +16,7 @@ from torch import Tensor, nn
 
 from spotlight._deps import require
 from spotlight._typing import ImageU8
-from spotlight.detect._detector import DetectorBase
+from spotlight.detect._base import DetectorBase
 from spotlight.detect._fast import as_plain_conv, split_c2f
 from spotlight.detect._model import Detect, YoloV8, make_anchors
 from spotlight.errors import CheckpointError, InvalidInputError

@@ -13,11 +13,9 @@ from spotlight.scene_graph._build import (
     SCANNET200_SUBSET,
     InstancePredictions,
     add_spatial_relations,
-    graph_from_instances,
     read_instance_predictions,
     read_label_mapping,
 )
-from spotlight.scene_graph._graph import SceneGraph
 from spotlight.scene_graph._io import FORMAT, SCHEMA_VERSION, atomic_write_text
 from spotlight.scene_graph._records import (
     LAMP_LABELS,
@@ -33,6 +31,7 @@ from spotlight.scene_graph._records import (
     kind_from_label,
 )
 from spotlight.scene_graph._register import SupportsDetect, register_switches
+from spotlight.scene_graph._scene import SceneGraph, graph_from_instances
 
 __all__ = [
     "FORMAT",

@@ -7,7 +7,7 @@ import logging
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -15,16 +15,14 @@ import numpy.typing as npt
 from spotlight._checks import as_array, check_in_range, check_positive
 from spotlight._typing import BoolArray, FloatArray
 from spotlight.errors import InvalidInputError
+from spotlight.scene_graph._graph import SceneGraphCore
 from spotlight.scene_graph._records import NodeKind, OrientedBox, RelationKind, SceneNode
-
-if TYPE_CHECKING:
-    from spotlight.scene_graph._graph import SceneGraph
 
 __all__ = [
     "SCANNET200_SUBSET",
     "InstancePredictions",
     "add_spatial_relations",
-    "graph_from_instances",
+    "nodes_from_instances",
     "read_instance_predictions",
     "read_label_mapping",
 ]
@@ -202,7 +200,7 @@ def _instance_masks(instance_masks: Any, n_points: int) -> list[BoolArray]:
     return out
 
 
-def graph_from_instances(
+def nodes_from_instances(
     points: Any,
     colors: Any,
     instance_masks: Any,
@@ -213,36 +211,12 @@ def graph_from_instances(
     min_score: float = 0.0,
     id_prefix: str = "instance_",
     gravity_aligned: bool = True,
-) -> SceneGraph:
-    """Build a scene graph from per-instance point masks (Mask3D / OpenMask3D output).
-
-    Each kept instance becomes a node with its class label, the centroid of its points, an
-    oriented box, its score as confidence, the mean colour (``attributes["color_r/g/b"]``, 0-255)
-    and the point count (``attributes["n_points"]``). Lamps and switches start with state
-    ``None`` (unknown). No pose is set: small elements get theirs from
-    :func:`register_switches` or from interaction.
-
-    Args:
-        points: (N, 3) float world-frame scan points, metres.
-        colors: (N, 3) colours (uint8 0-255 or float 0-1), or ``None``.
-        instance_masks: (M, N) bool, or a sequence of M (N,) bool/0-1 masks.
-        labels: (M,) integer class ids.
-        scores: (M,) scores in [0, 1].
-        label_names: ``class id -> name`` mapping, or a sequence indexed by class id.
-        min_score: Instances scoring below this are skipped.
-        id_prefix: Node ids are ``f"{id_prefix}{i:04d}"`` with ``i`` the instance's index.
-        gravity_aligned: Boxes keep world z up (only yaw is fitted).
+) -> list[SceneNode]:
+    """The nodes of :func:`~spotlight.scene_graph.graph_from_instances` (arguments and errors there).
 
     Returns:
-        A :class:`~spotlight.scene_graph.SceneGraph` without relations.
-
-    Raises:
-        InvalidInputError: For a mask whose length differs from the point count, an unknown
-            class id or an empty instance (the message names the instance), or mismatched
-            ``labels``/``scores`` lengths.
+        One node per kept instance, in instance order.
     """
-    from spotlight.scene_graph._graph import SceneGraph
-
     pts = as_array("points", points, (None, 3))
     N = len(pts)
     cols: FloatArray | None = None
@@ -305,14 +279,12 @@ def graph_from_instances(
                 attributes=attrs,
             )
         )
-    g = SceneGraph()
-    g.add_nodes(nodes)
     logger.info("built scene graph: %d of %d instances kept", len(nodes), M)
-    return g
+    return nodes
 
 
 def add_spatial_relations(
-    graph: SceneGraph,
+    graph: SceneGraphCore,
     *,
     near_distance: float = 1.0,
     on_tolerance: float = 0.05,

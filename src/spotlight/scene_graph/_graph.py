@@ -1,12 +1,16 @@
-"""The :class:`SceneGraph`: typed records on a networkx ``MultiDiGraph`` that always stays valid."""
+"""The in-memory scene graph: typed records on a networkx ``MultiDiGraph`` that always stays valid.
+
+Persistence and building from a scan sit beside it, not inside it: ``_io`` and ``_build``
+work on :class:`SceneGraphCore`, and the public :class:`~spotlight.scene_graph.SceneGraph`
+(``_scene``) adds them as thin methods.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import logging
 from collections.abc import Iterable, Iterator, Sequence
-from os import PathLike
-from typing import Any
+from typing import Any, TypeVar
 
 import networkx as nx
 import numpy as np
@@ -23,27 +27,20 @@ from spotlight.scene_graph._records import (
     SceneNode,
 )
 
-__all__ = ["SceneGraph"]
+__all__ = ["SceneGraphCore"]
 
 logger = logging.getLogger(__name__)
 
 _NODE_FIELDS = frozenset(f.name for f in dataclasses.fields(SceneNode))
+_G = TypeVar("_G", bound="SceneGraphCore")
 
 
-class SceneGraph:
-    """A scene graph ``G = (V, E)`` of typed :class:`SceneNode` and :class:`Relation` records.
+class SceneGraphCore:
+    """The in-memory scene graph ``G = (V, E)``; :class:`~spotlight.scene_graph.SceneGraph` is its public face.
 
     Every mutation keeps the graph valid: node ids are unique, every edge joins two existing
     nodes, ``controls`` edges run from a switch to a lamp, and there is at most one edge per
     ``(source, target, kind)``. Records are immutable; ``update_node`` replaces them.
-
-    Examples:
-        >>> g = SceneGraph()
-        >>> g.add_node(SceneNode("sw", "light switch", [0, 0, 1]))
-        >>> g.add_node(SceneNode("lamp", "lamp", [2, 0, 1]))
-        >>> _ = g.add_relation("sw", "lamp", "controls")
-        >>> [n.id for n in g.lamps_controlled_by("sw")]
-        ['lamp']
     """
 
     def __init__(self, nodes: Iterable[SceneNode] = (), relations: Iterable[Relation] = ()) -> None:
@@ -70,11 +67,11 @@ class SceneGraph:
         kinds: dict[str, int] = {}
         for n in self:
             kinds[n.kind.value] = kinds.get(n.kind.value, 0) + 1
-        return f"SceneGraph({len(self)} nodes {kinds}, {self._g.number_of_edges()} relations)"
+        return f"{type(self).__name__}({len(self)} nodes {kinds}, {self._g.number_of_edges()} relations)"
 
-    def copy(self) -> SceneGraph:
+    def copy(self: _G) -> _G:
         """An independent copy (records are immutable and shared)."""
-        out = SceneGraph()
+        out = type(self)()
         out._g = self._g.copy()
         out.metadata = dict(self.metadata)
         return out
@@ -353,95 +350,6 @@ class SceneGraph:
         for r in rels:
             self._g.remove_edge(r.source, r.target, key=r.kind.value)
         return len(rels)
-
-    # ------------------------------------------------------------------ persistence
-    def to_dict(self) -> dict[str, Any]:
-        """The versioned node-link document (JSON-ready: arrays as lists)."""
-        from spotlight.scene_graph._io import graph_to_document
-
-        return graph_to_document(self)
-
-    @classmethod
-    def from_dict(cls, document: Any) -> SceneGraph:
-        """Inverse of :meth:`to_dict` (older schema versions are migrated).
-
-        Raises:
-            InvalidInputError: For another schema, an unknown version or invalid content.
-        """
-        from spotlight.scene_graph._io import graph_from_document
-
-        return graph_from_document(document)
-
-    def to_json(self, path: str | PathLike[str], *, indent: int | None = None) -> None:
-        """Write the graph as JSON, atomically (temp file in the same folder + rename)."""
-        from spotlight.scene_graph._io import write_json
-
-        write_json(self, path, indent=indent)
-
-    @classmethod
-    def from_json(cls, path: str | PathLike[str]) -> SceneGraph:
-        """Read a graph written by :meth:`to_json`.
-
-        Raises:
-            InvalidInputError: For a missing/unreadable file, invalid JSON, another schema
-                version (newer than this library) or invalid content.
-        """
-        from spotlight.scene_graph._io import read_json
-
-        return read_json(path)
-
-    def to_graphml(self, path: str | PathLike[str]) -> None:
-        """Export to GraphML through networkx, written atomically.
-
-        Vectors are flattened to ``*_x/_y/_z`` attributes, primitives and evidence are JSON strings.
-        """
-        from spotlight.scene_graph._io import write_graphml
-
-        write_graphml(self, path)
-
-    def to_scenefun3d(self, *, visit_id: str = "") -> dict[str, Any]:
-        """SceneFun3D-style records of every node with motion primitives.
-
-        Returns:
-            ``{"visit_id", "annotations": [{"annot_id", "label", ...}], "motions":
-            [{"annot_id", "motion_type", "motion_dir", "motion_origin", "label"}]}``.
-        """
-        from spotlight.scene_graph._io import scenefun3d_records
-
-        return scenefun3d_records(self, visit_id=visit_id)
-
-    # ------------------------------------------------------------------ building
-    @classmethod
-    def from_instances(
-        cls,
-        points: Any,
-        colors: Any,
-        instance_masks: Any,
-        labels: Any,
-        scores: Any,
-        label_names: Any,
-        *,
-        min_score: float = 0.0,
-        id_prefix: str = "instance_",
-        gravity_aligned: bool = True,
-    ) -> SceneGraph:
-        """Build a graph from an instance-segmented point cloud (Mask3D / OpenMask3D style).
-
-        See :func:`spotlight.scene_graph.graph_from_instances` for the arguments.
-        """
-        from spotlight.scene_graph._build import graph_from_instances
-
-        return graph_from_instances(
-            points,
-            colors,
-            instance_masks,
-            labels,
-            scores,
-            label_names,
-            min_score=min_score,
-            id_prefix=id_prefix,
-            gravity_aligned=gravity_aligned,
-        )
 
 
 def _kind(kind: NodeKind | str) -> NodeKind:

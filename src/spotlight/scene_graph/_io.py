@@ -9,12 +9,13 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spotlight.errors import InvalidInputError
+from spotlight.scene_graph._graph import SceneGraphCore
 from spotlight.scene_graph._records import (
     AttributeValue,
     ControlEvidence,
@@ -23,9 +24,6 @@ from spotlight.scene_graph._records import (
     SceneNode,
 )
 from spotlight.types import ElementPose, MotionPrimitive
-
-if TYPE_CHECKING:
-    from spotlight.scene_graph._graph import SceneGraph
 
 __all__ = [
     "FORMAT",
@@ -40,6 +38,8 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+_G = TypeVar("_G", bound=SceneGraphCore)
 
 #: The ``format`` value of every scene-graph document.
 FORMAT = "spotlight.scene_graph"
@@ -170,7 +170,7 @@ def _link_doc(r: Relation) -> dict[str, Any]:
     }
 
 
-def graph_to_document(graph: SceneGraph) -> dict[str, Any]:
+def graph_to_document(graph: SceneGraphCore) -> dict[str, Any]:
     """The versioned node-link document of ``graph`` (the layout of ``nx.node_link_data``)."""
     return {
         "format": FORMAT,
@@ -219,15 +219,13 @@ def _migrate(document: Any) -> dict[str, Any]:
     return out
 
 
-def graph_from_document(document: Any) -> SceneGraph:
-    """Validate a document (migrating older versions) and build the graph.
+def graph_from_document(document: Any, cls: type[_G]) -> _G:
+    """Validate a document (migrating older versions) and build a ``cls`` graph from it.
 
     Raises:
         InvalidInputError: For another format, an unsupported version or invalid content
             (the message says where).
     """
-    from spotlight.scene_graph._graph import SceneGraph
-
     doc = _migrate(document)
     try:
         parsed = _GraphDoc.model_validate(doc)
@@ -265,7 +263,7 @@ def graph_from_document(document: Any) -> SceneGraph:
                 attributes=nd.attributes,
             )
         )
-    g = SceneGraph()
+    g = cls()
     g.add_nodes(nodes)
     g.metadata = dict(parsed.graph)
     for ld in parsed.links:
@@ -317,7 +315,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
 
 
 def write_json(
-    graph: SceneGraph, path: str | os.PathLike[str], *, indent: int | None = None
+    graph: SceneGraphCore, path: str | os.PathLike[str], *, indent: int | None = None
 ) -> None:
     """Write ``graph`` as versioned JSON, atomically."""
     text = json.dumps(graph_to_document(graph), indent=indent, allow_nan=False)
@@ -325,8 +323,8 @@ def write_json(
     logger.debug("wrote scene graph (%d nodes) to %s", len(graph), path)
 
 
-def read_json(path: str | os.PathLike[str]) -> SceneGraph:
-    """Read a graph written by :func:`write_json`.
+def read_json(path: str | os.PathLike[str], cls: type[_G]) -> _G:
+    """Read a graph written by :func:`write_json` as a ``cls``.
 
     Raises:
         InvalidInputError: For a missing file, invalid JSON or an invalid document.
@@ -343,12 +341,12 @@ def read_json(path: str | os.PathLike[str]) -> SceneGraph:
             f"path: {str(p)!r} is not valid JSON: {exc}", argument="path"
         ) from exc
     try:
-        return graph_from_document(doc)
+        return graph_from_document(doc, cls)
     except InvalidInputError as exc:
         raise InvalidInputError(f"path: {str(p)!r}: {exc}", argument="path") from exc
 
 
-def write_graphml(graph: SceneGraph, path: str | os.PathLike[str]) -> None:
+def write_graphml(graph: SceneGraphCore, path: str | os.PathLike[str]) -> None:
     """Export ``graph`` to GraphML (networkx writer), atomically.
 
     Node attributes: ``label``, ``kind``, ``class_id`` (-1 when none), ``centroid_x/y/z``,
@@ -397,7 +395,7 @@ def write_graphml(graph: SceneGraph, path: str | os.PathLike[str]) -> None:
     atomic_write_text(path, text)
 
 
-def scenefun3d_records(graph: SceneGraph, *, visit_id: str = "") -> dict[str, Any]:
+def scenefun3d_records(graph: SceneGraphCore, *, visit_id: str = "") -> dict[str, Any]:
     """SceneFun3D-style annotation and motion records of the nodes that have primitives.
 
     SceneFun3D describes each functional element by an ``annot_id`` and each motion by

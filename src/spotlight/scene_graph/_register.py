@@ -15,7 +15,7 @@ from spotlight.scene_graph._records import NodeKind, SceneNode
 from spotlight.types import Detection, RGBDFrame, SupportsDetect
 
 if TYPE_CHECKING:
-    from spotlight.scene_graph._graph import SceneGraph
+    from spotlight.scene_graph._scene import SceneGraph
 
 __all__ = ["SupportsDetect", "register_switches"]
 
