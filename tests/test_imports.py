@@ -12,8 +12,9 @@ plus a ``TYPE_CHECKING`` block for the type checker), so it is left out of the g
 Layers, bottom to top (DESIGN.md "Layout"): the foundation (values, frames, errors, checks);
 the pure operators; the robot interface; ``pipeline``; ``explore`` and ``eval``; then
 ``sim``, ``viz``, ``cli`` and ``testing``. A module may import its own top-level package and
-any lower layer. Only ``eval``, ``cli`` and ``testing`` may import ``sim``, ``eval``, ``cli``
-or ``viz``, and ``viz`` may import ``sim`` (it draws simulator worlds).
+any lower layer; an operator imports another operator only where ``OPERATOR_IMPORTS`` says
+so. Only ``eval``, ``cli`` and ``testing`` may import ``sim``, ``eval``, ``cli`` or ``viz``, and
+``viz`` may import ``sim`` (it draws simulator worlds).
 """
 
 from __future__ import annotations
@@ -41,6 +42,12 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"explore", "eval"}),
     frozenset({"sim", "viz", "cli", "testing"}),
 )
+# An operator imports the foundation and, of the other operators, only these.
+OPERATOR_IMPORTS: dict[str, frozenset[str]] = {
+    "articulated": frozenset({"pose"}),
+    "lifting": frozenset({"pose"}),
+    "scene_graph": frozenset({"lifting"}),
+}
 TOP_ONLY = frozenset({"sim", "eval", "cli", "viz"})
 TOP_ONLY_IMPORTERS = frozenset({"eval", "cli", "testing"})
 
@@ -180,3 +187,7 @@ def test_imports_point_down_the_layers(owner: str, target: str) -> None:
         assert src in allowed, f"{owner} imports {target}; only eval, cli and testing may"
     else:
         assert _layer(dst) <= _layer(src), f"{owner} imports {target}, from a higher layer"
+    if _layer(src) == _layer(dst) == _layer("detect"):
+        assert dst in OPERATOR_IMPORTS.get(src, frozenset()), (
+            f"{owner} imports {target}: operators stay independent (OPERATOR_IMPORTS)"
+        )

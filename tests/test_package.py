@@ -1,8 +1,7 @@
-"""Package-level guards: light import, import direction, sorted __all__, errors, the Robot protocol."""
+"""Package-level guards: light import, sorted __all__, errors, the Robot protocol (imports: test_imports.py)."""
 
 from __future__ import annotations
 
-import ast
 import importlib
 import json
 import pkgutil
@@ -18,48 +17,6 @@ from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
 
 SRC = Path(spotlight.__file__).resolve().parent
 API_SURFACE = Path(__file__).parent / "data" / "api_surface.json"
-
-# Modules that may import only the foundation and third-party code (DESIGN.md "Layout").
-LOW_LEVEL = ("detect", "bbox_refine", "pose", "affordance", "articulated")
-FOUNDATION = {"types", "geometry", "errors", "_checks", "_typing", "_deps", "_progress", "_version"}
-TOP_ONLY = {
-    "sim",
-    "eval",
-    "cli",
-    "viz",
-}  # imported only by tests, examples, eval, cli (and sim itself)
-
-
-def _top(module: str) -> str:
-    return module.split(".")[1] if module.startswith("spotlight.") else ""
-
-
-def _spotlight_imports(path: Path) -> set[str]:
-    """Absolute ``spotlight.*`` modules imported anywhere in ``path`` (also inside functions)."""
-    tree = ast.parse(path.read_text())
-    found: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            found |= {a.name for a in node.names if a.name.startswith("spotlight")}
-        elif (
-            isinstance(node, ast.ImportFrom)
-            and node.module
-            and node.level == 0
-            and node.module.startswith("spotlight")
-        ):
-            found.add(node.module)
-            if node.module == "spotlight":
-                found |= {f"spotlight.{a.name}" for a in node.names}
-    return found
-
-
-def _owner(path: Path) -> str:
-    rel = path.relative_to(SRC)
-    return rel.parts[0].removesuffix(".py")
-
-
-def _source_files() -> list[Path]:
-    return sorted(p for p in SRC.rglob("*.py"))
 
 
 def test_import_is_light() -> None:
@@ -78,25 +35,6 @@ def test_version_is_exposed() -> None:
     )
     assert out.stdout.strip() == spotlight.__version__
     assert spotlight.__version__.count(".") >= 2
-
-
-@pytest.mark.parametrize("path", _source_files(), ids=lambda p: str(p.relative_to(SRC)))
-def test_import_direction(path: Path) -> None:
-    owner = _owner(path)
-    for module in _spotlight_imports(path):
-        target = _top(module)
-        if not target or target == owner or owner == "__init__":
-            continue  # the package root only re-exports lazily
-        if owner in LOW_LEVEL:
-            allowed = FOUNDATION | ({"pose"} if owner == "articulated" else set())
-            assert target in allowed, (
-                f"{path.relative_to(SRC)}: {owner} must not import spotlight.{target}"
-            )
-        if target in TOP_ONLY:
-            allowed_owners = {"eval", "cli"} | ({"viz"} if target == "sim" else set())
-            assert owner in allowed_owners, (
-                f"{path.relative_to(SRC)}: only eval and cli may import spotlight.{target}"
-            )
 
 
 def _isort_key(name: str) -> tuple[int, str]:
