@@ -45,7 +45,7 @@ from spotlight import sim
 from spotlight.articulated import ArticulationKind, estimate_articulation, opening_trajectory
 from spotlight.errors import PoseError
 from spotlight.geometry import look_at, rotation_about_axis
-from spotlight.sim._articulation import (
+from spotlight.sim import (
     execute_opening,
     front_bbox,
     front_corners,

@@ -21,7 +21,7 @@ from spotlight.articulated import (
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, look_at, rotation_about_axis
 from spotlight.robot import OutcomeStatus, SE2Pose
-from spotlight.sim._articulation import (
+from spotlight.sim import (
     execute_opening,
     follow_trajectory,
     front_bbox,

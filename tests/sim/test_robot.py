@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from spotlight import sim
+from spotlight.articulated import opening_trajectory
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at, orthonormal_basis
 from spotlight.robot import OutcomeStatus, Robot, SE2Pose
@@ -265,15 +266,41 @@ def test_drawer_and_door() -> None:
     assert robot.execute(pull, at=h.pose).ok
     assert dr.extension == pytest.approx(dr.max_extension)
     assert np.asarray(world.element(dr.handle_id).center)[1] == pytest.approx(h.center[1])
-    door = world.door("door_kitchen")
-    hd = world.element(door.handle_id)
-    robot = _robot_at(world, hd.element_id, distance=0.7)
-    bad = MotionPrimitive(TURN, (1.0, 0.0, 0.0), door.hinge_origin)
-    assert robot.execute(bad, at=hd.pose).status is OutcomeStatus.STALLED
-    good = MotionPrimitive(TURN, door.hinge_axis, door.hinge_origin)
-    out = robot.execute(good, at=hd.pose)
+
+
+def _door_robot(world: sim.World) -> sim.SimulatedRobot:
+    robot = sim.SimulatedRobot(world, **IDEAL)
+    assert robot.move_base(SE2Pose(3.6, 1.7, 0.0)).ok  # the kitchen door's whole arc in reach
+    return robot
+
+
+def test_a_turn_at_a_door_handle_drags_the_door_as_a_trajectory_does() -> None:
+    # one door physics: execute(turn) and follow_trajectory give the same door
+    by_turn, by_path = sim.make_world("apartment"), sim.make_world("apartment")
+    art = sim.true_articulation(by_turn, "door_kitchen")
+    turned = _door_robot(by_turn).execute(art.primitive, at=art.handle_pose)
+    followed = _door_robot(by_path).follow_trajectory(opening_trajectory(art, include_grasp=True))
+    assert turned.ok, turned.reason
+    assert followed.ok, followed.reason
+    assert turned.duration_s == pytest.approx(followed.duration_s)
+    angle = by_turn.door("door_kitchen").angle
+    assert angle == pytest.approx(math.pi / 2, abs=0.01)
+    assert angle == pytest.approx(by_path.door("door_kitchen").angle, abs=1e-9)
+    # turning the other way closes it again
+    closing = MotionPrimitive(TURN, -art.axis, art.origin)
+    opened = sim.true_articulation(by_turn, "door_kitchen")
+    out = _door_robot(by_turn).execute(closing, at=opened.handle_pose)
     assert out.ok, out.reason
-    assert door.angle > 1.0
+    assert by_turn.door("door_kitchen").angle == pytest.approx(0.0, abs=0.01)
+
+
+def test_a_turn_about_the_wrong_axis_loses_the_door_handle() -> None:
+    world = sim.make_world("apartment")
+    art = sim.true_articulation(world, "door_kitchen")
+    wrong = MotionPrimitive(TURN, (0.0, 1.0, 0.0), art.handle_center)
+    out = _door_robot(world).execute(wrong, at=art.handle_pose)
+    assert out.status is OutcomeStatus.CONTACT_LOST, out.reason
+    assert world.door("door_kitchen").angle < math.radians(5)
 
 
 def test_lamp_appearance_follows_state() -> None:

@@ -13,9 +13,6 @@ Examples:
 from __future__ import annotations
 
 from spotlight.sim._articulation import (
-    OpeningResult,
-    execute_opening,
-    follow_trajectory,
     front_bbox,
     front_corners,
     true_articulation,
@@ -35,6 +32,7 @@ from spotlight.sim._models import (
     SwitchElement,
     World,
 )
+from spotlight.sim._physics import OpeningResult, execute_opening, follow_trajectory
 from spotlight.sim._render import (
     ElementTruth,
     RenderedFrame,

@@ -11,10 +11,20 @@ from typing import Any
 import numpy as np
 
 from spotlight._checks import check_positive
+from spotlight.articulated import gripper_frame
 from spotlight.errors import InvalidInputError
-from spotlight.geometry import HAND_CAMERA, Transform, as_transform, orthonormal_basis
+from spotlight.geometry import HAND_CAMERA, Transform, as_transform
 from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
-from spotlight.sim._models import Button, HandleElement, SwitchElement, World
+from spotlight.sim._models import World
+from spotlight.sim._physics import (
+    SPEED,
+    base_blocked,
+    door_handle_at,
+    execute_opening,
+    push,
+    turn,
+    turn_waypoints,
+)
 from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics, render
 from spotlight.types import ElementPose, MotionPrimitive, MotionType, RGBDFrame
 
@@ -27,11 +37,6 @@ _TURN_PATH = 0.5  # m of path per radian turned: the feet of a turning base trav
 _CAM_FROM_LOOK = np.array(
     [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
 )  # cols: cam x,y,z in body
-
-
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
 def _small_rigid(rotvec: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -320,7 +325,7 @@ class SimulatedRobot:
         target_true = SE2Pose(
             float(p_true[0]), float(p_true[1]), pose.yaw + (self._true.yaw - self._believed.yaw)
         )
-        why = self._blocked(target_true.x, target_true.y)
+        why = base_blocked(self.world, target_true.x, target_true.y)
         if why:
             self.sim_time_s += 0.1
             return _outcome(OutcomeStatus.UNREACHABLE, why, 0.1)
@@ -338,37 +343,6 @@ class SimulatedRobot:
         self._believed = pose
         self.sim_time_s += duration
         return _outcome(OutcomeStatus.SUCCESS, "", duration)
-
-    def _blocked(self, x: float, y: float) -> str:
-        w = self.world
-        if w.floor_bounds and not any(
-            x0 <= x <= x1 and y0 <= y <= y1 for x0, y0, x1, y1 in w.floor_bounds
-        ):
-            return f"base target ({x:.2f}, {y:.2f}) is outside the floor map"
-        r = 0.3
-        for box in w.boxes:
-            if (
-                box.center[2] - box.size[2] / 2 > 0.5
-                or box.name in ("floor",)
-                or box.size[2] < 0.05
-            ):
-                continue
-            c, s = math.cos(-box.yaw), math.sin(-box.yaw)
-            dx, dy = x - box.center[0], y - box.center[1]
-            lx, ly = c * dx - s * dy, s * dx + c * dy
-            qx = max(abs(lx) - box.size[0] / 2, 0.0)
-            qy = max(abs(ly) - box.size[1] / 2, 0.0)
-            if math.hypot(qx, qy) < r:
-                return f"the footprint at ({x:.2f}, {y:.2f}) would hit {box.name!r}"
-        for d in w.doors:
-            c3, size, R = d.leaf_box()
-            along = R[:2, 0] / (np.linalg.norm(R[:2, 0]) + 1e-12)
-            rel = np.array([x, y]) - c3[:2]
-            a = abs(float(rel @ along)) - size[0] / 2
-            b = abs(float(rel @ np.array([-along[1], along[0]]))) - size[1] / 2
-            if math.hypot(max(a, 0.0), max(b, 0.0)) < r:
-                return f"the footprint at ({x:.2f}, {y:.2f}) would hit door {d.door_id!r}"
-        return ""
 
     def move_camera(
         self, T_world_camera: Transform | Any, *, timeout_s: float = 10.0
@@ -452,6 +426,9 @@ class SimulatedRobot:
         axis = M[:3, :3] @ primitive.axis
         at_c = M[:3, :3] @ at.center + M[:3, 3] + slip
         at_n = M[:3, :3] @ at.normal
+        if primitive.type is MotionType.ROTATION and door_handle_at(self.world, at_c) is not None:
+            grasp = gripper_frame(ElementPose(at_c, at_n))
+            return self._drag(turn_waypoints(grasp, axis, origin), timeout, "execute")
         shoulder = self._shoulder_true()
         contact = (
             at_c
@@ -480,9 +457,15 @@ class SimulatedRobot:
             )
         self.sim_time_s += duration
         if primitive.type is MotionType.TRANSLATION:
-            status, reason = self._push(origin, -axis)
+            status, reason = push(self.world, origin, -axis, tolerance_deg=self.push_tolerance_deg)
         else:
-            status, reason = self._turn(origin, axis, at_c)
+            status, reason = turn(
+                self.world,
+                origin,
+                axis,
+                tolerance_deg=self.turn_tolerance_deg,
+                center_tolerance=self.center_tolerance,
+            )
         if status is OutcomeStatus.SUCCESS:
             self.counters["execute_success"] += 1
         logger.debug(
@@ -511,27 +494,34 @@ class SimulatedRobot:
         Raises:
             InvalidInputError: For fewer than 2 waypoints or a non-rigid one.
         """
-        from spotlight.sim._articulation import SPEED, execute_opening
-
         timeout = check_positive("timeout_s", timeout_s)
         if isinstance(waypoints, (str, bytes)) or not isinstance(waypoints, Sequence):
             raise InvalidInputError("waypoints: expected a sequence of poses", argument="waypoints")
         self.counters["follow_trajectory"] += 1
         M = self._to_true()
         M[:3, 3] += self._gripper_error()
-        true = [M @ as_transform(w, f"waypoints[{k}]").matrix for k, w in enumerate(waypoints)]
+        true = [
+            Transform(M @ as_transform(w, f"waypoints[{k}]").matrix, "world", "gripper")
+            for k, w in enumerate(waypoints)
+        ]
+        return self._drag(true, timeout, "follow_trajectory")
+
+    def _drag(self, true: list[Transform], timeout: float, command: str) -> InteractionOutcome:
+        """Grasp at ``true[0]`` and drag along ``true`` (true world frame): the one door/drawer path."""
         shoulder = self._shoulder_true()
         for k, T in enumerate(true):
-            d = float(np.linalg.norm(T[:3, 3] - shoulder))
-            if d > self.reach or not 0.05 <= T[2, 3] <= 2.0:
+            p = T.translation
+            d = float(np.linalg.norm(p - shoulder))
+            if d > self.reach or not 0.05 <= p[2] <= 2.0:
                 self.sim_time_s += 0.1
                 return _outcome(
                     OutcomeStatus.UNREACHABLE,
-                    f"waypoint {k} {d:.2f} m from the shoulder at height {T[2, 3]:.2f} m (reach {self.reach:.2f} m); nothing moved",
+                    f"waypoint {k} {d:.2f} m from the shoulder at height {p[2]:.2f} m (reach {self.reach:.2f} m); nothing moved",
                     0.1,
                 )
         length = sum(
-            float(np.linalg.norm(true[k][:3, 3] - true[k - 1][:3, 3])) for k in range(1, len(true))
+            float(np.linalg.norm(true[k].translation - true[k - 1].translation))
+            for k in range(1, len(true))
         )
         duration = length / SPEED
         if duration > timeout:
@@ -541,201 +531,8 @@ class SimulatedRobot:
                 f"the path needs {duration:.1f} s > timeout {timeout:.1f} s; not started",
                 timeout,
             )
-        result = execute_opening(self.world, [Transform(T, "world", "gripper") for T in true])
+        result = execute_opening(self.world, true)
         self.sim_time_s += result.outcome.duration_s
         if result.outcome.ok:
-            self.counters["follow_trajectory_success"] += 1
+            self.counters[f"{command}_success"] += 1
         return result.outcome
-
-    # -- physics --------------------------------------------------------------------------------
-    def _nearest(
-        self, p: np.ndarray, radius: float
-    ) -> tuple[SwitchElement | HandleElement | None, float]:
-        best, dbest = None, math.inf
-        for e in self.world.elements:
-            d = float(np.linalg.norm(np.asarray(e.center) - p))
-            if d < dbest:
-                best, dbest = e, d
-        if dbest > radius:
-            return None, dbest
-        return best, dbest
-
-    def _push(self, origin: np.ndarray, motion: np.ndarray) -> tuple[OutcomeStatus, str]:
-        e, d = self._nearest(origin, 0.15)
-        if e is None:
-            return (
-                OutcomeStatus.CONTACT_LOST,
-                f"no element at the contact point (nearest is {d * 100:.0f} cm away)",
-            )
-        if isinstance(e, HandleElement):
-            return self._push_handle(e, origin, motion)
-        lat, ver, n = orthonormal_basis(np.asarray(e.normal))
-        off = _angle_deg(motion, -n)
-        if off > self.push_tolerance_deg:
-            return (
-                OutcomeStatus.CONTACT_LOST,
-                f"push direction {off:.0f}° off the press direction of {e.element_id} (tolerance {self.push_tolerance_deg:.0f}°): the finger slipped",
-            )
-        # where the finger meets the casing plane
-        c = np.asarray(e.center)
-        s = float((c - origin) @ n) / float(motion @ n)
-        q = origin + s * motion
-        x, y = float((q - c) @ lat), float((q - c) @ ver)
-        hw, hh = e.plate_size[0] / 2, e.plate_size[1] / 2
-        for b in e.buttons:
-            bd = np.asarray(b.center) - c
-            bx, by = float(bd @ lat), float(bd @ ver)
-            if (
-                b.action in ("toggle", "rocker")
-                and abs(x - bx) <= b.size[0] / 2
-                and abs(y - by) <= b.size[1] / 2
-            ):
-                return self._press(e, b, y - by)
-            if b.action == "turn" and math.hypot(x - bx, y - by) <= b.size[0] / 2:
-                return (
-                    OutcomeStatus.NO_EFFECT,
-                    f"{e.element_id} is a rotary knob: it does not press in, it needs a turn",
-                )
-            if b.action == "lever" and abs(x - bx) <= 0.012 and abs(y - by) <= 0.02:
-                return (
-                    OutcomeStatus.NO_EFFECT,
-                    f"{e.element_id} is a toggle lever: it needs a rotation about the horizontal axis, not a push",
-                )
-        if abs(x) <= hw and abs(y) <= hh:
-            return (
-                OutcomeStatus.NO_EFFECT,
-                f"pressed the casing of {e.element_id} at ({x * 1000:.0f}, {y * 1000:.0f}) mm from its centre, not a button",
-            )
-        miss = math.hypot(max(abs(x) - hw, 0.0), max(abs(y) - hh, 0.0))
-        return (
-            OutcomeStatus.CONTACT_LOST,
-            f"missed {e.element_id}: the contact point is {miss * 100:.1f} cm outside its casing",
-        )
-
-    def _press(self, e: SwitchElement, b: Button, dy: float) -> tuple[OutcomeStatus, str]:
-        if b.action == "toggle":
-            new = not b.state
-        else:  # rocker: top half on, bottom half off, dead band at the pivot
-            if abs(dy) < 0.003:
-                return (
-                    OutcomeStatus.NO_EFFECT,
-                    f"pressed {b.button_id} on its pivot line: the rocker did not tilt",
-                )
-            new = dy > 0
-            if new == b.state:
-                return (
-                    OutcomeStatus.NO_EFFECT,
-                    f"{b.button_id} is already {'on' if new else 'off'}; pressing that half changes nothing",
-                )
-        lamps = self.world.operate_button(b.button_id, new)
-        return (
-            OutcomeStatus.SUCCESS,
-            f"{b.button_id} switched {'on' if new else 'off'}; lamps toggled: {lamps}",
-        )
-
-    def _turn(
-        self, origin: np.ndarray, axis: np.ndarray, at_c: np.ndarray
-    ) -> tuple[OutcomeStatus, str]:
-        for d in self.world.doors:
-            h = self.world.element(d.handle_id)
-            if float(np.linalg.norm(np.asarray(h.center) - at_c)) < 0.05:
-                return self._turn_door(d.door_id, origin, axis)
-        e, dist = self._nearest(origin, 0.1)
-        if e is None:
-            return (
-                OutcomeStatus.CONTACT_LOST,
-                f"nothing to grip at the rotation origin (nearest element {dist * 100:.0f} cm away)",
-            )
-        if isinstance(e, HandleElement):
-            return OutcomeStatus.NO_EFFECT, f"{e.element_id} does not turn"
-        lat, _, n = orthonormal_basis(np.asarray(e.normal))
-        kinds = {b.action for b in e.buttons}
-        if "turn" in kinds:
-            b = e.buttons[0]
-            off = min(_angle_deg(axis, n), _angle_deg(axis, -n))
-            if off > self.turn_tolerance_deg:
-                return (
-                    OutcomeStatus.CONTACT_LOST,
-                    f"rotation axis {off:.0f}° off the knob axis of {e.element_id}: the grip slipped",
-                )
-            rel = origin - np.asarray(b.center)
-            radial = float(np.linalg.norm(rel - (rel @ n) * n))
-            if radial > self.center_tolerance:
-                return (
-                    OutcomeStatus.CONTACT_LOST,
-                    f"gripper {radial * 100:.1f} cm off the knob axis of {e.element_id} (tolerance {self.center_tolerance * 100:.1f} cm)",
-                )
-            lamps = self.world.operate_button(b.button_id, not b.state)
-            return (
-                OutcomeStatus.SUCCESS,
-                f"{b.button_id} turned {'on' if b.state else 'off'}; lamps toggled: {lamps}",
-            )
-        if "lever" in kinds:
-            b = e.buttons[0]
-            off = min(_angle_deg(axis, lat), _angle_deg(axis, -lat))
-            if off > self.turn_tolerance_deg:
-                return (
-                    OutcomeStatus.NO_EFFECT,
-                    f"{e.element_id} is a toggle lever: it needs a rotation about the horizontal axis (this one is {off:.0f}° off)",
-                )
-            if float(np.linalg.norm(origin - np.asarray(b.center))) > 0.03:
-                return OutcomeStatus.CONTACT_LOST, f"the gripper missed the lever of {e.element_id}"
-            lamps = self.world.operate_button(b.button_id, not b.state)
-            return (
-                OutcomeStatus.SUCCESS,
-                f"{b.button_id} flipped {'up' if b.state else 'down'}; lamps toggled: {lamps}",
-            )
-        return OutcomeStatus.NO_EFFECT, f"{e.element_id} has push buttons: turning does nothing"
-
-    def _push_handle(
-        self, h: HandleElement, origin: np.ndarray, motion: np.ndarray
-    ) -> tuple[OutcomeStatus, str]:
-        if h.kind == "door_handle":
-            return (
-                OutcomeStatus.NO_EFFECT,
-                f"{h.element_id}: a swing door opens with a rotation about its hinge, not a push",
-            )
-        dr = self.world.drawer(h.articulation_id)
-        pull = np.asarray(dr.axis) / np.linalg.norm(dr.axis)
-        if float(np.linalg.norm(origin - np.asarray(h.center))) > 0.04:
-            return OutcomeStatus.CONTACT_LOST, f"the gripper missed the handle {h.element_id}"
-        off = _angle_deg(motion, pull)
-        if off <= self.push_tolerance_deg:
-            if dr.extension >= dr.max_extension - 1e-6:
-                return OutcomeStatus.NO_EFFECT, f"{dr.drawer_id} is already fully open"
-            self.world.set_drawer_extension(dr.drawer_id, dr.max_extension)
-            return OutcomeStatus.SUCCESS, f"{dr.drawer_id} pulled open to {dr.max_extension:.2f} m"
-        if 180.0 - off <= self.push_tolerance_deg:
-            if dr.extension <= 1e-6:
-                return OutcomeStatus.NO_EFFECT, f"{dr.drawer_id} is already closed"
-            self.world.set_drawer_extension(dr.drawer_id, 0.0)
-            return OutcomeStatus.SUCCESS, f"{dr.drawer_id} pushed closed"
-        return (
-            OutcomeStatus.STALLED,
-            f"motion {off:.0f}° off the slide axis of {dr.drawer_id}: the drawer jammed",
-        )
-
-    def _turn_door(
-        self, door_id: str, origin: np.ndarray, axis: np.ndarray
-    ) -> tuple[OutcomeStatus, str]:
-        d = self.world.door(door_id)
-        hinge = np.asarray(d.hinge_axis) / np.linalg.norm(d.hinge_axis)
-        off = min(_angle_deg(axis, hinge), _angle_deg(axis, -hinge))
-        if off > self.turn_tolerance_deg:
-            return (
-                OutcomeStatus.STALLED,
-                f"rotation axis {off:.0f}° off the hinge of {door_id}: the door did not follow",
-            )
-        rel = origin - np.asarray(d.hinge_origin)
-        radial = float(np.linalg.norm(rel - (rel @ hinge) * hinge))
-        if radial > 0.05:
-            return (
-                OutcomeStatus.STALLED,
-                f"rotation origin {radial * 100:.0f} cm from the hinge axis of {door_id}: the door jammed",
-            )
-        target = d.max_angle * 0.9 if d.angle < 0.1 else 0.0
-        self.world.set_door_angle(door_id, target)
-        return (
-            OutcomeStatus.SUCCESS,
-            f"{door_id} {'opened' if target > 0 else 'closed'} to {math.degrees(target):.0f}°",
-        )
