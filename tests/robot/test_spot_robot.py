@@ -11,9 +11,16 @@ from bosdyn.api import robot_command_pb2
 from bosdyn.client.exceptions import LeaseUseError, UnableToConnectToRobotError
 from bosdyn.client.lease import NoSuchLease
 
+from spotlight.articulated import (
+    Articulation,
+    ArticulationKind,
+    ArticulationQuality,
+    HandleAxis,
+    opening_trajectory,
+)
 from spotlight.errors import InvalidInputError, RobotError
 from spotlight.geometry import Transform, look_at
-from spotlight.robot import OutcomeStatus, Robot, SE2Pose
+from spotlight.robot import OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
 from spotlight.robot.spot import SpotClients, SpotConfig, SpotRobot
 from spotlight.robot.spot._sdk import transform_from_se3_proto
 from spotlight.types import ElementPose, MotionPrimitive, MotionType
@@ -362,3 +369,86 @@ def test_clients_from_robot() -> None:
     clients = SpotClients.from_robot(r)
     assert r.asked == ["robot-command", "image", "robot-state"]
     assert clients.command == "client:robot-command"
+
+
+# -- follow_trajectory ------------------------------------------------------------------------
+HANDLE = ElementPose(center=[1.0, 0.2, 1.0], normal=[-1.0, 0.0, 0.0])
+DRAG_PARTS = [
+    "gripper",
+    "arm_cartesian",
+    "arm_cartesian",
+    "gripper",
+    "arm_impedance",
+    "gripper",
+    "arm_cartesian",
+]
+
+
+def _door_path() -> list[Transform]:
+    # a door hinged at (1, -0.6) about +z, opening towards the robot: 30° in 3 steps
+    door = Articulation(
+        ArticulationKind.DOOR,
+        MotionPrimitive(MotionType.ROTATION, [0.0, 0.0, 1.0], [1.0, -0.6, 1.0]),
+        np.asarray(HANDLE.center),
+        np.asarray(HANDLE.normal),
+        0.8,
+        1,
+        HandleAxis(np.array([0.0, 0.0, 1.0]), 0.13, 0.02, False),
+        0.0,
+        ArticulationQuality(1.0, 0, 0, 0.0),
+    )
+    return opening_trajectory(door, angle=np.radians(30), steps=3, include_grasp=True)
+
+
+def test_follow_trajectory_grasps_and_drags_along_the_waypoints(clock: FakeClock) -> None:
+    robot, cmd = _robot(_ok_script(DRAG_PARTS), clock=clock)
+    assert isinstance(robot, SupportsTrajectory)
+    path = _door_path()
+    out = robot.follow_trajectory(path, timeout_s=60.0)
+    assert out.status is OutcomeStatus.SUCCESS, out.reason
+    assert len(cmd.sent) == len(DRAG_PARTS)
+    sync = [c.synchronized_command for c, _ in cmd.sent]
+    claw = [
+        sync[k].gripper_command.claw_gripper_command.trajectory.points[0].point for k in (0, 3, 5)
+    ]
+    assert claw[0] < -1.5 and claw[1] == 0.0 and claw[2] < -1.5  # open, grasp, release
+    reach = sync[2].arm_command.arm_cartesian_command.pose_trajectory_in_task.points[0].pose
+    np.testing.assert_allclose(transform_from_se3_proto(reach).matrix, path[0].matrix, atol=1e-9)
+    drag = sync[4].arm_command.arm_impedance_command
+    points = drag.task_tform_desired_tool.points
+    assert len(points) == len(path) - 1
+    for point, T in zip(points, path[1:], strict=True):
+        np.testing.assert_allclose(transform_from_se3_proto(point.pose).matrix, T.matrix, atol=1e-9)
+    seconds = [p.time_since_reference.seconds + p.time_since_reference.nanos * 1e-9 for p in points]
+    step = np.linalg.norm(path[1].translation - path[0].translation)
+    np.testing.assert_allclose(seconds[0], step / robot.config.trajectory_speed_mps, rtol=1e-6)
+    assert seconds == sorted(seconds)
+
+
+def test_follow_trajectory_out_of_reach_moves_nothing(clock: FakeClock) -> None:
+    far_body = Transform.from_rt(np.eye(3), [-2.0, 0.0, 0.5])
+    robot, cmd = _robot(_ok_script(DRAG_PARTS), clock=clock, body=far_body)
+    out = robot.follow_trajectory(_door_path())
+    assert out.status is OutcomeStatus.UNREACHABLE
+    assert cmd.sent == []
+
+
+def test_follow_trajectory_drag_stalled_releases_and_backs_off(clock: FakeClock) -> None:
+    scripts = _ok_script(DRAG_PARTS)
+    scripts[4] = [feedback("arm_impedance", "STATUS_TRAJECTORY_STALLED")]
+    scripts[5] = [DONE["gripper"]]  # release
+    scripts[6] = [DONE["arm_cartesian"]]  # back-off
+    robot, cmd = _robot(scripts, clock=clock)
+    out = robot.follow_trajectory(_door_path())
+    assert out.status is OutcomeStatus.STALLED
+    assert "drag" in out.reason
+    assert "backed off" in out.reason
+    assert len(cmd.sent) == 7
+
+
+def test_follow_trajectory_needs_two_waypoints(clock: FakeClock) -> None:
+    robot, cmd = _robot(_ok_script(DRAG_PARTS), clock=clock)
+    with pytest.raises(InvalidInputError) as info:
+        robot.follow_trajectory(_door_path()[:1])
+    assert info.value.argument == "waypoints"
+    assert cmd.sent == []

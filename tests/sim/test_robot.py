@@ -9,7 +9,7 @@ from spotlight import sim
 from spotlight.articulated import opening_trajectory
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at, orthonormal_basis
-from spotlight.robot import OutcomeStatus, Robot, SE2Pose
+from spotlight.robot import OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
 from spotlight.types import MotionPrimitive, MotionType
 
 PUSH, TURN = MotionType.TRANSLATION, MotionType.ROTATION
@@ -50,6 +50,8 @@ def test_protocol_conformance() -> None:
     world = sim.make_world("test_rig")
     robot: Robot = sim.SimulatedRobot(world)
     assert isinstance(robot, Robot)
+    dragging: SupportsTrajectory = sim.SimulatedRobot(world)
+    assert isinstance(dragging, SupportsTrajectory)
     with pytest.raises(InvalidInputError, match="camera"):
         robot.capture("left_camera")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -21,6 +22,7 @@ __all__ = [
     "OutcomeStatus",
     "Robot",
     "SE2Pose",
+    "SupportsTrajectory",
 ]
 
 
@@ -108,4 +110,22 @@ class Robot(Protocol):
 
     def stow(self) -> InteractionOutcome:
         """Stow the arm (safe posture)."""
+        ...
+
+
+@runtime_checkable
+class SupportsTrajectory(Protocol):
+    """An optional capability: drag a grasped handle along gripper waypoints (doors, drawers).
+
+    Check for it with ``isinstance(robot, SupportsTrajectory)``; :class:`Robot` does not
+    require it. ``SimulatedRobot`` and ``SpotRobot`` implement it.
+    """
+
+    def follow_trajectory(
+        self, waypoints: Sequence[Transform], *, timeout_s: float = 30.0
+    ) -> InteractionOutcome:
+        """Grasp at ``waypoints[0]`` (``T_world_gripper``, x into the handle) and follow the rest.
+
+        ``spotlight.articulated.opening_trajectory(art, include_grasp=True)`` gives such a path.
+        """
         ...

@@ -53,6 +53,7 @@ from spotlight.robot.spot._plan import (
     UnsupportedPrimitiveError,
     classify_primitive,
     plan_primitive,
+    plan_trajectory,
     reach_violations,
     tool_pose_facing,
 )
@@ -91,6 +92,7 @@ __all__ = [
     "frame_from_image_responses",
     "intrinsics_from_source",
     "plan_primitive",
+    "plan_trajectory",
     "reach_violations",
     "read_feedback",
     "tool_pose_facing",

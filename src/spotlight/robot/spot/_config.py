@@ -127,6 +127,8 @@ class SpotConfig(_Frozen):
         toggle_approach_m: Stand-off before a toggle sweep.
         toggle_retreat_m: Retreat after a toggle sweep.
         toggle_duration_s: Duration of the impedance sweep.
+        trajectory_speed_mps: Tool speed along a :meth:`SpotRobot.follow_trajectory` drag
+            (the simulator's is 0.2).
         gripper_max_velocity_rps: Claw opening/closing speed limit (authors: 0.75 when closing).
         gripper_max_torque_nm: Claw torque once contact is detected (SDK default 5.5).
         gripper_duration_s: Time budget for one gripper motion.
@@ -176,6 +178,7 @@ class SpotConfig(_Frozen):
     toggle_approach_m: float = Field(0.05, gt=0.0, le=0.5)
     toggle_retreat_m: float = Field(0.10, gt=0.0, le=0.5)
     toggle_duration_s: float = Field(4.0, gt=0.0, le=30.0)
+    trajectory_speed_mps: float = Field(0.2, gt=0.0, le=1.0)
 
     gripper_max_velocity_rps: float = Field(0.75, gt=0.0, le=10.0)
     gripper_max_torque_nm: float = Field(5.5, gt=0.0, le=10.0)

@@ -7,6 +7,7 @@ frame has x pointing out of the jaws, z up when the gripper is level.
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ import numpy as np
 
 from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError
-from spotlight.geometry import Transform, rotation_about_axis
+from spotlight.geometry import Transform, as_transform, rotation_about_axis
 from spotlight.robot.spot._config import SpotConfig
 from spotlight.types import ElementPose, MotionPrimitive, MotionType
 
@@ -27,6 +28,7 @@ __all__ = [
     "UnsupportedPrimitiveError",
     "classify_primitive",
     "plan_primitive",
+    "plan_trajectory",
     "reach_violations",
     "tool_pose_facing",
 ]
@@ -44,6 +46,7 @@ class PrimitiveKind(str, enum.Enum):
     PUSH = "push"  # translation into the surface (buttons, rocker halves)
     TURN = "turn"  # rotation about the surface normal (rotary knob)
     TOGGLE = "toggle"  # rotation about an axis in the surface plane (toggle lever)
+    DRAG = "drag"  # grasp a handle and drag it along gripper waypoints (doors, drawers)
 
 
 class StepKind(str, enum.Enum):
@@ -288,6 +291,65 @@ def _plan_toggle(
         retreat,
         label=p.label,
         targets=(approach, start, *sweep_poses, retreat),
+    )
+
+
+def _backed_off(T: Transform, distance: float) -> Transform:
+    """``T`` moved ``distance`` m back along its own x axis (out of the jaws' way)."""
+    M = T.matrix.copy()
+    M[:3, 3] = M[:3, 3] - distance * M[:3, 0]
+    return Transform(M, "world", "tool")
+
+
+def plan_trajectory(waypoints: Sequence[Transform], cfg: SpotConfig) -> PrimitivePlan:
+    """The plan of a grasp-and-drag along ``T_world_tool`` ``waypoints`` (the grasp first).
+
+    Open the claw, approach ``turn_approach_m`` behind the grasp, reach it, close the claw, follow
+    the remaining waypoints as one compliant impedance trajectory (no feed-forward wrench, so the
+    door or drawer steers the tool) at ``trajectory_speed_mps``, release and retreat
+    ``turn_retreat_m`` along the tool's x axis. The tool frame is
+    :func:`spotlight.articulated.gripper_frame`'s (x into the handle, z up at zero roll).
+
+    Raises:
+        InvalidInputError: Fewer than 2 waypoints or a non-rigid one.
+    """
+    if isinstance(waypoints, (str, bytes)) or not isinstance(waypoints, Sequence):
+        raise InvalidInputError("waypoints: expected a sequence of poses", argument="waypoints")
+    poses = [
+        Transform(as_transform(w, f"waypoints[{k}]").matrix, "world", "tool")
+        for k, w in enumerate(waypoints)
+    ]
+    if len(poses) < 2:
+        raise InvalidInputError(
+            f"waypoints: need the grasp pose and at least one more, got {len(poses)}",
+            argument="waypoints",
+        )
+    approach = _backed_off(poses[0], cfg.turn_approach_m)
+    retreat = _backed_off(poses[-1], cfg.turn_retreat_m)
+    segments = [
+        float(np.linalg.norm(b.translation - a.translation)) for a, b in itertools.pairwise(poses)
+    ]
+    # at least 50 ms per segment, so the impedance trajectory's times strictly increase
+    times = tuple(
+        float(t) for t in np.cumsum(np.maximum(np.array(segments) / cfg.trajectory_speed_mps, 0.05))
+    )
+    move = cfg.arm_move_duration_s
+    steps = (
+        PlanStep(StepKind.GRIPPER, "open", open_fraction=1.0),
+        PlanStep(StepKind.MOVE, "approach", (approach,), (move,)),
+        PlanStep(StepKind.MOVE, "reach", (poses[0],), (move,)),
+        PlanStep(StepKind.GRIPPER, "grasp", open_fraction=0.0, contact=True),
+        PlanStep(StepKind.IMPEDANCE, "drag", tuple(poses[1:]), times, contact=True),
+        PlanStep(StepKind.GRIPPER, "release", open_fraction=1.0, contact=True),
+        PlanStep(StepKind.MOVE, "retreat", (retreat,), (move,)),
+    )
+    return PrimitivePlan(
+        PrimitiveKind.DRAG,
+        steps,
+        retreat,
+        reopen_gripper=True,
+        label="trajectory",
+        targets=(approach, *poses, retreat),
     )
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -30,6 +30,7 @@ from spotlight.robot.spot._plan import (
     PrimitivePlan,
     UnsupportedPrimitiveError,
     plan_primitive,
+    plan_trajectory,
     reach_violations,
 )
 from spotlight.robot.spot._sdk import sdk
@@ -255,6 +256,51 @@ class SpotRobot:
         unreachable = self._reach_check(plan.targets)
         if unreachable:
             return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
+        return self._perform(plan, start, budget)
+
+    def follow_trajectory(
+        self, waypoints: Sequence[Transform], *, timeout_s: float = 30.0
+    ) -> InteractionOutcome:
+        """Grasp the handle at ``waypoints[0]`` and drag it along the tool ``waypoints``.
+
+        ``waypoints`` are ``T_world_gripper`` in ``config.world_frame``, the grasp first
+        (``spotlight.articulated.opening_trajectory(art, include_grasp=True)``); the plan is
+        :func:`plan_trajectory` (claw open, approach, grasp, one compliant impedance drag,
+        release, retreat). Every pose is reach-checked before anything moves.
+
+        Returns:
+            ``SUCCESS``, ``UNREACHABLE`` (nothing moved), ``STALLED``, ``CANCELLED``,
+            ``TIMEOUT`` or ``FAILED``; after a failure in contact the claw re-opens and the
+            tool retreats.
+
+        Raises:
+            InvalidInputError: Fewer than 2 waypoints or a non-rigid one.
+            RobotError: A lost connection or lease, or any other SDK error.
+        """
+        start = self._clock()
+        budget = check_positive("timeout_s", timeout_s)
+        plan = plan_trajectory(waypoints, self.config)
+        unreachable = self._reach_check(plan.targets)
+        if unreachable:
+            return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
+        return self._perform(plan, start, budget)
+
+    def stow(self) -> InteractionOutcome:
+        """Close the claw and stow the arm (one synchronized command).
+
+        Raises:
+            RobotError: A lost connection or lease, or any other SDK error.
+        """
+        start = self._clock()
+        step = CommandStep(
+            "stow", build_stow_command(), ("arm_named", "gripper"), self.config.stow_timeout_s
+        )
+        state, reason = self._run(step, start + self.config.stow_timeout_s, stop_parts=("arm",))
+        return self._outcome(state, reason, start)
+
+    # -- internals ----------------------------------------------------------------------------
+    def _perform(self, plan: PrimitivePlan, start: float, budget: float) -> InteractionOutcome:
+        """Run a plan's commands in order; back off after a failure in contact."""
         steps = build_plan_commands(plan, self.config)
         deadline = start + budget
         touched = False
@@ -272,20 +318,6 @@ class SpotRobot:
         logger.info("%s %r done in %.1f s", plan.kind.value, plan.label, self._clock() - start)
         return InteractionOutcome(OutcomeStatus.SUCCESS, "", self._clock() - start)
 
-    def stow(self) -> InteractionOutcome:
-        """Close the claw and stow the arm (one synchronized command).
-
-        Raises:
-            RobotError: A lost connection or lease, or any other SDK error.
-        """
-        start = self._clock()
-        step = CommandStep(
-            "stow", build_stow_command(), ("arm_named", "gripper"), self.config.stow_timeout_s
-        )
-        state, reason = self._run(step, start + self.config.stow_timeout_s, stop_parts=("arm",))
-        return self._outcome(state, reason, start)
-
-    # -- internals ----------------------------------------------------------------------------
     def _call(self, what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
         try:
             return fn(*args, **kwargs)
