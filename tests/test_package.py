@@ -85,8 +85,12 @@ def test_error_tree() -> None:
     assert issubclass(errors.UnsafeCheckpointError, errors.CheckpointError)
     for sub in (errors.VLMTimeoutError, errors.VLMResponseError):
         assert issubclass(sub, errors.VLMError)
+    reasons = {errors.PoseFailure}  # the enums of the errors' structured fields
     for name in errors.__all__:
-        assert issubclass(getattr(errors, name), errors.SpotlightError)
+        obj = getattr(errors, name)
+        assert obj in reasons or issubclass(obj, errors.SpotlightError), name
+    pose = errors.PoseError("no depth", failure=errors.PoseFailure.NO_DEPTH)
+    assert pose.failure is errors.PoseFailure.NO_DEPTH and str(pose) == "no depth"
     err = errors.VLMResponseError("bad", raw="text")
     assert err.raw == "text" and err.body == "text"
     inv = errors.InvalidInputError("x: bad", argument="x", expected="int", got=1.5)

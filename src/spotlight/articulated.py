@@ -37,7 +37,7 @@ from spotlight._checks import (
     check_positive_int,
 )
 from spotlight._typing import Vec3
-from spotlight.errors import InvalidInputError, PoseError
+from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import (
     Transform,
     intersect_ray_plane,
@@ -153,7 +153,10 @@ def handle_axis(
     """
     pts = as_array("points", points, (None, 3))
     if len(pts) < MIN_HANDLE_POINTS:
-        raise PoseError(f"handle_axis: too few handle points ({len(pts)} < {MIN_HANDLE_POINTS})")
+        raise PoseError(
+            f"handle_axis: too few handle points ({len(pts)} < {MIN_HANDLE_POINTS})",
+            failure=PoseFailure.TOO_FEW_POINTS,
+        )
     centred = pts - pts.mean(axis=0)
     _, vecs = np.linalg.eigh(centred.T @ centred / len(pts))
     axis, second = vecs[:, 2], vecs[:, 1]
@@ -248,7 +251,8 @@ def _edge_point(frame: RGBDFrame, u: float, v: float, normal: Vec3, offset: floa
     hit = intersect_ray_plane(T.translation, ray, normal, offset)
     if hit is None:
         raise PoseError(
-            f"estimate_articulation: the ray through pixel ({u:.0f}, {v:.0f}) misses the front plane"
+            f"estimate_articulation: the ray through pixel ({u:.0f}, {v:.0f}) misses the front plane",
+            failure=PoseFailure.MISSES_PLANE,
         )
     return hit
 
@@ -269,10 +273,13 @@ def _front_plane(
     )
     pts = fp.points_world[keep]
     if len(pts) < 3:
-        raise PoseError(f"only {len(pts)} valid front points outside the handle box")
+        raise PoseError(
+            f"only {len(pts)} valid front points outside the handle box",
+            failure=PoseFailure.TOO_FEW_POINTS,
+        )
     fit = fit_plane_ransac(pts, threshold=threshold, iterations=300, rng=rng)
     if not fit.success:
-        raise PoseError(f"no front plane ({fit.reason})")
+        raise PoseError(f"no front plane ({fit.reason})", failure=PoseFailure.DEGENERATE)
     n = fit.normal
     if n @ (frame.T_world_camera.translation - pts.mean(axis=0)) < 0:
         n = -n
@@ -347,7 +354,10 @@ def _handle_geometry(
     check_positive("plane_threshold", plane_threshold)
     handle_pts = frame.points(bbox=handle).points_world
     if len(handle_pts) < MIN_HANDLE_POINTS:
-        raise PoseError(f"too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})")
+        raise PoseError(
+            f"too few handle points ({len(handle_pts)} < {MIN_HANDLE_POINTS})",
+            failure=PoseFailure.TOO_FEW_POINTS,
+        )
     normal, offset, inlier_ratio, n_front, sigma = _front_plane(
         frame, front, handle, rng, plane_threshold
     )
@@ -457,7 +467,10 @@ def estimate_articulation(
     )
     width = right - left
     if width <= 1e-6:
-        raise PoseError("estimate_articulation: the front box has no width on the front plane")
+        raise PoseError(
+            "estimate_articulation: the front box has no width on the front plane",
+            failure=PoseFailure.MISSES_PLANE,
+        )
     on_plane = center - (center @ normal + offset) * normal
     s_handle = float((on_plane - ref) @ lateral)
     ecc = (s_handle - (left + right) / 2) / width

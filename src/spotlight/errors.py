@@ -18,6 +18,7 @@ The tree::
 
 from __future__ import annotations
 
+import enum
 from typing import Any
 
 __all__ = [
@@ -26,6 +27,7 @@ __all__ = [
     "InvalidInputError",
     "MissingDependencyError",
     "PoseError",
+    "PoseFailure",
     "RefinementError",
     "RobotError",
     "SpotlightError",
@@ -87,8 +89,26 @@ class RefinementError(SpotlightError):
     """Bounding-box refinement could not run."""
 
 
+class PoseFailure(str, enum.Enum):
+    """Why a :class:`PoseError` was raised (its ``failure`` field)."""
+
+    NO_DEPTH = "no_depth"  # no valid depth measurement at all
+    TOO_FEW_POINTS = "too_few_points"  # some points, fewer than the fit needs
+    DEGENERATE = "degenerate"  # collinear points, no plane fits, the normals cancel
+    MISSES_PLANE = "misses_plane"  # a ray or a box does not meet the fitted plane
+    NO_POSES = "no_poses"  # nothing to average
+
+
 class PoseError(SpotlightError):
-    """A 3D pose could not be estimated (no depth, too few or degenerate points)."""
+    """A 3D pose could not be estimated (no depth, too few or degenerate points).
+
+    Attributes:
+        failure: Why, as a :class:`PoseFailure` (assert on it, not on the message).
+    """
+
+    def __init__(self, message: str, *, failure: PoseFailure) -> None:
+        super().__init__(message)
+        self.failure = failure
 
 
 class AffordanceError(SpotlightError):

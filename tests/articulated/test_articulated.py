@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from spotlight.articulated import (
@@ -21,7 +21,7 @@ from spotlight.articulated import (
     match_handles,
     opening_trajectory,
 )
-from spotlight.errors import InvalidInputError, PoseError
+from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import CameraIntrinsics, look_at, rotation_about_axis
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, MotionType, RGBDFrame
 
@@ -172,8 +172,10 @@ def test_handle_outside_front_and_missing_points_are_reported() -> None:
         estimate_articulation(frame, front, BBox(0, 0, 5, 5))
     blank = RGBDFrame(frame.rgb, np.zeros_like(frame.depth), frame.intrinsics, frame.T_world_camera)
     inner = BBox(front.x1 + 10, front.y1 + 10, front.x1 + 20, front.y1 + 20)
-    with pytest.raises(PoseError, match="handle points"):
+    with pytest.raises(PoseError) as failed:
         estimate_articulation(blank, front, inner)
+
+    assert failed.value.failure is PoseFailure.TOO_FEW_POINTS
 
 
 def test_handle_axis_by_pca(rng: np.random.Generator) -> None:
@@ -189,8 +191,9 @@ def test_handle_axis_by_pca(rng: np.random.Generator) -> None:
     assert info.extent == pytest.approx(0.18, abs=0.02)
     knob = rng.standard_normal((300, 3)) * [0.002, 0.02, 0.02]
     assert handle_axis(knob).is_round
-    with pytest.raises(PoseError, match="too few"):
+    with pytest.raises(PoseError) as failed:
         handle_axis(bar[:3])
+    assert failed.value.failure is PoseFailure.TOO_FEW_POINTS
     with pytest.raises(InvalidInputError, match="points"):
         handle_axis(np.full((20, 3), np.nan))
 
@@ -260,6 +263,7 @@ def test_apply_opening_moves_the_handle_with_the_front(lateral: float) -> None:
     w=st.floats(0.5, 200),
     h=st.floats(0.5, 200),
 )
+@example(x1=123.35, y1=147.39, w=0.58, h=8.86)  # a 0.58 px wide box once failed
 def test_any_handle_box_gives_an_articulation_or_a_named_error(
     x1: float, y1: float, w: float, h: float
 ) -> None:
@@ -272,7 +276,7 @@ def test_any_handle_box_gives_an_articulation_or_a_named_error(
     if isinstance(error, InvalidInputError):
         assert error.argument == "handle_bbox"
     elif isinstance(error, PoseError):
-        assert "estimate_articulation" in str(error)
+        assert isinstance(error.failure, PoseFailure)
     else:
         assert art.kind in (ArticulationKind.DOOR, ArticulationKind.DRAWER)
         assert np.all(np.isfinite(art.axis))

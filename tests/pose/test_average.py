@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spotlight.errors import InvalidInputError, PoseError
+from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.pose import average_poses, estimate_pose_detailed, quality_weight
 from spotlight.types import ElementPose
 
@@ -70,10 +70,12 @@ def test_estimates_carry_their_quality_weights(make_wall, rng: np.random.Generat
 
 
 def test_errors() -> None:
-    with pytest.raises(PoseError, match="no poses"):
+    with pytest.raises(PoseError) as failed:
         average_poses([])
-    with pytest.raises(PoseError, match="cancel"):
+    assert failed.value.failure is PoseFailure.NO_POSES
+    with pytest.raises(PoseError) as failed:
         average_poses([TRUTH, ElementPose(TRUTH.center, -TRUTH.normal)])
+    assert failed.value.failure is PoseFailure.DEGENERATE
     with pytest.raises(InvalidInputError, match="method"):
         average_poses([TRUTH], method="median")  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="weights"):

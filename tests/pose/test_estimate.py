@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spotlight.errors import InvalidInputError, PoseError
+from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import CameraIntrinsics, look_at
 from spotlight.pose import PoseConfig, estimate_pose, estimate_pose_detailed
 from spotlight.types import BBox, ElementPose, RGBDFrame
@@ -111,8 +111,10 @@ def test_no_valid_depth(make_wall) -> None:
     frame, box, _ = make_wall()
     depth = frame.depth.copy()
     depth[:] = np.nan
-    with pytest.raises(PoseError, match="no valid depth"):
+    with pytest.raises(PoseError) as failed:
         estimate_pose(RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera), box)
+
+    assert failed.value.failure is PoseFailure.NO_DEPTH
 
 
 def test_fewer_than_three_points(make_wall) -> None:
@@ -120,15 +122,19 @@ def test_fewer_than_three_points(make_wall) -> None:
     depth = np.zeros_like(frame.depth)
     depth[100, 150:152] = 0.4
     f2 = RGBDFrame(frame.rgb, depth, frame.intrinsics, frame.T_world_camera)
-    with pytest.raises(PoseError, match="fewer than 3"):
+    with pytest.raises(PoseError) as failed:
         estimate_pose(f2, BBox(140, 90, 170, 110))
+
+    assert failed.value.failure is PoseFailure.TOO_FEW_POINTS
 
 
 def test_collinear_points(make_wall) -> None:
     frame, _, _ = make_wall()
     # a one-pixel-high box: the points lie on one line (the plane ∩ the row's plane of rays)
-    with pytest.raises(PoseError, match="collinear"):
+    with pytest.raises(PoseError) as failed:
         estimate_pose(frame, BBox(120.5, 99.6, 180.5, 100.4))
+
+    assert failed.value.failure is PoseFailure.DEGENERATE
 
 
 def test_non_rigid_transform_is_rejected(intrinsics: CameraIntrinsics) -> None:

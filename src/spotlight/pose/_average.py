@@ -10,7 +10,7 @@ import numpy as np
 
 from spotlight._checks import check_positive
 from spotlight._typing import FloatArray
-from spotlight.errors import InvalidInputError, PoseError
+from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.pose._estimate import EstimateQuality, PoseEstimate
 from spotlight.types import ElementPose
 
@@ -29,7 +29,10 @@ def _as_pose_list(
 ) -> tuple[list[ElementPose], FloatArray]:
     items = list(poses)
     if not items:
-        raise PoseError("average_poses: no poses to average (every view was rejected?)")
+        raise PoseError(
+            "average_poses: no poses to average (every view was rejected?)",
+            failure=PoseFailure.NO_POSES,
+        )
     out: list[ElementPose] = []
     auto: list[float] = []
     for i, p in enumerate(items):
@@ -65,7 +68,10 @@ def _weighted_mean(centers: FloatArray, normals: FloatArray, w: FloatArray) -> E
     nrm = ws @ normals
     length = float(np.linalg.norm(nrm))
     if length < 1e-6:
-        raise PoseError("average_poses: the normals cancel out; no mean direction")
+        raise PoseError(
+            "average_poses: the normals cancel out; no mean direction",
+            failure=PoseFailure.DEGENERATE,
+        )
     return ElementPose(c, nrm / length)
 
 

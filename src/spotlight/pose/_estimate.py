@@ -12,7 +12,7 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spotlight._typing import Vec3
-from spotlight.errors import InvalidInputError, PoseError
+from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import intersect_ray_plane
 from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
 from spotlight.types import BBox, ElementPose, RGBDFrame
@@ -243,10 +243,14 @@ def estimate_pose_detailed(
     if n_valid == 0:
         raise PoseError(
             f"no valid depth in {where}: all {n_pixels} pixels are NaN ({n_nan}), inf ({n_inf}) "
-            f"or <= 0 ({n_nonpos})"
+            f"or <= 0 ({n_nonpos})",
+            failure=PoseFailure.NO_DEPTH,
         )
     if n_valid < 3:
-        raise PoseError(f"fewer than 3 valid depth points in {where}: got {n_valid}")
+        raise PoseError(
+            f"fewer than 3 valid depth points in {where}: got {n_valid}",
+            failure=PoseFailure.TOO_FEW_POINTS,
+        )
     plane = fit_plane_ransac(
         pts,
         threshold=ransac_threshold,
@@ -258,8 +262,13 @@ def estimate_pose_detailed(
     )
     if not plane.success:
         if "collinear" in plane.reason or "identical" in plane.reason:
-            raise PoseError(f"all valid points in {where} are collinear: {plane.reason}")
-        raise PoseError(f"plane fit failed in {where}: {plane.reason}")
+            raise PoseError(
+                f"all valid points in {where} are collinear: {plane.reason}",
+                failure=PoseFailure.DEGENERATE,
+            )
+        raise PoseError(
+            f"plane fit failed in {where}: {plane.reason}", failure=PoseFailure.DEGENERATE
+        )
     T = frame.T_world_camera
     cam = T.translation
     normal: Vec3 = np.array(plane.normal, dtype=np.float64)
@@ -296,7 +305,10 @@ def estimate_pose_detailed(
             source = "plane"
         hit = intersect_ray_plane(cam, T.rotate(ray_cam), normal, offset)
         if hit is None:
-            raise PoseError(f"the centre ray of {where} does not meet the fitted plane")
+            raise PoseError(
+                f"the centre ray of {where} does not meet the fitted plane",
+                failure=PoseFailure.MISSES_PLANE,
+            )
         center = hit
         z = float((T.inverse().apply(hit))[2])
     quality = EstimateQuality(
