@@ -1,4 +1,11 @@
-"""Shared fixtures: a seeded rng and the read-only reference folders in ../shared."""
+"""Shared fixtures: a seeded rng and the read-only reference folders in ../shared; hypothesis profiles.
+
+Hypothesis profiles: ``ci`` (loaded under ``CI=true``) is deterministic, with
+``derandomize=True``, so a CI run draws the same examples every time and prints the blob to
+reproduce a failure; ``dev`` (the local default) draws fresh examples, twice as many as
+hypothesis' default, to find new failures. ``HYPOTHESIS_PROFILE`` picks one explicitly. A test's
+own ``@settings(max_examples=...)`` keeps its count under either profile.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +14,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("SPOTLIGHT_SHARED", REPO.parent / "shared"))
 FIXTURES = SHARED / "fixtures" / "ultralytics"
 DATASETS = SHARED / "datasets"
+
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("dev", max_examples=200, deadline=None)
+settings.load_profile(
+    os.environ.get(
+        "HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI", "").lower() == "true" else "dev"
+    )
+)
 
 
 @pytest.fixture

@@ -58,7 +58,8 @@ class Scripted:
 
 
 def test_scripted_is_a_vlm_client() -> None:
-    _: VLMClient = Scripted("x")
+    client: VLMClient = Scripted("x")  # mypy checks the signature, isinstance the method
+    assert isinstance(client, VLMClient)
 
 
 GOOD = '{"switch_type": "push_button", "button_count": 2, "arrangement": "stacked", "symbol_hint": "none"}'

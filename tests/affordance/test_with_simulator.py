@@ -51,7 +51,7 @@ def vlm() -> object:
 
 
 def test_simulated_vlm_is_a_client(vlm: VLMClient) -> None:
-    _: VLMClient = vlm
+    assert isinstance(vlm, VLMClient)
 
 
 @pytest.mark.parametrize(

@@ -22,7 +22,8 @@ def _world() -> ToyWorld:
 
 
 def test_robot_protocol() -> None:
-    _: Robot = ToyRobot(_world())
+    robot: Robot = ToyRobot(_world())  # mypy checks the signatures, isinstance the verbs
+    assert isinstance(robot, Robot)
 
 
 @pytest.mark.parametrize("strategy", ["single", "verify"])
