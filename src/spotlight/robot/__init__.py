@@ -115,10 +115,17 @@ class Robot(Protocol):
 
 @runtime_checkable
 class SupportsTrajectory(Protocol):
-    """An optional capability: drag a grasped handle along gripper waypoints (doors, drawers)."""
+    """An optional capability: drag a grasped handle along gripper waypoints (doors, drawers).
+
+    Check for it with ``isinstance(robot, SupportsTrajectory)``; :class:`Robot` does not
+    require it. ``SimulatedRobot`` and ``SpotRobot`` implement it.
+    """
 
     def follow_trajectory(
         self, waypoints: Sequence[Transform], *, timeout_s: float = 30.0
     ) -> InteractionOutcome:
-        """Grasp at ``waypoints[0]`` (``T_world_gripper``) and follow the rest."""
+        """Grasp at ``waypoints[0]`` (``T_world_gripper``, x into the handle) and follow the rest.
+
+        ``spotlight.articulated.opening_trajectory(art, include_grasp=True)`` gives such a path.
+        """
         ...
