@@ -172,7 +172,7 @@ def bench_explore(
     pre-check settled without a VLM call.
     """
     from spotlight import sim
-    from spotlight.explore import discover_wiring
+    from spotlight.explore import WiringConfig, discover_wiring
 
     rows = []
     for strategy in strategies:
@@ -188,7 +188,8 @@ def bench_explore(
             graph = sim.initial_scene_graph(world, seed=seed)
             robot = sim.SimulatedRobot(world, seed=seed, **_robot_kwargs(resolution))
             vlm = sim.SimulatedVLM(world, error_rate=error_rate, seed=seed)
-            rep = discover_wiring(robot, graph, vlm, strategy=strategy, progress=False)  # type: ignore[arg-type]
+            cfg = WiringConfig(strategy=strategy, progress=False)  # type: ignore[arg-type]
+            rep = discover_wiring(robot, graph, vlm, cfg)
             s = rep.scores(world.wiring)
             tp, fp, fn = tp + s["tp"], fp + s["fp"], fn + s["fn"]
             operated = {r.switch_id for r in rep.interactions if r.ok}

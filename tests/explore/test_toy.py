@@ -6,12 +6,16 @@ from pathlib import Path
 import pytest
 
 from spotlight.errors import InvalidInputError, RobotError
-from spotlight.explore import discover_wiring, wiring_scores
+from spotlight.explore import WiringConfig, discover_wiring, wiring_scores
 from spotlight.robot import Robot
 
 from ._toy import ToyRobot, ToyVLM, ToyWorld
 
 LAMPS = ["l0", "l1", "l2", "l3"]
+
+
+def _cfg(**fields: object) -> WiringConfig:
+    return WiringConfig(progress=False, **fields)  # type: ignore[arg-type]
 
 
 def _world() -> ToyWorld:
@@ -29,7 +33,7 @@ def test_robot_protocol() -> None:
 def test_exact_with_perfect_vlm(strategy: str) -> None:
     world = _world()
     g = world.graph()
-    report = discover_wiring(ToyRobot(world), g, ToyVLM(), strategy=strategy, progress=False)  # type: ignore[arg-type]
+    report = discover_wiring(ToyRobot(world), g, ToyVLM(), _cfg(strategy=strategy))  # type: ignore[arg-type]
     assert report.edges == world.wiring
     assert g.wiring() == world.wiring
     assert report.scores(world.wiring)["f1"] == 1.0
@@ -44,12 +48,8 @@ def test_exact_with_perfect_vlm(strategy: str) -> None:
 
 
 def test_single_uses_fewer_calls_than_verify() -> None:
-    r1 = discover_wiring(
-        ToyRobot(w := _world()), w.graph(), ToyVLM(), strategy="single", progress=False
-    )  # type: ignore[arg-type]
-    r2 = discover_wiring(
-        ToyRobot(w := _world()), w.graph(), ToyVLM(), strategy="verify", progress=False
-    )  # type: ignore[arg-type]
+    r1 = discover_wiring(ToyRobot(w := _world()), w.graph(), ToyVLM(), _cfg(strategy="single"))  # type: ignore[arg-type]
+    r2 = discover_wiring(ToyRobot(w := _world()), w.graph(), ToyVLM(), _cfg(strategy="verify"))  # type: ignore[arg-type]
     # single: one verdict per (primitive, lamp), except lamps already known to hang on the switch
     # (s0's second button is not asked about l0 again)
     assert len(r1.verdicts) == 5 * 4 - 1
@@ -60,9 +60,7 @@ def test_single_uses_fewer_calls_than_verify() -> None:
         ToyRobot(w := _world()),
         w.graph(),
         ToyVLM(),
-        strategy="single",
-        precheck_threshold=None,
-        progress=False,
+        _cfg(strategy="single", precheck_threshold=None),
     )  # type: ignore[arg-type]
     assert r0.vlm_calls == 5 * 4 - 1
     assert r0.edges == r1.edges == w.wiring
@@ -74,13 +72,13 @@ def test_verify_beats_single_with_noisy_vlm() -> None:
         w = _world()
         single.append(
             discover_wiring(
-                ToyRobot(w), w.graph(), ToyVLM(0.2, seed), strategy="single", progress=False
+                ToyRobot(w), w.graph(), ToyVLM(0.2, seed), _cfg(strategy="single")
             ).scores(w.wiring)
         )  # type: ignore[arg-type]
         w = _world()
         verify.append(
             discover_wiring(
-                ToyRobot(w), w.graph(), ToyVLM(0.2, seed), strategy="verify", progress=False
+                ToyRobot(w), w.graph(), ToyVLM(0.2, seed), _cfg(strategy="verify")
             ).scores(w.wiring)
         )  # type: ignore[arg-type]
     f1_single = sum(s["f1"] for s in single) / len(single)
@@ -92,15 +90,13 @@ def test_verify_beats_single_with_noisy_vlm() -> None:
 def test_failed_operation_is_retried_then_recorded() -> None:
     w = _world()
     robot = ToyRobot(w, fail=[0])
-    report = discover_wiring(robot, w.graph(), ToyVLM(), strategy="single", progress=False)  # type: ignore[arg-type]
+    report = discover_wiring(robot, w.graph(), ToyVLM(), _cfg(strategy="single"))  # type: ignore[arg-type]
     assert report.edges == w.wiring
     assert report.interactions[0].attempts == 2
     assert report.failed == ()
     w = _world()
     robot = ToyRobot(w, fail=[0, 1])  # both attempts fail: skipped
-    report = discover_wiring(
-        robot, w.graph(), ToyVLM(), strategy="single", progress=False, max_attempts=2
-    )  # type: ignore[arg-type]
+    report = discover_wiring(robot, w.graph(), ToyVLM(), _cfg(strategy="single", max_attempts=2))  # type: ignore[arg-type]
     assert len(report.failed) == 1
     assert report.failed[0].switch_id == "s0"
     assert report.failed[0].status.value == "contact_lost"
@@ -113,15 +109,13 @@ def test_crash_then_resume_from_journal(tmp_path: Path) -> None:
     g = w.graph()
     robot = ToyRobot(w, crash_at=3)
     with pytest.raises(RobotError):
-        discover_wiring(robot, g, ToyVLM(), strategy="single", journal=journal, progress=False)  # type: ignore[arg-type]
+        discover_wiring(robot, g, ToyVLM(), _cfg(strategy="single"), journal=journal)  # type: ignore[arg-type]
     events = [json.loads(line) for line in journal.read_text().splitlines()]
     done_before = [e for e in events if e["type"] == "interaction"]
     assert len(done_before) == 3
     assert any(e["type"] == "verdict" for e in events)
     robot2 = ToyRobot(w)  # same physical world, a working robot
-    report = discover_wiring(
-        robot2, g, ToyVLM(), strategy="single", journal=journal, progress=False
-    )  # type: ignore[arg-type]
+    report = discover_wiring(robot2, g, ToyVLM(), _cfg(strategy="single"), journal=journal)  # type: ignore[arg-type]
     assert report.edges == w.wiring
     assert robot2.executed == 5 - 3  # nothing repeated
     assert sum(r.resumed for r in report.interactions) == 3
@@ -133,24 +127,20 @@ def test_crash_then_resume_from_journal(tmp_path: Path) -> None:
 def test_journal_for_another_plan_is_refused(tmp_path: Path) -> None:
     journal = tmp_path / "j.jsonl"
     w = _world()
-    discover_wiring(
-        ToyRobot(w), w.graph(), ToyVLM(), strategy="single", journal=journal, progress=False
-    )  # type: ignore[arg-type]
+    discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), _cfg(strategy="single"), journal=journal)  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="journal"):
-        discover_wiring(
-            ToyRobot(w), w.graph(), ToyVLM(), strategy="verify", journal=journal, progress=False
-        )  # type: ignore[arg-type]
+        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), _cfg(strategy="verify"), journal=journal)  # type: ignore[arg-type]
     bad = tmp_path / "bad.jsonl"
     bad.write_text('{"type": "something"}\n')
     with pytest.raises(InvalidInputError, match="journal"):
-        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), journal=bad, progress=False)  # type: ignore[arg-type]
+        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), _cfg(), journal=bad)  # type: ignore[arg-type]
 
 
 def test_restore_lamps() -> None:
     w = _world()
     initial = dict(w.state)
     report = discover_wiring(
-        ToyRobot(w), w.graph(), ToyVLM(), strategy="verify", restore_lamps=True, progress=False
+        ToyRobot(w), w.graph(), ToyVLM(), _cfg(strategy="verify", restore_lamps=True)
     )  # type: ignore[arg-type]
     assert report.restored
     assert w.state == initial
@@ -160,18 +150,17 @@ def test_restore_lamps() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"strategy": "guess"}, "strategy"),
-        ({"margin": 0}, "margin"),
         ({"lamp_ids": ["s0"]}, "lamp_ids"),
         ({"switch_ids": ["l0"]}, "switch_ids"),
-        ({"max_attempts": 0}, "max_attempts"),
+        ({"config": {"strategy": "single"}}, "config"),
     ],
-    ids=["strategy", "margin", "lamp-ids", "switch-ids", "attempts"],
+    ids=["lamp-ids", "switch-ids", "config-not-a-WiringConfig"],
 )
 def test_bad_arguments(kwargs: dict[str, object], match: str) -> None:
     w = _world()
+    kwargs.setdefault("config", _cfg())
     with pytest.raises(InvalidInputError, match=match):
-        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), progress=False, **kwargs)  # type: ignore[arg-type]
+        discover_wiring(ToyRobot(w), w.graph(), ToyVLM(), **kwargs)  # type: ignore[arg-type]
 
 
 def test_scores() -> None:

@@ -170,7 +170,7 @@ def run_demo(
     Writes ``scene_graph.json``, ``summary.json`` and ``journal.jsonl`` to ``out`` (plus
     ``world_map.png`` and ``scene_graph.png`` when matplotlib is installed). Returns the summary.
     """
-    from spotlight.explore import discover_wiring
+    from spotlight.explore import WiringConfig, discover_wiring
     from spotlight.sim import SimulatedRobot, SimulatedVLM, initial_scene_graph, make_world
 
     t0 = time.perf_counter()
@@ -186,9 +186,8 @@ def run_demo(
     operated = _operate_switches(pipe, robot, graph, progress=progress)
     journal = out_dir / "journal.jsonl"
     journal.unlink(missing_ok=True)  # a journal from an earlier demo belongs to another world state
-    report = discover_wiring(
-        robot, graph, vlm, strategy="verify", progress=progress, journal=journal
-    )
+    wiring = WiringConfig(strategy="verify", progress=progress)
+    report = discover_wiring(robot, graph, vlm, wiring, journal=journal)
     door = _open_door(robot, world, graph, world.doors[0].door_id)
     graph.to_json(out_dir / "scene_graph.json", indent=1)
     truth = set(world.wiring)

@@ -11,12 +11,16 @@ next "before". Two strategies:
 - ``"verify"``: re-toggles and re-asks, per (primitive, lamp), until the "changed" and "no change"
   votes differ by ``margin`` (a sequential test), asking only about lamps still undecided.
 
+The policy is one :class:`WiringConfig`; per-call data (journal, ids, views, ``operate``) are
+arguments: ``discover_wiring(robot, graph, vlm, WiringConfig(strategy="single"))``.
+
 Everything done is appended to a JSON-lines journal (when ``journal`` is given), so an exploration
 interrupted by a robot failure resumes from it without repeating any interaction.
 """
 
 from __future__ import annotations
 
+from spotlight.explore._config import WiringConfig
 from spotlight.explore._discover import discover_wiring
 from spotlight.explore._operate import (
     DriftCorrection,
@@ -45,6 +49,7 @@ __all__ = [
     "Strategy",
     "SwitchOperator",
     "Verdict",
+    "WiringConfig",
     "WiringReport",
     "default_operate",
     "discover_wiring",

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
-from spotlight._typing import ImageU8
 from spotlight.geometry import Transform
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
 from spotlight.scene_graph import SceneNode
@@ -15,7 +14,6 @@ from spotlight.types import MotionPrimitive
 
 __all__ = [
     "JOURNAL_VERSION",
-    "_VLM",
     "InteractionRecord",
     "LampView",
     "OperateFn",
@@ -31,12 +29,6 @@ Strategy = Literal["single", "verify"]
 #: ``operate(robot, switch, primitive) -> outcome``: perform one primitive of a switch.
 OperateFn = Callable[[Robot, SceneNode, MotionPrimitive], InteractionOutcome]
 JOURNAL_VERSION = 1
-
-
-class _VLM(Protocol):
-    def complete(self, prompt: str, images: Sequence[ImageU8], *, schema: Any = None) -> str:
-        """Answer ``prompt`` about ``images``."""
-        ...
 
 
 @dataclass(frozen=True, slots=True)

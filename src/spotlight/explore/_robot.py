@@ -1,96 +1,93 @@
-"""Robot helpers (counting, default operation, lamp views) and the append-only journal."""
+"""Robot helpers: counting wrappers, the default operation, lamp views."""
 
 from __future__ import annotations
 
-import json
 import logging
 import math
-import os
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from spotlight._checks import check_positive
 from spotlight._typing import ImageU8
-from spotlight.errors import InvalidInputError
-from spotlight.explore._records import _VLM, JOURNAL_VERSION, LampView
-from spotlight.geometry import HAND_CAMERA, Transform, look_at
+from spotlight.affordance import VLMClient
+from spotlight.explore._records import LampView
+from spotlight.geometry import Transform, look_at
 from spotlight.robot import InteractionOutcome, Robot, SE2Pose
 from spotlight.scene_graph import SceneGraph, SceneNode
 from spotlight.types import MotionPrimitive, RGBDFrame
 
-__all__ = ["_Counter", "_CountingRobot", "_Journal", "default_operate", "plan_lamp_views"]
+__all__ = ["CountingRobot", "CountingVLM", "Counts", "default_operate", "plan_lamp_views"]
 
 logger = logging.getLogger(__name__)
 
 
-# ---------------------------------------------------------------------------- robot helpers
-class _Counter:
-    """Counts robot commands and VLM calls; wraps the robot and the VLM."""
+# ---------------------------------------------------------------------------- counting
+@dataclass
+class Counts:
+    """Robot commands, camera captures and VLM requests issued so far."""
 
-    def __init__(
-        self, robot: Robot, vlm: _VLM, actions: int = 0, captures: int = 0, calls: int = 0
-    ) -> None:
-        self.robot, self.vlm = robot, vlm
-        self.actions, self.captures, self.calls = actions, captures, calls
+    actions: int = 0
+    captures: int = 0
+    calls: int = 0
 
-    def move_base(self, pose: SE2Pose) -> InteractionOutcome:
-        self.actions += 1
-        return self.robot.move_base(pose)
-
-    def move_camera(self, T: Transform) -> InteractionOutcome:
-        self.actions += 1
-        return self.robot.move_camera(T)
-
-    def capture(self) -> RGBDFrame:
-        self.captures += 1
-        return self.robot.capture(HAND_CAMERA)
-
-    def stow(self) -> InteractionOutcome:
-        self.actions += 1
-        return self.robot.stow()
-
-    def ask(self, prompt: str, images: Sequence[ImageU8]) -> str:
-        self.calls += 1
-        return self.vlm.complete(prompt, images)
+    def as_list(self) -> list[int]:
+        """``[actions, captures, calls]`` (the journal's ``counts``)."""
+        return [self.actions, self.captures, self.calls]
 
 
-class _CountingRobot:
-    """A Robot view that counts every command (what a user-supplied ``operate`` does too)."""
+class CountingRobot:
+    """A :class:`~spotlight.robot.Robot` that counts every command and capture into ``counts``."""
 
-    def __init__(self, counter: _Counter) -> None:
-        self._c = counter
+    def __init__(self, robot: Robot, counts: Counts) -> None:
+        self.robot, self.counts = robot, counts
 
     @property
     def drift(self) -> Any:
         """The drift correction of the wrapped robot, if any."""
-        return getattr(self._c.robot, "drift", None)
+        return getattr(self.robot, "drift", None)
 
     def capture(self, camera: str) -> RGBDFrame:
-        self._c.captures += 1
-        return self._c.robot.capture(camera)
+        self.counts.captures += 1
+        return self.robot.capture(camera)
 
     def move_base(self, pose: SE2Pose, *, timeout_s: float = 30.0) -> InteractionOutcome:
-        self._c.actions += 1
-        return self._c.robot.move_base(pose, timeout_s=timeout_s)
+        self.counts.actions += 1
+        return self.robot.move_base(pose, timeout_s=timeout_s)
 
     def move_camera(
         self, T_world_camera: Transform, *, timeout_s: float = 10.0
     ) -> InteractionOutcome:
-        self._c.actions += 1
-        return self._c.robot.move_camera(T_world_camera, timeout_s=timeout_s)
+        self.counts.actions += 1
+        return self.robot.move_camera(T_world_camera, timeout_s=timeout_s)
 
     def execute(
         self, primitive: MotionPrimitive, *, at: Any, timeout_s: float = 15.0
     ) -> InteractionOutcome:
-        self._c.actions += 1
-        return self._c.robot.execute(primitive, at=at, timeout_s=timeout_s)
+        self.counts.actions += 1
+        return self.robot.execute(primitive, at=at, timeout_s=timeout_s)
 
     def stow(self) -> InteractionOutcome:
-        self._c.actions += 1
-        return self._c.robot.stow()
+        self.counts.actions += 1
+        return self.robot.stow()
+
+
+class CountingVLM:
+    """A VLM client that counts its requests into ``counts`` (re-asks included)."""
+
+    def __init__(self, vlm: VLMClient, counts: Counts) -> None:
+        self.vlm, self.counts = vlm, counts
+
+    def complete(
+        self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
+    ) -> str:
+        """Answer ``prompt`` about ``images`` through the wrapped client."""
+        self.counts.calls += 1
+        if schema is None:  # as the plain VLMClient call, for clients without ``schema``
+            return self.vlm.complete(prompt, images)
+        return self.vlm.complete(prompt, images, schema=schema)
 
 
 def default_operate(
@@ -158,44 +155,3 @@ def plan_lamp_views(
         views.sort(key=lambda t: t[0])
         out[lid] = [v for _, v in views]
     return out
-
-
-# ---------------------------------------------------------------------------- journal
-class _Journal:
-    """Append-only JSON lines; each line is flushed and fsynced before the next step."""
-
-    def __init__(self, path: Path | None) -> None:
-        self.path = path
-        self.events: list[dict[str, Any]] = []
-        if path is not None and path.exists():
-            for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-                if not line.strip():
-                    continue
-                try:
-                    ev = json.loads(line)
-                except json.JSONDecodeError:
-                    # a line cut by a crash can only be the last one
-                    if i == len(path.read_text(encoding="utf-8").splitlines()):
-                        logger.warning("journal %s: dropping a truncated last line", path)
-                        break
-                    raise InvalidInputError(
-                        f"journal: {str(path)!r} line {i} is not JSON", argument="journal"
-                    ) from None
-                self.events.append(ev)
-            if self.events and (
-                self.events[0].get("type") != "start"
-                or self.events[0].get("version") != JOURNAL_VERSION
-            ):
-                raise InvalidInputError(
-                    f"journal: {str(path)!r} is not a version-{JOURNAL_VERSION} exploration journal",
-                    argument="journal",
-                )
-
-    def append(self, event: dict[str, Any]) -> None:
-        self.events.append(event)
-        if self.path is None:
-            return
-        with self.path.open("a", encoding="utf-8") as fh:
-            fh.write(json.dumps(event) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
