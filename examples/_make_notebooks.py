@@ -64,7 +64,7 @@ NOTEBOOKS: dict[str, list[tuple[str, str]]] = {
         ),
         (
             "code",
-            "report = sl.explore.discover_wiring(robot, graph, vlm, strategy='single', progress=False)\nsorted(report.edges)",
+            "config = sl.explore.WiringConfig(strategy='single', progress=False)\nreport = sl.explore.discover_wiring(robot, graph, vlm, config)\nsorted(report.edges)",
         ),
         ("code", "report.scores(world.wiring), report.robot_actions, report.vlm_calls"),
     ],
