@@ -1,11 +1,15 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
-from spotlight.errors import InvalidInputError, RobotError
+from spotlight.affordance.prompts import state_change_prompt
+from spotlight.errors import InvalidInputError, RobotError, VLMTimeoutError
 from spotlight.explore import WiringConfig, discover_wiring, wiring_scores
 from spotlight.robot import Robot
 
@@ -168,3 +172,32 @@ def test_scores() -> None:
     assert s["precision"] == 0.5
     assert s["recall"] == 0.5
     assert wiring_scores(set(), set())["f1"] == 1.0
+
+
+class _BadVLM(ToyVLM):
+    """Answers garbage (or times out): every VLM verdict is uncertain."""
+
+    def __init__(self, timeout: bool = False) -> None:
+        super().__init__()
+        self.timeout = timeout
+        self.prompts: list[str] = []
+
+    def complete(self, prompt: str, images: Sequence[np.ndarray], *, schema: Any = None) -> str:
+        self.calls += 1
+        self.prompts.append(prompt)
+        if self.timeout:
+            raise VLMTimeoutError("no answer")
+        return "banana"
+
+
+@pytest.mark.parametrize("timeout", [False, True], ids=["unusable", "timeout"])
+def test_failing_vlm_gives_uncertain_verdicts(timeout: bool) -> None:
+    w = _world()
+    vlm = _BadVLM(timeout)
+    cfg = _cfg(strategy="single", precheck_threshold=None, prompt_variant="paper")
+    report = discover_wiring(ToyRobot(w), w.graph(), vlm, cfg)  # type: ignore[arg-type]
+    assert report.edges == frozenset()
+    assert {v.change for v in report.verdicts} == {"uncertain"}
+    # an unusable answer is re-asked once; a transport failure is not
+    assert report.vlm_calls == vlm.calls == len(report.verdicts) * (1 if timeout else 2)
+    assert vlm.prompts[0] == state_change_prompt("paper")
