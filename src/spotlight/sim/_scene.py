@@ -109,7 +109,74 @@ class Scene:
         return out
 
 
+@dataclass(frozen=True, slots=True)
+class _Look:
+    """What every face of one solid shares besides its material.
+
+    Attributes:
+        emissive: Emitted radiance, linear RGB (0 for a surface that only reflects).
+        owner: Index into ``world.elements`` of the element the solid belongs to, -1 for none.
+        label: ``LABEL_*`` class of the solid's pixels.
+    """
+
+    emissive: RGB = (0.0, 0.0, 0.0)
+    owner: int = -1
+    label: int = LABEL_NONE
+
+
+_PLAIN = _Look()
+
+
+def _quad(center: np.ndarray, u: np.ndarray, v: np.ndarray, hu: float, hv: float) -> np.ndarray:
+    """(6, 3) two triangles of the rectangle ``center ± u·hu ± v·hv``; corner 0 is top left."""
+    tl = center - u * hu - v * hv
+    tr = center + u * hu - v * hv
+    br = center + u * hu + v * hv
+    bl = center - u * hu + v * hv
+    return np.stack([tl, bl, br, tl, br, tr])
+
+
+def _texture_down(n: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """(3,) unit texture-row direction of a face with outward normal ``n``.
+
+    World down projected onto the face, or a copy of ``fallback`` for faces within ~25° of
+    horizontal.
+    """
+    if abs(n[2]) < 0.9:
+        v = -(_UP - n * n[2])
+        v /= np.linalg.norm(v)
+        return v
+    return fallback.copy()
+
+
+def _cap_fan(
+    cap_c: np.ndarray,
+    n: np.ndarray,
+    lat: np.ndarray,
+    ver: np.ndarray,
+    radius: float,
+    n_seg: int,
+) -> np.ndarray:
+    """(3·n_seg, 3) triangles of a disc fanned from its centre, wound to face along ``n``.
+
+    The disc has centre ``cap_c`` and ``radius`` (metres) in the plane spanned by the unit
+    vectors ``lat`` and ``ver``.
+    """
+    tris = []
+    for k in range(n_seg):
+        t0, t1 = 2 * np.pi * k / n_seg, 2 * np.pi * (k + 1) / n_seg
+        p0 = cap_c + radius * (np.cos(t0) * lat + np.sin(t0) * ver)
+        p1 = cap_c + radius * (np.cos(t1) * lat + np.sin(t1) * ver)
+        tri = np.stack([cap_c, p0, p1])
+        if np.cross(p0 - cap_c, p1 - cap_c) @ n < 0:
+            tri = tri[[0, 2, 1]]
+        tris.append(tri)
+    return np.concatenate(tris)
+
+
 class _Builder:
+    """Collects face records (vertices, texture frame, material, look) and atlas textures."""
+
     def __init__(self) -> None:
         self.verts: list[np.ndarray] = []
         self.face_rows: list[tuple[Any, ...]] = []
@@ -136,15 +203,11 @@ class _Builder:
         mat: Material | RGB,
         *,
         tex: int = -1,
-        emissive: RGB = (0.0, 0.0, 0.0),
-        owner: int = -1,
-        label: int = LABEL_NONE,
+        look: _Look = _PLAIN,
     ) -> None:
-        tl = center - u * hu - v * hv
-        tr = center + u * hu - v * hv
-        br = center + u * hu + v * hv
-        bl = center - u * hu + v * hv
-        self.verts.append(np.stack([tl, bl, br, tl, br, tr]))
+        """Add the rectangle ``center ± u·hu ± v·hv`` with outward normal ``n``."""
+        quad = _quad(center, u, v, hu, hv)
+        self.verts.append(quad)
         self.face_obj.append(self.n_obj - 1)
         if isinstance(mat, Material):
             color, kind, strength, scale = (
@@ -157,19 +220,19 @@ class _Builder:
             color, kind, strength, scale = mat, "plain", 0.0, 1.0
         self.face_rows.append(
             (
-                tl,
+                quad[0],
                 u,
                 v,
                 n,
                 (2 * hu, 2 * hv),
                 color,
-                emissive,
+                look.emissive,
                 tex,
                 MATERIAL_KINDS.index(kind),
                 strength,
                 TEXELS_PER_M[kind] * scale,
-                owner,
-                label,
+                look.owner,
+                look.label,
             )
         )
 
@@ -182,9 +245,7 @@ class _Builder:
         *,
         front_tex: int = -1,
         front_mat: Material | RGB | None = None,
-        emissive: RGB = (0.0, 0.0, 0.0),
-        owner: int = -1,
-        label: int = LABEL_NONE,
+        look: _Look = _PLAIN,
     ) -> None:
         """Add a box; its local +z face (R[:, 2]) is the 'front' that may carry a texture."""
         self.n_obj += 1
@@ -193,12 +254,7 @@ class _Builder:
         for i in range(3):
             for sign in (1.0, -1.0):
                 n = sign * R[:, i]
-                if abs(n[2]) < 0.9:
-                    v = -(_UP - n * n[2])
-                    v /= np.linalg.norm(v)
-                else:
-                    j = 0 if i != 0 else 1
-                    v = R[:, j].copy()
+                v = _texture_down(n, R[:, 0 if i != 0 else 1])
                 u = np.cross(n, v)
                 hu = float(abs(s @ (R.T @ u)))
                 hv = float(abs(s @ (R.T @ v)))
@@ -212,9 +268,7 @@ class _Builder:
                     hv,
                     (front_mat if (front and front_mat is not None) else mat),
                     tex=front_tex if front else -1,
-                    emissive=emissive,
-                    owner=owner,
-                    label=label,
+                    look=look,
                 )
 
     def cylinder(
@@ -227,9 +281,7 @@ class _Builder:
         *,
         cap_tex: int = -1,
         n_seg: int = 24,
-        emissive: RGB = (0.0, 0.0, 0.0),
-        owner: int = -1,
-        label: int = LABEL_NONE,
+        look: _Look = _PLAIN,
         knurl: bool = False,
     ) -> None:
         """Add a closed cylinder from ``base`` along unit ``axis``; the top cap may be textured."""
@@ -249,160 +301,122 @@ class _Builder:
             col = mat
             if knurl and k % 2 and not isinstance(mat, Material):
                 col = (mat[0] * 0.8, mat[1] * 0.8, mat[2] * 0.8)
-            self.face(
-                ctr,
-                nrm,
-                u,
-                -a,
-                half_w,
-                height / 2,
-                col,
-                emissive=emissive,
-                owner=owner,
-                label=label,
-            )
+            self.face(ctr, nrm, u, -a, half_w, height / 2, col, look=look)
         # caps as polygons fanned from the centre, each triangle a sliver of one textured face
         for cap_c, n, tex in ((top, a, cap_tex), (b, -a, -1)):
-            if abs(n[2]) < 0.9:
-                v = -(_UP - n * n[2])
-                v /= np.linalg.norm(v)
-            else:
-                v = lat.copy()
+            v = _texture_down(n, lat)
             u = np.cross(n, v)
-            tris = []
-            for k in range(n_seg):
-                t0, t1 = 2 * np.pi * k / n_seg, 2 * np.pi * (k + 1) / n_seg
-                p0 = cap_c + radius * (np.cos(t0) * lat + np.sin(t0) * ver)
-                p1 = cap_c + radius * (np.cos(t1) * lat + np.sin(t1) * ver)
-                tri = np.stack([cap_c, p0, p1])
-                if np.cross(p0 - cap_c, p1 - cap_c) @ n < 0:
-                    tri = tri[[0, 2, 1]]
-                tris.append(tri)
             # one face record covering the whole cap: add a dummy quad then replace its triangles
-            self.face(
-                cap_c,
-                n,
-                u,
-                v,
-                radius,
-                radius,
-                mat,
-                tex=tex,
-                emissive=emissive,
-                owner=owner,
-                label=label,
-            )
-            self.verts[-1] = np.concatenate(tris)
+            self.face(cap_c, n, u, v, radius, radius, mat, tex=tex, look=look)
+            self.verts[-1] = _cap_fan(cap_c, n, lat, ver, radius, n_seg)
 
-    def build(self, world: World) -> Scene:
-        o3d = _open3d()
-        # triangles: each face record has a (k*3, 3) vertex block
-        counts = np.array([len(v) // 3 for v in self.verts])
-        V = np.concatenate(self.verts).astype(np.float32)
-        T = np.arange(len(V), dtype=np.uint32).reshape(-1, 3)
-        tri_face = np.repeat(np.arange(len(self.verts), dtype=np.int32), counts)
-        rc = o3d.t.geometry.RaycastingScene()
-        rc.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(T))
-        cols = list(zip(*self.face_rows, strict=True))
-        atlas, rects = pack_atlas(self.textures)
-        tex_idx = np.array(cols[7], np.int32)
-        tex_rect = np.zeros((len(tex_idx), 4), np.int32)
-        has = tex_idx >= 0
-        tex_rect[has] = rects[tex_idx[has]]
-        F = len(tex_idx)
-        edges, edge_face, edge_group = boundary_edges(self.verts)
-        lamps_on = [lp for lp in world.lamps if lp.state]
-        n_t = len(tri_face)
-        tv = V.reshape(-1, 3, 3).astype(np.float64)
-        tn = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
-        tn /= np.maximum(np.linalg.norm(tn, axis=1, keepdims=True), 1e-30)
-        face_n = np.array(cols[3], np.float64)
-        face_axis = np.abs(face_n).argmax(axis=1)  # dominant axis of each face normal
 
-        def per_tri(values: Any, dtype: Any, fill: Any = 0, sky: Any = None) -> np.ndarray:
-            arr = np.asarray(values)[tri_face]
-            out = np.empty((n_t + 2, *arr.shape[1:]), dtype)
-            out[:n_t] = arr
-            out[n_t:] = fill
-            if sky is not None:
-                out[n_t] = sky
-            return out
+def _assemble(b: _Builder, world: World) -> Scene:
+    """The ray-casting scene and shading tables of the faces collected in ``b``."""
+    o3d = _open3d()
+    # triangles: each face record has a (k*3, 3) vertex block
+    counts = np.array([len(v) // 3 for v in b.verts])
+    V = np.concatenate(b.verts).astype(np.float32)
+    T = np.arange(len(V), dtype=np.uint32).reshape(-1, 3)
+    tri_face = np.repeat(np.arange(len(b.verts), dtype=np.int32), counts)
+    rc = o3d.t.geometry.RaycastingScene()
+    rc.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(T))
+    cols = list(zip(*b.face_rows, strict=True))
+    atlas, rects = pack_atlas(b.textures)
+    tex_idx = np.array(cols[7], np.int32)
+    tex_rect = np.zeros((len(tex_idx), 4), np.int32)
+    has = tex_idx >= 0
+    tex_rect[has] = rects[tex_idx[has]]
+    F = len(tex_idx)
+    edges, edge_face, edge_group = boundary_edges(b.verts)
+    lamps_on = [lp for lp in world.lamps if lp.state]
+    n_t = len(tri_face)
+    tv = V.reshape(-1, 3, 3).astype(np.float64)
+    tn = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
+    tn /= np.maximum(np.linalg.norm(tn, axis=1, keepdims=True), 1e-30)
+    face_n = np.array(cols[3], np.float64)
+    face_axis = np.abs(face_n).argmax(axis=1)  # dominant axis of each face normal
 
-        key = np.asarray(world.key_light, np.float64)
-        key = key / np.linalg.norm(key)
-        base = world.ambient * (0.8 + 0.2 * tn[:, 2]) + world.key_strength * np.maximum(
-            tn @ key, 0.0
-        )
-        lamp_pos = np.array([lp.position for lp in lamps_on], np.float64).reshape(-1, 3)
-        # n · (lamp - p) is the same for every point p of a triangle's plane
-        lamp_c = np.einsum("ij,ilj->il", tn, lamp_pos[None, :, :] - tv[:, None, 0, :])
-        t_lamp = np.zeros((n_t + 2, len(lamp_pos)), np.float32)
-        t_lamp[:n_t] = 0.9 * np.maximum(lamp_c, 0.0)
-        t_emissive = per_tri(np.array(cols[6], np.float32), np.float32, 0.0, world.sky_color)
-        t_albedo = np.zeros((n_t + 2, 4), np.float32)
-        t_albedo[:n_t, :3] = np.array(cols[5], np.float32)[tri_face]
-        t_albedo[:n_t, 3] = base
-        # tile coordinates: (x, z) for faces facing ~y, (y, z) facing ~x, (x, y) facing ~z
-        t_face_tex = per_tri(np.where(has, np.arange(F), -1).astype(np.int32), np.int32, -1)
-        emits = np.any(t_emissive > 0, axis=1)
-        strength = per_tri(np.array(cols[9], np.float32), np.float32)
-        strength[t_face_tex >= 0] = 0.0  # the atlas texture replaces the material pattern
-        t_flags = np.where(t_face_tex >= 0, TEXTURED, 0) | np.where(emits, EMITS, 0)
-        # atlas coordinates of a face point p: ((p - origin) · u / extent) scaled to the rect
-        f_org = np.array(cols[0], np.float64)
-        f_ext = np.maximum(np.array(cols[4], np.float64), 1e-6)
-        tex_maps = []
-        for k, axis_vec in enumerate(
-            (np.array(cols[1], np.float64), np.array(cols[2], np.float64))
-        ):
-            a = axis_vec / f_ext[:, k : k + 1]
-            m = np.zeros((F, 6), np.float64)
-            m[:, :3] = a
-            m[:, 3] = -np.einsum("ij,ij->i", a, f_org)
-            m[:, 4] = tex_rect[:, 2 + k] - 1
-            m[:, 5] = tex_rect[:, k]
-            tex_maps.append(m.astype(np.float32))
-        tiles = np.stack([material_tile(k) for k in MATERIAL_KINDS])
-        return Scene(
-            raycaster=rc,
-            tri_face=tri_face,
-            face_of_tri=np.append(tri_face, -1).astype(np.int32),
-            tri_point=tv[:, 0].copy(),
-            tri_normal=tn,
-            origin=np.array(cols[0], np.float64),
-            u=np.array(cols[1], np.float64),
-            v=np.array(cols[2], np.float64),
-            normal=np.array(cols[3], np.float32),
-            extent=np.array(cols[4], np.float64),
-            tex_rect=tex_rect,
-            face_obj=np.array(self.face_obj, np.int32),
-            atlas=atlas,
-            edges=edges,
-            edge_face=edge_face,
-            edge_group=edge_group,
-            t_albedo=t_albedo,
-            t_albedo_t=np.ascontiguousarray(t_albedo[:, :3].T),
-            t_base=np.ascontiguousarray(t_albedo[:, 3]),
-            t_tile_off=per_tri(np.array(cols[8], np.int32) * (TILE * TILE), np.int32),
-            t_tile_scale=per_tri(np.array(cols[10], np.float32), np.float32),
-            t_tile_strength=strength,
-            t_tile_y_for_u=per_tri(face_axis == 0, bool, False),
-            t_tile_y_for_v=per_tri(face_axis == 2, bool, False),
-            t_flags=t_flags.astype(np.int8),
-            t_emissive=t_emissive,
-            t_lamp_t=np.ascontiguousarray(t_lamp.T),
-            t_face_tex=t_face_tex,
-            t_owner=per_tri(np.array(cols[11], np.int32), np.int32, -1),
-            t_label=per_tri(np.array(cols[12], np.int8), np.int8, LABEL_NONE),
-            special_any=bool(np.any(t_flags != 0)),
-            tex_col=tex_maps[0],
-            tex_row=tex_maps[1],
-            tiles_m1=(tiles - 1.0).astype(np.float32).ravel(),
-            lamp_pos=lamp_pos,
-            lamp_rgb=np.array(
-                [np.asarray(lp.light_color) * lp.intensity for lp in lamps_on], np.float32
-            ).reshape(-1, 3),
-        )
+    def per_tri(values: Any, dtype: Any, fill: Any = 0, sky: Any = None) -> np.ndarray:
+        arr = np.asarray(values)[tri_face]
+        out = np.empty((n_t + 2, *arr.shape[1:]), dtype)
+        out[:n_t] = arr
+        out[n_t:] = fill
+        if sky is not None:
+            out[n_t] = sky
+        return out
+
+    key = np.asarray(world.key_light, np.float64)
+    key = key / np.linalg.norm(key)
+    base = world.ambient * (0.8 + 0.2 * tn[:, 2]) + world.key_strength * np.maximum(tn @ key, 0.0)
+    lamp_pos = np.array([lp.position for lp in lamps_on], np.float64).reshape(-1, 3)
+    # n · (lamp - p) is the same for every point p of a triangle's plane
+    lamp_c = np.einsum("ij,ilj->il", tn, lamp_pos[None, :, :] - tv[:, None, 0, :])
+    t_lamp = np.zeros((n_t + 2, len(lamp_pos)), np.float32)
+    t_lamp[:n_t] = 0.9 * np.maximum(lamp_c, 0.0)
+    t_emissive = per_tri(np.array(cols[6], np.float32), np.float32, 0.0, world.sky_color)
+    t_albedo = np.zeros((n_t + 2, 4), np.float32)
+    t_albedo[:n_t, :3] = np.array(cols[5], np.float32)[tri_face]
+    t_albedo[:n_t, 3] = base
+    # tile coordinates: (x, z) for faces facing ~y, (y, z) facing ~x, (x, y) facing ~z
+    t_face_tex = per_tri(np.where(has, np.arange(F), -1).astype(np.int32), np.int32, -1)
+    emits = np.any(t_emissive > 0, axis=1)
+    strength = per_tri(np.array(cols[9], np.float32), np.float32)
+    strength[t_face_tex >= 0] = 0.0  # the atlas texture replaces the material pattern
+    t_flags = np.where(t_face_tex >= 0, TEXTURED, 0) | np.where(emits, EMITS, 0)
+    # atlas coordinates of a face point p: ((p - origin) · u / extent) scaled to the rect
+    f_org = np.array(cols[0], np.float64)
+    f_ext = np.maximum(np.array(cols[4], np.float64), 1e-6)
+    tex_maps = []
+    for k, axis_vec in enumerate((np.array(cols[1], np.float64), np.array(cols[2], np.float64))):
+        a = axis_vec / f_ext[:, k : k + 1]
+        m = np.zeros((F, 6), np.float64)
+        m[:, :3] = a
+        m[:, 3] = -np.einsum("ij,ij->i", a, f_org)
+        m[:, 4] = tex_rect[:, 2 + k] - 1
+        m[:, 5] = tex_rect[:, k]
+        tex_maps.append(m.astype(np.float32))
+    tiles = np.stack([material_tile(k) for k in MATERIAL_KINDS])
+    return Scene(
+        raycaster=rc,
+        tri_face=tri_face,
+        face_of_tri=np.append(tri_face, -1).astype(np.int32),
+        tri_point=tv[:, 0].copy(),
+        tri_normal=tn,
+        origin=np.array(cols[0], np.float64),
+        u=np.array(cols[1], np.float64),
+        v=np.array(cols[2], np.float64),
+        normal=np.array(cols[3], np.float32),
+        extent=np.array(cols[4], np.float64),
+        tex_rect=tex_rect,
+        face_obj=np.array(b.face_obj, np.int32),
+        atlas=atlas,
+        edges=edges,
+        edge_face=edge_face,
+        edge_group=edge_group,
+        t_albedo=t_albedo,
+        t_albedo_t=np.ascontiguousarray(t_albedo[:, :3].T),
+        t_base=np.ascontiguousarray(t_albedo[:, 3]),
+        t_tile_off=per_tri(np.array(cols[8], np.int32) * (TILE * TILE), np.int32),
+        t_tile_scale=per_tri(np.array(cols[10], np.float32), np.float32),
+        t_tile_strength=strength,
+        t_tile_y_for_u=per_tri(face_axis == 0, bool, False),
+        t_tile_y_for_v=per_tri(face_axis == 2, bool, False),
+        t_flags=t_flags.astype(np.int8),
+        t_emissive=t_emissive,
+        t_lamp_t=np.ascontiguousarray(t_lamp.T),
+        t_face_tex=t_face_tex,
+        t_owner=per_tri(np.array(cols[11], np.int32), np.int32, -1),
+        t_label=per_tri(np.array(cols[12], np.int8), np.int8, LABEL_NONE),
+        special_any=bool(np.any(t_flags != 0)),
+        tex_col=tex_maps[0],
+        tex_row=tex_maps[1],
+        tiles_m1=(tiles - 1.0).astype(np.float32).ravel(),
+        lamp_pos=lamp_pos,
+        lamp_rgb=np.array(
+            [np.asarray(lp.light_color) * lp.intensity for lp in lamps_on], np.float32
+        ).reshape(-1, 3),
+    )
 
 
 def _open3d() -> Any:
@@ -432,6 +446,7 @@ def _add_switch(b: _Builder, sw: SwitchElement, owner: int) -> None:
     lever = any(bt.action == "lever" for bt in sw.buttons)
     if lever:
         holes = [(x, y, w * 1.8, h * 1.3) for x, y, w, h in holes]
+    look = _Look(owner=owner, label=LABEL_SWITCH)
     ptex = b.texture(_plate_tex(sw.plate_size, sw.plate_color, tuple(holes), round_holes=knob))
     side = _scaled(sw.plate_color, 0.85)
     b.box(
@@ -441,8 +456,7 @@ def _add_switch(b: _Builder, sw: SwitchElement, owner: int) -> None:
         side,
         front_tex=ptex,
         front_mat=sw.plate_color,
-        owner=owner,
-        label=LABEL_SWITCH,
+        look=look,
     )
     bside = _scaled(sw.button_color, 0.8)
     for bt in sw.buttons:
@@ -456,13 +470,12 @@ def _add_switch(b: _Builder, sw: SwitchElement, owner: int) -> None:
                 bt.protrusion,
                 bside,
                 cap_tex=tex,
-                owner=owner,
-                label=LABEL_SWITCH,
+                look=look,
                 knurl=True,
             )
         elif bt.action == "lever":
             boss = (bt.size[0] * 1.6, bt.size[1] * 1.1, 0.005)
-            b.box(bc + n * 0.0025, R, boss, bside, owner=owner, label=LABEL_SWITCH)
+            b.box(bc + n * 0.0025, R, boss, bside, look=look)
             tilt = np.deg2rad(25.0 if bt.state else -25.0)
             direction = rotation_about_axis(lat, -tilt) @ n  # +tilt lifts the tip upwards
             second = np.cross(direction, lat)
@@ -473,8 +486,7 @@ def _add_switch(b: _Builder, sw: SwitchElement, owner: int) -> None:
                 RL,
                 (0.007, 0.007, L),
                 sw.button_color,
-                owner=owner,
-                label=LABEL_SWITCH,
+                look=look,
             )
         else:
             tex = b.texture(
@@ -493,8 +505,7 @@ def _add_switch(b: _Builder, sw: SwitchElement, owner: int) -> None:
                 bside,
                 front_tex=tex,
                 front_mat=sw.button_color,
-                owner=owner,
-                label=LABEL_SWITCH,
+                look=look,
             )
 
 
@@ -505,10 +516,11 @@ def _add_handle(b: _Builder, h: HandleElement, owner: int) -> None:
     R = np.stack([ax, third, n], 1)
     c = np.asarray(h.center)
     t = 2 * h.bar_radius
-    b.box(c, R, (h.length, t, t), h.color, owner=owner, label=LABEL_HANDLE)
+    look = _Look(owner=owner, label=LABEL_HANDLE)
+    b.box(c, R, (h.length, t, t), h.color, look=look)
     for s in (-1, 1):
         post = c + ax * s * (h.length / 2 - t) - n * (h.standoff / 2)
-        b.box(post, R, (t * 0.8, t * 0.8, h.standoff), h.color, owner=owner, label=LABEL_HANDLE)
+        b.box(post, R, (t * 0.8, t * 0.8, h.standoff), h.color, look=look)
 
 
 def _add_door(b: _Builder, d: SwingDoor) -> None:
@@ -543,7 +555,15 @@ def _add_lamp(b: _Builder, lp: Lamp) -> None:
     glow = _scaled(lp.light_color, 3.0 * lp.intensity) if lp.state else (0.0, 0.0, 0.0)
     shade = Material(color=lp.shade_color, texture="fabric", texture_strength=0.05)
     base = p - np.array([0, 0, lp.shade_height / 2])
-    b.cylinder(base, (0, 0, 1), lp.shade_radius, lp.shade_height, shade, emissive=glow, n_seg=20)
+    b.cylinder(
+        base,
+        (0, 0, 1),
+        lp.shade_radius,
+        lp.shade_height,
+        shade,
+        look=_Look(emissive=glow),
+        n_seg=20,
+    )
     R = np.eye(3)
     if lp.kind == "ceiling":
         b.box(
@@ -569,7 +589,7 @@ def _add_decor(b: _Builder, dc: Decor, seed: int) -> None:
         side,
         front_tex=tex,
         front_mat=dc.color,
-        label=LABEL_DISTRACTOR,
+        look=_Look(label=LABEL_DISTRACTOR),
     )
 
 
@@ -607,6 +627,6 @@ def build_scene(world: World) -> Scene:
         _add_lamp(b, lp)
     for i, dc in enumerate(world.decor):
         _add_decor(b, dc, world.seed * 100 + i)
-    scene = b.build(world)
+    scene = _assemble(b, world)
     world._cache["scene"] = (key, scene)
     return scene
