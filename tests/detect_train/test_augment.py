@@ -7,7 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spotlight.detect.train import hflip, letterbox, mosaic4, random_affine, random_hsv
+from spotlight.detect.train import (
+    AugmentParams,
+    hflip,
+    letterbox,
+    mosaic4,
+    random_affine,
+    random_hsv,
+)
 
 from ._helpers import write_dataset
 
@@ -50,7 +57,9 @@ def test_hflip_agreement() -> None:
 def test_random_affine_agreement(seed: int) -> None:
     rng = np.random.default_rng(seed)
     img, b = _canvas(256, 256, (80, 90, 170, 160))
-    out, ob, oc = random_affine(img, b, np.array([0]), rng, translate=0.1, scale=0.4, pad_value=0)
+    out, ob, oc = random_affine(
+        img, b, np.array([0]), rng, AugmentParams(translate=0.1, scale=0.4), pad_value=0
+    )
     if ob.shape[0] == 0:  # box pushed out of view: the mask must be (almost) gone too
         assert (out[..., 0] > 128).sum() < 50
         return
@@ -62,7 +71,7 @@ def test_random_affine_rotation_box_encloses_pixels() -> None:
     rng = np.random.default_rng(3)
     img, b = _canvas(256, 256, (100, 100, 156, 140))
     out, ob, _ = random_affine(
-        img, b, np.array([0]), rng, degrees=30, translate=0, scale=0, pad_value=0
+        img, b, np.array([0]), rng, AugmentParams(degrees=30, translate=0, scale=0), pad_value=0
     )
     m = _mask_box(out)
     assert ob.shape == (1, 4)
@@ -108,10 +117,9 @@ def test_random_affine_center_picks_the_crop() -> None:
         b,
         np.array([0]),
         np.random.default_rng(0),
+        AugmentParams(translate=0, scale=0),
         out_size=(128, 128),
         center=(520.0, 420.0),
-        translate=0,
-        scale=0,
         pad_value=0,
     )
     assert out.shape == (128, 128, 3)
@@ -122,7 +130,7 @@ def test_random_affine_center_picks_the_crop() -> None:
 @pytest.mark.parametrize("seed", range(4))
 def test_native_resolution_crops_keep_boxes_on_pixels(tmp_path: Path, seed: int) -> None:
     from spotlight.detect.train import load_yolo_dataset
-    from spotlight.detect.train._data import AugmentParams, BatchSource
+    from spotlight.detect.train._data import BatchSource
 
     ds = load_yolo_dataset(write_dataset(tmp_path, 3, 1, seed=seed, size=400), "train")
     src = BatchSource(ds.samples, 128, load_size=400)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from spotlight.detect.train._assigner import TaskAlignedAssigner, bbox_iou
 from spotlight.detect.train._augment import (
+    AugmentParams,
     hflip,
     letterbox,
     mosaic4,
@@ -32,6 +33,7 @@ from spotlight.detect.train._loss import DetectionLoss, dfl_loss
 from spotlight.detect.train._trainer import TrainConfig, TrainingError, TrainResult, train
 
 __all__ = [
+    "AugmentParams",
     "DatasetReport",
     "DetectionDataset",
     "DetectionLoss",

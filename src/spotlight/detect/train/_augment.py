@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -18,6 +19,7 @@ import numpy as np
 from spotlight._typing import FloatArray, ImageU8
 
 __all__ = [
+    "AugmentParams",
     "Letterboxed",
     "box_candidates",
     "hflip",
@@ -29,6 +31,33 @@ __all__ = [
 ]
 
 PAD_VALUE = 114
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AugmentParams:
+    """Augmentation gains (YOLOv8 names and defaults); all zero disables augmentation.
+
+    Attributes:
+        hsv_h: Hue gain (fraction of the hue circle).
+        hsv_s: Saturation gain.
+        hsv_v: Value gain.
+        degrees: Rotation range, ± degrees.
+        translate: Translation range, ± fraction of the output size.
+        scale: Scale gain range ``1 ± scale``.
+        shear: Shear range, ± degrees.
+        fliplr: Probability of a left-right flip.
+        mosaic: Probability of a 4-image mosaic.
+    """
+
+    hsv_h: float = 0.015
+    hsv_s: float = 0.7
+    hsv_v: float = 0.4
+    degrees: float = 0.0
+    translate: float = 0.1
+    scale: float = 0.5
+    shear: float = 0.0
+    fliplr: float = 0.5
+    mosaic: float = 1.0
 
 
 class Letterboxed(NamedTuple):
@@ -150,14 +179,11 @@ def random_affine(
     boxes: FloatArray,
     classes: np.ndarray,
     rng: np.random.Generator,
+    aug: AugmentParams = AugmentParams(),
     *,
     out_size: tuple[int, int] | None = None,
     border: tuple[int, int] = (0, 0),
     center: tuple[float, float] | None = None,
-    degrees: float = 0.0,
-    translate: float = 0.1,
-    scale: float = 0.5,
-    shear: float = 0.0,
     pad_value: int = PAD_VALUE,
 ) -> tuple[ImageU8, FloatArray, np.ndarray]:
     """Random rotation/scale/shear/translation (ultralytics' ``random_perspective`` without perspective).
@@ -170,15 +196,14 @@ def random_affine(
         boxes: (N, 4) xyxy pixels.
         classes: (N,) class ids.
         rng: Randomness.
+        aug: The ranges: ``degrees`` (rotation, ±degrees), ``translate`` (± fraction of the
+            output size), ``scale`` (gain ``1 ± scale``) and ``shear`` (±degrees); the other
+            fields are not used here.
         out_size: (width, height) of the output; default ``(W + 2·border_x, H + 2·border_y)``.
         border: (x, y) margin added (negative crops, as mosaic uses ``-S/2``).
         center: The (x, y) image point that lands at the output's centre before translation
             (default: the image centre). With an ``out_size`` smaller than the image this
             picks the crop.
-        degrees: Rotation range ±degrees.
-        translate: Translation range ± fraction of the output size.
-        scale: Scale gain range ``1 ± scale``.
-        shear: Shear range ±degrees.
         pad_value: Grey level where the image does not reach.
 
     Returns:
@@ -195,6 +220,7 @@ def random_affine(
     cx, cy = (w0 / 2, h0 / 2) if center is None else center
     C[0, 2], C[1, 2] = -cx, -cy
     R = np.eye(3)
+    degrees, translate, scale, shear = aug.degrees, aug.translate, aug.scale, aug.shear
     a = rng.uniform(-degrees, degrees)
     s = rng.uniform(1 - scale, 1 + scale)
     R[:2] = cv2.getRotationMatrix2D(angle=a, center=(0, 0), scale=s)

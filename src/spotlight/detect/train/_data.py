@@ -10,6 +10,7 @@ from torch import Tensor
 
 from spotlight._typing import FloatArray, ImageU8
 from spotlight.detect.train._augment import (
+    AugmentParams,
     hflip,
     letterbox,
     mosaic4,
@@ -37,27 +38,6 @@ def read_rgb(path: object) -> ImageU8:
         raise InvalidInputError(f"image: cannot read {path}", argument="image")
     out = np.asarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB), dtype=np.uint8)
     return out
-
-
-class AugmentParams:
-    """Augmentation gains (YOLOv8 defaults); all zero/False disables augmentation."""
-
-    def __init__(
-        self,
-        *,
-        hsv_h: float = 0.015,
-        hsv_s: float = 0.7,
-        hsv_v: float = 0.4,
-        degrees: float = 0.0,
-        translate: float = 0.1,
-        scale: float = 0.5,
-        shear: float = 0.0,
-        fliplr: float = 0.5,
-        mosaic: float = 1.0,
-    ) -> None:
-        self.hsv_h, self.hsv_s, self.hsv_v = hsv_h, hsv_s, hsv_v
-        self.degrees, self.translate, self.scale, self.shear = degrees, translate, scale, shear
-        self.fliplr, self.mosaic = fliplr, mosaic
 
 
 class BatchSource:
@@ -122,11 +102,8 @@ class BatchSource:
                 b,
                 c,
                 rng,
+                aug,
                 border=(-S // 2, -S // 2),
-                degrees=aug.degrees,
-                translate=aug.translate,
-                scale=aug.scale,
-                shear=aug.shear,
             )
         elif self.load_size > S:
             im0, b0, c0 = self.load(i)
@@ -135,26 +112,14 @@ class BatchSource:
                 b0,
                 c0,
                 rng,
+                aug,
                 out_size=(S, S),
                 center=_crop_center(im0.shape[:2], b0, rng),
-                degrees=aug.degrees,
-                translate=aug.translate,
-                scale=aug.scale,
-                shear=aug.shear,
             )
         else:
             im0, b0, c0 = self.load(i)
             lb = letterbox(im0, b0, S, scaleup=False)
-            img, b, c = random_affine(
-                lb.image,
-                lb.boxes,
-                c0,
-                rng,
-                degrees=aug.degrees,
-                translate=aug.translate,
-                scale=aug.scale,
-                shear=aug.shear,
-            )
+            img, b, c = random_affine(lb.image, lb.boxes, c0, rng, aug)
         img = random_hsv(img, rng, hgain=aug.hsv_h, sgain=aug.hsv_s, vgain=aug.hsv_v)
         if rng.random() < aug.fliplr:
             img, b = hflip(img, b)
