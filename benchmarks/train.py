@@ -61,9 +61,7 @@ def _batch(pool, imgsz: int, batch: int, rng: np.random.Generator):
         canvas, bb, cc = mosaic4(
             [p[0] for p in parts], [p[1] for p in parts], [p[2] for p in parts], imgsz, rng
         )
-        im, bb, cc = random_affine(
-            canvas, bb, cc, rng, aug, border=(-imgsz // 2, -imgsz // 2)
-        )
+        im, bb, cc = random_affine(canvas, bb, cc, rng, aug, border=(-imgsz // 2, -imgsz // 2))
         im = random_hsv(im, rng)
         if rng.random() < 0.5:
             im, bb = hflip(im, bb)

@@ -46,6 +46,7 @@ import yaml
 
 from spotlight.detect import YoloDetector, build_model
 from spotlight.detect.train import (
+    TrainConfig,
     evaluate,
     load_yolo_dataset,
     save_yolo_dataset,
@@ -306,7 +307,8 @@ def stage_train(work: Path) -> Path:
     """Train (resuming if interrupted); returns ``best.safetensors``."""
     torch.manual_seed(0)
     model = build_model("n", nc=1, width=RECIPE["width"], depth=RECIPE["depth"])
-    r = train(model, work / "mixed.yaml", out_dir=work / "run", resume=True, **RECIPE["train"])
+    cfg = TrainConfig(**RECIPE["train"])
+    r = train(work / "mixed.yaml", cfg, model=model, out_dir=work / "run", resume=True)
     logger.info(
         "trained %d epochs in %.0f s, best fitness %.4f", r.epochs_done, r.seconds, r.best_fitness
     )
@@ -316,8 +318,9 @@ def stage_train(work: Path) -> Path:
 def stage_yolov8n(work: Path) -> Path:
     """The full-width YOLOv8n alternative (not packaged: see the model card)."""
     torch.manual_seed(0)
-    r = train(build_model("n", nc=1), work / "mixed640.yaml", out_dir=work / "run_n", resume=True,
-              **RECIPE["yolov8n"])  # fmt: skip
+    cfg = TrainConfig(**RECIPE["yolov8n"])
+    model = build_model("n", nc=1)
+    r = train(work / "mixed640.yaml", cfg, model=model, out_dir=work / "run_n", resume=True)
     logger.info("yolov8n: %d epochs in %.0f s", r.epochs_done, r.seconds)
     return r.best
 
@@ -349,11 +352,11 @@ def stage_continue(work: Path, key: str) -> Path:
     """Continue from the previous stage's best (resuming if interrupted); returns this stage's best."""
     _, start, run, data = next(c for c in CHAIN if c[0] == key)
     r = train(
-        work / start / "best.safetensors",
         work / data,
+        TrainConfig(**RECIPE[key]),
+        model=work / start / "best.safetensors",
         out_dir=work / run,
         resume=True,
-        **RECIPE[key],
     )
     logger.info("%s: %d epochs in %.0f s", key, r.epochs_done, r.seconds)
     return r.best

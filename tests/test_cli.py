@@ -66,6 +66,9 @@ def test_refine_prints_a_box(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         (["eval", "CF", "--trials", "1", "--box-noise", "-0.1"], "box_noise"),
         (["val", "{tmp}/missing.yaml"], "missing.yaml"),
         (["detect", "x.png", "--weights", "{tmp}/nope.pt", "--out", "{tmp}"], "nope.pt"),
+        (["train", "{tmp}/data.yaml", "--epochs", "0"], "--epochs"),
+        (["train", "{tmp}/data.yaml", "--imgsz", "100"], "--imgsz"),
+        (["train", "{tmp}/missing.yaml", "--out", "{tmp}/run"], "missing.yaml"),
     ],
     ids=[
         "detect-missing-image",
@@ -74,6 +77,9 @@ def test_refine_prints_a_box(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         "negative-box-noise",
         "missing-data",
         "missing-weights",
+        "train-zero-epochs",
+        "train-imgsz-not-a-stride-multiple",
+        "train-missing-data",
     ],
 )
 def test_user_errors_exit_2_with_one_line(

@@ -132,17 +132,19 @@ def _cmd_refine(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from spotlight.detect import train
+    from pydantic import ValidationError
 
-    result = train(
-        args.model,
-        args.data,
-        epochs=args.epochs,
-        imgsz=args.imgsz,
-        batch=args.batch,
-        out_dir=args.out,
-        seed=args.seed,
-    )
+    from spotlight.detect import train
+    from spotlight.detect.train import TrainConfig
+    from spotlight.errors import InvalidInputError
+
+    try:
+        config = TrainConfig(epochs=args.epochs, imgsz=args.imgsz, batch=args.batch, seed=args.seed)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        name = str(first["loc"][0])
+        raise InvalidInputError(f"--{name}: {first['msg']}", argument=name) from exc
+    result = train(args.data, config, model=args.model, out_dir=args.out)
     print(result)
     return 0
 

@@ -1,12 +1,12 @@
 from __future__ import annotations
 
 import hashlib
-import inspect
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from pydantic import ValidationError
 
 from spotlight.detect import YoloDetector, build_model
 from spotlight.detect.train import TrainConfig, TrainingError, load_yolo_dataset, train
@@ -15,7 +15,11 @@ from spotlight.errors import InvalidInputError
 from ._helpers import write_dataset
 
 TINY = {"width": 0.0625, "depth": 0.1}
-FAST = {"imgsz": 64, "batch": 4, "progress": False, "num_threads": 1, "close_mosaic": 1}
+FAST = {"imgsz": 64, "batch": 4, "num_threads": 1, "close_mosaic": 1}
+
+
+def _cfg(**kw: object) -> TrainConfig:
+    return TrainConfig(**{**FAST, **kw})  # type: ignore[arg-type]
 
 
 @pytest.fixture(scope="module")
@@ -28,17 +32,8 @@ def _model(seed: int = 0) -> torch.nn.Module:
     return build_model("n", nc=1, **TINY)
 
 
-def test_config_matches_signature() -> None:
-    kw = {
-        n: p.default
-        for n, p in inspect.signature(train).parameters.items()
-        if p.kind is p.KEYWORD_ONLY and n in TrainConfig.model_fields
-    }
-    assert kw == {n: f.default for n, f in TrainConfig.model_fields.items()}
-
-
 def test_train_writes_loadable_checkpoints(tmp_path: Path, data: Path) -> None:
-    r = train(_model(), data, out_dir=tmp_path / "run", epochs=2, **FAST)
+    r = train(data, _cfg(epochs=2), model=_model(), out_dir=tmp_path / "run", progress=False)
     assert r.epochs_done == 2
     assert len(r.history) == 2
     assert r.metrics is not None
@@ -53,9 +48,11 @@ def test_train_writes_loadable_checkpoints(tmp_path: Path, data: Path) -> None:
 
 
 def test_resume_matches_uninterrupted_run(tmp_path: Path, data: Path) -> None:
-    full = train(_model(), data, out_dir=tmp_path / "full", epochs=2, seed=3, **FAST)
-    train(_model(), data, out_dir=tmp_path / "part", epochs=2, seed=3, time_limit_s=1e-3, **FAST)
-    part = train(_model(), data, out_dir=tmp_path / "part", epochs=2, seed=3, resume=True, **FAST)
+    cfg = _cfg(epochs=2, seed=3)
+    full = train(data, cfg, model=_model(), out_dir=tmp_path / "full", progress=False)
+    cut = cfg.model_copy(update={"time_limit_s": 1e-3})
+    train(data, cut, model=_model(), out_dir=tmp_path / "part", progress=False)
+    part = train(data, cfg, model=_model(), out_dir=tmp_path / "part", resume=True, progress=False)
     assert part.epochs_done == 2
     a = YoloDetector.from_checkpoint(full.last, fuse=False).model.state_dict()
     b = YoloDetector.from_checkpoint(part.last, fuse=False).model.state_dict()
@@ -65,13 +62,13 @@ def test_resume_matches_uninterrupted_run(tmp_path: Path, data: Path) -> None:
 
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path: Path, data: Path) -> None:
     out = tmp_path / "run"
-    r = train(_model(), data, out_dir=out, epochs=1, **FAST)
+    r = train(data, _cfg(epochs=1), model=_model(), out_dir=out, progress=False)
     digest = hashlib.sha256(r.last.read_bytes()).hexdigest()
     bad = _model()
     with torch.no_grad():
         next(bad.parameters()).fill_(float("nan"))
     with pytest.raises(TrainingError, match=r"epoch 1, step 1") as ei:
-        train(bad, data, out_dir=out, epochs=1, **FAST)
+        train(data, _cfg(epochs=1), model=bad, out_dir=out, progress=False)
     assert str(r.last) in str(ei.value)
     assert hashlib.sha256(r.last.read_bytes()).hexdigest() == digest
 
@@ -81,36 +78,50 @@ def test_zero_usable_images_fails_before_training(tmp_path: Path) -> None:
     for p in (tmp_path / "ds" / "labels" / "train").glob("*.txt"):
         p.write_text("5 0.5 0.5 0.1 0.1\n")
     with pytest.raises(InvalidInputError, match="no usable images"):
-        train(_model(), y, out_dir=tmp_path / "run", epochs=1, **FAST)
+        train(y, _cfg(epochs=1), model=_model(), out_dir=tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()
 
 
 def test_yaml_pointing_nowhere(tmp_path: Path) -> None:
     with pytest.raises(InvalidInputError, match=str((tmp_path / "missing.yaml").resolve())):
-        train("n", tmp_path / "missing.yaml", out_dir=tmp_path / "run", epochs=1, **FAST)
+        train(tmp_path / "missing.yaml", _cfg(epochs=1), out_dir=tmp_path / "run", progress=False)
 
 
 @pytest.mark.parametrize(
-    ("kw", "arg"),
+    ("kw", "field"),
     [
         ({"epochs": 0}, "epochs"),
         ({"imgsz": 65}, "imgsz"),
         ({"optimizer": "Adam"}, "optimizer"),
         ({"load_size": 16}, "load_size"),
+        ({"val_imgsz": 100}, "val_imgsz"),
+        ({"epoch": 3}, "epoch"),
     ],
-    ids=["epochs", "imgsz", "optimizer", "load_size"],
+    ids=["epochs", "imgsz", "optimizer", "load_size", "val_imgsz", "unknown"],
 )
-def test_bad_arguments(tmp_path: Path, data: Path, kw: dict[str, object], arg: str) -> None:
-    args = {**FAST, **kw}
+def test_bad_settings_name_the_field(kw: dict[str, object], field: str) -> None:
+    with pytest.raises(ValidationError) as ei:
+        TrainConfig(**kw)  # type: ignore[arg-type]
+    assert ei.value.errors()[0]["loc"] == (field,)
+
+
+def test_train_rejects_a_config_that_is_not_a_train_config(tmp_path: Path, data: Path) -> None:
     with pytest.raises(InvalidInputError) as ei:
-        train(_model(), data, out_dir=tmp_path / "run", epochs=args.pop("epochs", 1), **args)
-    assert ei.value.argument == arg
+        train(data, {"epochs": 1}, out_dir=tmp_path / "run")  # type: ignore[arg-type]
+    assert ei.value.argument == "config"
+    assert not (tmp_path / "run").exists()
+
+
+def test_train_rejects_a_model_of_the_wrong_kind(tmp_path: Path, data: Path) -> None:
+    with pytest.raises(InvalidInputError) as ei:
+        train(data, _cfg(epochs=1), model=3.5, out_dir=tmp_path / "run", progress=False)
+    assert ei.value.argument == "model"
 
 
 def test_finetune_from_checkpoint_with_new_class_count(tmp_path: Path, data: Path) -> None:
-    r = train(_model(), data, out_dir=tmp_path / "a", epochs=1, **FAST)
+    r = train(data, _cfg(epochs=1), model=_model(), out_dir=tmp_path / "a", progress=False)
     two = {"path": str(data.parent), "train": "images/train", "names": ["a", "b"]}
-    r2 = train(r.last, two, out_dir=tmp_path / "b", epochs=1, **FAST)
+    r2 = train(two, _cfg(epochs=1), model=r.last, out_dir=tmp_path / "b", progress=False)
     assert YoloDetector.from_checkpoint(r2.last).names == ["a", "b"]
     assert len(load_yolo_dataset(two)) == 6
 
@@ -118,7 +129,7 @@ def test_finetune_from_checkpoint_with_new_class_count(tmp_path: Path, data: Pat
 def test_evaluate_runs_the_detector(tmp_path: Path, data: Path) -> None:
     import spotlight.detect as sd
 
-    r = sd.train(_model(), data, out_dir=tmp_path / "run", epochs=1, **FAST)
+    r = sd.train(data, _cfg(epochs=1), model=_model(), out_dir=tmp_path / "run", progress=False)
     det = YoloDetector.from_checkpoint(r.last)
     m = sd.evaluate(det, data, split="val", imgsz=64, progress=False)
     assert m.n_images == 2
@@ -129,14 +140,7 @@ def test_evaluate_runs_the_detector(tmp_path: Path, data: Path) -> None:
 
 
 def test_crop_training_validates_and_records_the_inference_size(tmp_path: Path, data: Path) -> None:
-    r = train(
-        _model(), data, out_dir=tmp_path / "run", epochs=1, load_size=96, val_imgsz=96, **FAST
-    )
+    cfg = _cfg(epochs=1, load_size=96, val_imgsz=96)
+    r = train(data, cfg, model=_model(), out_dir=tmp_path / "run", progress=False)
     assert r.metrics is not None
     assert YoloDetector.from_checkpoint(r.best).imgsz == 96
-
-
-def test_val_imgsz_must_be_a_stride_multiple(tmp_path: Path, data: Path) -> None:
-    with pytest.raises(InvalidInputError, match="val_imgsz") as ei:
-        train(_model(), data, out_dir=tmp_path / "run", epochs=1, val_imgsz=100, **FAST)
-    assert ei.value.argument == "val_imgsz"

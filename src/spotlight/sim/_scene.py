@@ -143,7 +143,7 @@ def _texture_down(n: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     horizontal.
     """
     if abs(n[2]) < 0.9:
-        v = -(_UP - n * n[2])
+        v: np.ndarray = -(_UP - n * n[2])
         v /= np.linalg.norm(v)
         return v
     return fallback.copy()

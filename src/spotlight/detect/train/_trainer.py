@@ -14,7 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 from torch import nn
 
 from spotlight._progress import progress_iter
@@ -36,48 +36,113 @@ class TrainingError(SpotlightError):
 
 
 class TrainConfig(BaseModel):
-    """The keyword arguments of :func:`train` (same names, same defaults), as a validated model."""
+    """Settings of :func:`train` (the YOLOv8 recipe and its defaults), validated.
+
+    The resume state records it (``state.pt``): resuming with a different config logs a
+    warning and goes on with the new one.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    epochs: int = Field(100, ge=1)
-    imgsz: int = Field(320, ge=32)
-    batch: int = Field(16, ge=1)
-    lr: float | None = Field(None, gt=0)
-    lrf: float = Field(0.01, gt=0, le=1)
-    optimizer: Literal["auto", "SGD", "AdamW"] = "auto"
-    momentum: float = Field(0.937, ge=0, lt=1)
-    weight_decay: float = Field(5e-4, ge=0)
-    warmup_epochs: float = Field(3.0, ge=0)
-    warmup_bias_lr: float = Field(0.1, ge=0)
-    schedule: Literal["cosine", "linear"] = "linear"
-    nbs: int = Field(64, ge=1)
-    ema: bool = True
-    ema_decay: float = Field(0.9999, gt=0, lt=1)
-    ema_tau: float = Field(2000.0, gt=0)
-    grad_clip: float | None = Field(10.0, gt=0)
-    box: float = Field(7.5, ge=0)
-    cls: float = Field(0.5, ge=0)
-    dfl: float = Field(1.5, ge=0)
-    hsv_h: float = Field(0.015, ge=0, le=1)
-    hsv_s: float = Field(0.7, ge=0, le=1)
-    hsv_v: float = Field(0.4, ge=0, le=1)
-    degrees: float = Field(0.0, ge=0, le=180)
-    translate: float = Field(0.1, ge=0, le=0.9)
-    scale: float = Field(0.5, ge=0, lt=1)
-    shear: float = Field(0.0, ge=0, le=45)
-    fliplr: float = Field(0.5, ge=0, le=1)
-    mosaic: float = Field(1.0, ge=0, le=1)
-    close_mosaic: int = Field(10, ge=0)
-    val_every: int = Field(1, ge=0)
-    seed: int = 0
-    single_cls: bool = False
-    cache: bool = True
-    num_threads: int | None = Field(None, ge=1)
-    time_limit_s: float | None = Field(None, gt=0)
-    max_val_images: int | None = Field(None, ge=1)
-    load_size: int | None = Field(None, ge=32)
-    val_imgsz: int | None = Field(None, ge=32)
+    epochs: int = Field(100, ge=1, description="Epochs to train.")
+    imgsz: int = Field(
+        320, ge=32, description="Square training input side, pixels (a multiple of 32)."
+    )
+    batch: int = Field(16, ge=1, description="Images per step.")
+    lr: float | None = Field(
+        None,
+        gt=0,
+        description="Initial learning rate; None: 0.01 for SGD, 0.002·5/(4+nc) for AdamW.",
+    )
+    lrf: float = Field(0.01, gt=0, le=1, description="Final LR as a fraction of lr.")
+    optimizer: Literal["auto", "SGD", "AdamW"] = Field(
+        "auto",
+        description="'SGD', 'AdamW' or 'auto' (AdamW below 10 000 iterations, as ultralytics).",
+    )
+    momentum: float = Field(0.937, ge=0, lt=1, description="SGD momentum / Adam beta1.")
+    weight_decay: float = Field(
+        5e-4, ge=0, description="L2 decay of conv/linear weights (scaled by batch·accumulate/nbs)."
+    )
+    warmup_epochs: float = Field(
+        3.0, ge=0, description="Linear warm-up length, epochs (at least 100 iterations; 0: none)."
+    )
+    warmup_bias_lr: float = Field(0.1, ge=0, description="Starting LR of the biases in warm-up.")
+    schedule: Literal["cosine", "linear"] = Field(
+        "linear", description="'linear' or 'cosine' decay from lr to lr·lrf."
+    )
+    nbs: int = Field(
+        64,
+        ge=1,
+        description="Nominal batch size: gradients accumulate over round(nbs/batch) steps.",
+    )
+    ema: bool = Field(
+        True, description="Keep an exponential moving average of the weights (saved, validated)."
+    )
+    ema_decay: float = Field(0.9999, gt=0, lt=1, description="EMA decay.")
+    ema_tau: float = Field(2000.0, gt=0, description="EMA ramp time constant, optimizer updates.")
+    grad_clip: float | None = Field(10.0, gt=0, description="Max gradient norm; None: no clipping.")
+    box: float = Field(7.5, ge=0, description="CIoU box loss gain.")
+    cls: float = Field(0.5, ge=0, description="BCE class loss gain.")
+    dfl: float = Field(1.5, ge=0, description="Distribution focal loss gain.")
+    hsv_h: float = Field(0.015, ge=0, le=1, description="Hue augmentation gain.")
+    hsv_s: float = Field(0.7, ge=0, le=1, description="Saturation augmentation gain.")
+    hsv_v: float = Field(0.4, ge=0, le=1, description="Value augmentation gain.")
+    degrees: float = Field(0.0, ge=0, le=180, description="Rotation range, ± degrees.")
+    translate: float = Field(
+        0.1, ge=0, le=0.9, description="Translation range, ± fraction of the image size."
+    )
+    scale: float = Field(0.5, ge=0, lt=1, description="Scale range, 1 ± scale.")
+    shear: float = Field(0.0, ge=0, le=45, description="Shear range, ± degrees.")
+    fliplr: float = Field(0.5, ge=0, le=1, description="Probability of a left-right flip.")
+    mosaic: float = Field(1.0, ge=0, le=1, description="Probability of a 4-image mosaic.")
+    close_mosaic: int = Field(
+        10, ge=0, description="Turn mosaic off for the last this-many epochs."
+    )
+    val_every: int = Field(
+        1,
+        ge=0,
+        description="Validate every this-many epochs (0: never; the last epoch is always "
+        "validated when there is a val split).",
+    )
+    seed: int = Field(
+        0,
+        description="Seeds torch and the augmentation (epoch e uses default_rng([seed, e]), so "
+        "a resumed run sees the same data).",
+    )
+    single_cls: bool = Field(False, description="Collapse all classes into one.")
+    cache: bool = Field(True, description="Keep decoded images in memory.")
+    num_threads: int | None = Field(
+        None, ge=1, description="torch.set_num_threads for this run (None: unchanged)."
+    )
+    time_limit_s: float | None = Field(
+        None, gt=0, description="Stop after the first epoch that ends past this many seconds."
+    )
+    max_val_images: int | None = Field(
+        None, ge=1, description="Validate on at most this many val images (the first ones)."
+    )
+    load_size: int | None = Field(
+        None,
+        ge=32,
+        description="Load training images at this long side and train on imgsz crops of them "
+        "(native-resolution training: small objects keep their pixels while a step costs what "
+        "an imgsz step costs); None: whole images resized to imgsz.",
+    )
+    val_imgsz: int | None = Field(
+        None,
+        ge=32,
+        description="Validation size, also recorded in the checkpoints as their inference size "
+        "(a multiple of 32); None: imgsz. With load_size, usually load_size.",
+    )
+
+    @field_validator("imgsz", "val_imgsz")
+    @classmethod
+    def _stride_multiple(cls, size: int | None) -> int | None:
+        if size is not None and size % 32:
+            raise ValueError(f"must be a multiple of 32, got {size}")
+        return size
+
+
+_DEFAULT_CONFIG = TrainConfig()  # frozen, so one shared default is safe
 
 
 @dataclass
@@ -170,14 +235,14 @@ def _model_from(model_or_checkpoint: Any, nc: int, names: list[str]) -> tuple[Yo
         origin = f"checkpoint:{model_or_checkpoint}"
     else:
         raise InvalidInputError(
-            "model_or_checkpoint: expected a scale letter ('n', 's', …), a YoloV8 module, a "
+            "model: expected None, a scale letter ('n', 's', …), a YoloV8 module, a "
             f"detector or a checkpoint path, got {type(model_or_checkpoint).__name__}",
-            argument="model_or_checkpoint",
+            argument="model",
         )
     if getattr(src, "fused", False):
         raise InvalidInputError(
-            "model_or_checkpoint: the model is fused (BatchNorm folded); train an unfused one",
-            argument="model_or_checkpoint",
+            "model: the model is fused (BatchNorm folded); train an unfused one",
+            argument="model",
         )
     import copy
 
@@ -240,135 +305,54 @@ def _save(model: YoloV8, names: list[str], path: Path, imgsz: int, info: dict[st
 
 
 def train(
-    model_or_checkpoint: Any,
     data: str | os.PathLike[str] | Mapping[str, Any],
+    config: TrainConfig = _DEFAULT_CONFIG,
     *,
+    model: Any = None,
     out_dir: str | os.PathLike[str] = "runs/train",
     resume: bool = False,
     progress: bool = True,
-    epochs: int = 100,
-    imgsz: int = 320,
-    batch: int = 16,
-    lr: float | None = None,
-    lrf: float = 0.01,
-    optimizer: Literal["auto", "SGD", "AdamW"] = "auto",
-    momentum: float = 0.937,
-    weight_decay: float = 5e-4,
-    warmup_epochs: float = 3.0,
-    warmup_bias_lr: float = 0.1,
-    schedule: Literal["cosine", "linear"] = "linear",
-    nbs: int = 64,
-    ema: bool = True,
-    ema_decay: float = 0.9999,
-    ema_tau: float = 2000.0,
-    grad_clip: float | None = 10.0,
-    box: float = 7.5,
-    cls: float = 0.5,
-    dfl: float = 1.5,
-    hsv_h: float = 0.015,
-    hsv_s: float = 0.7,
-    hsv_v: float = 0.4,
-    degrees: float = 0.0,
-    translate: float = 0.1,
-    scale: float = 0.5,
-    shear: float = 0.0,
-    fliplr: float = 0.5,
-    mosaic: float = 1.0,
-    close_mosaic: int = 10,
-    val_every: int = 1,
-    seed: int = 0,
-    single_cls: bool = False,
-    cache: bool = True,
-    num_threads: int | None = None,
-    time_limit_s: float | None = None,
-    max_val_images: int | None = None,
-    load_size: int | None = None,
-    val_imgsz: int | None = None,
 ) -> TrainResult:
     """Train (or fine-tune) a YOLOv8 detector with the YOLOv8 recipe.
 
     Args:
-        model_or_checkpoint: A scale letter (``"n"``, ``"s"``, … → from scratch), a ``YoloV8``
-            module (e.g. ``build_model("n", nc=1, width=0.125)``), a detector with a ``.model``,
-            or a checkpoint path (ultralytics ``.pt`` or the library's ``.safetensors``) to
-            fine-tune. If its class count differs from the data's, a new head is made and every
-            other tensor is transferred.
         data: A YOLO ``data.yaml`` path or mapping (``train`` and optional ``val`` splits), or
             ``{"train": DetectionDataset, "val": DetectionDataset}``.
+        config: The recipe: epochs, sizes, optimiser, schedule, EMA, loss gains, augmentation
+            (see :class:`TrainConfig`).
+        model: What to train: ``None`` or a scale letter (``"n"``, ``"s"``, … → from scratch;
+            ``None`` is ``"n"``), a ``YoloV8`` module (e.g.
+            ``build_model("n", nc=1, width=0.125)``), a detector with a ``.model``, or a
+            checkpoint path (ultralytics ``.pt`` or the library's ``.safetensors``) to
+            fine-tune. If its class count differs from the data's, a new head is made and every
+            other tensor is transferred.
         out_dir: Run folder: ``last.safetensors``/``best.safetensors`` (+ ``.json``),
             ``state.pt`` (for resuming) and ``history.json``.
-        resume: Continue from ``out_dir/state.pt`` (same arguments; missing file → start anew).
+        resume: Continue from ``out_dir/state.pt`` (same config; missing file → start anew).
         progress: Show progress bars (batches of each epoch; the description carries the
             previous epoch's loss components).
-        epochs: Epochs to train.
-        imgsz: Square input side in pixels (multiple of 32).
-        batch: Images per step.
-        lr: Initial learning rate; ``None`` = 0.01 for SGD, ``0.002·5/(4+nc)`` for AdamW.
-        lrf: Final LR as a fraction of ``lr``.
-        optimizer: ``"SGD"``, ``"AdamW"`` or ``"auto"`` (AdamW below 10 000 iterations, as
-            ultralytics does).
-        momentum: SGD momentum / Adam β1.
-        weight_decay: L2 decay of conv/linear weights (scaled by ``batch·accumulate/nbs``).
-        warmup_epochs: Linear warm-up length (at least 100 iterations).
-        warmup_bias_lr: Starting LR of the biases during warm-up.
-        schedule: ``"linear"`` or ``"cosine"`` decay from ``lr`` to ``lr·lrf``.
-        nbs: Nominal batch size: gradients are accumulated over ``round(nbs/batch)`` steps.
-        ema: Keep an exponential moving average of the weights (saved and validated).
-        ema_decay: EMA decay.
-        ema_tau: EMA ramp time constant in updates.
-        grad_clip: Max gradient norm (None: no clipping).
-        box: CIoU loss gain.
-        cls: BCE loss gain.
-        dfl: DFL gain.
-        hsv_h: Hue gain.
-        hsv_s: Saturation gain.
-        hsv_v: Value gain.
-        degrees: Rotation range (±degrees).
-        translate: Translation range (± fraction).
-        scale: Scale range (1 ± scale).
-        shear: Shear range (±degrees).
-        fliplr: Probability of a left-right flip.
-        mosaic: Probability of a 4-image mosaic.
-        close_mosaic: Turn mosaic off for the last this-many epochs.
-        val_every: Validate every this-many epochs (0: never; the last epoch is always validated
-            when there is a val split).
-        seed: Seeds torch and the augmentation (epoch ``e`` uses ``default_rng([seed, e])``, so a
-            resumed run sees the same data).
-        single_cls: Collapse all classes into one.
-        cache: Keep decoded images in memory.
-        num_threads: ``torch.set_num_threads`` for this run (None: unchanged).
-        time_limit_s: Stop after the first epoch that ends past this many seconds.
-        max_val_images: Validate on at most this many val images (the first ones).
-        load_size: Load training images at this long side and train on ``imgsz`` crops of
-            them (native-resolution training: small objects keep their pixels while a step
-            costs what an ``imgsz`` step costs); ``None``: whole images resized to ``imgsz``.
-        val_imgsz: Validation size, also recorded in the checkpoints as their inference size;
-            default ``imgsz``. With ``load_size``, usually ``load_size``.
 
     Returns:
         :class:`TrainResult`.
 
     Raises:
-        InvalidInputError: For bad arguments, a ``data`` that points nowhere (with the resolved
-            path) or no usable training image (before training starts).
+        InvalidInputError: For a ``config`` that is not a :class:`TrainConfig`, a ``model``
+            of the wrong kind, a ``data`` that points nowhere (with the resolved path) or no
+            usable training image (before training starts). Bad settings are rejected earlier,
+            by :class:`TrainConfig` (a ``pydantic.ValidationError`` naming the field).
         TrainingError: If the loss becomes NaN/inf; the message names the epoch and step, and the
             last good checkpoint (``last.safetensors`` of the previous epoch) is left in place.
-    """
-    kwargs = {k: v for k, v in locals().items() if k in TrainConfig.model_fields}
-    try:
-        cfg = TrainConfig(**kwargs)
-    except Exception as exc:  # pydantic.ValidationError
-        from pydantic import ValidationError
 
-        if isinstance(exc, ValidationError):
-            first = exc.errors()[0]
-            name = str(first["loc"][0]) if first.get("loc") else "config"
-            raise InvalidInputError(f"{name}: {first['msg']}", argument=name) from exc
-        raise
-    for name in ("imgsz", "val_imgsz"):
-        size = getattr(cfg, name)
-        if size is not None and size % 32:
-            raise InvalidInputError(f"{name}: must be a multiple of 32, got {size}", argument=name)
+    Examples:
+        >>> cfg = TrainConfig(epochs=30, imgsz=320, batch=8)
+        >>> cfg.model_copy(update={"seed": 1}).seed
+        1
+    """
+    if not isinstance(config, TrainConfig):
+        raise InvalidInputError(
+            f"config: expected a TrainConfig, got {type(config).__name__}", argument="config"
+        )
+    cfg = config
     infer_size = cfg.imgsz if cfg.val_imgsz is None else cfg.val_imgsz
     t_start = time.monotonic()
     train_ds, val_ds = _resolve_data(data, cfg.single_cls)
@@ -382,11 +366,11 @@ def train(
     if cfg.num_threads is not None:
         torch.set_num_threads(cfg.num_threads)
     torch.manual_seed(cfg.seed)
-    model, origin = _model_from(model_or_checkpoint, nc, names)
-    head = model.head
+    net, origin = _model_from("n" if model is None else model, nc, names)
+    head = net.head
     crit = DetectionLoss(
         nc,
-        model.stride.tolist(),
+        net.stride.tolist(),
         reg_max=int(head.reg_max),
         box=cfg.box,
         cls=cfg.cls,
@@ -409,7 +393,7 @@ def train(
         opt_name = "SGD" if iterations > 10_000 else "AdamW"
     if lr0 is None:
         lr0 = 0.01 if opt_name == "SGD" else round(0.002 * 5 / (4 + nc), 6)
-    g_w, g_bn, g_b = _param_groups(model)
+    g_w, g_bn, g_b = _param_groups(net)
     if opt_name == "SGD":
         opt: torch.optim.Optimizer = torch.optim.SGD(
             g_b, lr=lr0, momentum=cfg.momentum, nesterov=True
@@ -420,7 +404,7 @@ def train(
     opt.add_param_group({"params": g_bn, "weight_decay": 0.0})
     for g in opt.param_groups:
         g["initial_lr"] = lr0
-    ema_m = _EMA(model, cfg.ema_decay, cfg.ema_tau) if cfg.ema else None
+    ema_m = _EMA(net, cfg.ema_decay, cfg.ema_tau) if cfg.ema else None
 
     start_epoch, best_fit, history = 0, -1.0, []
     state_path = out / "state.pt"
@@ -428,7 +412,7 @@ def train(
         st = torch.load(state_path, map_location="cpu", weights_only=True)
         if st.get("config") != cfg.model_dump_json():
             logger.warning("resume: arguments differ from the interrupted run; using the new ones")
-        model.load_state_dict(st["model"])
+        net.load_state_dict(st["model"])
         opt.load_state_dict(st["optimizer"])
         if ema_m is not None and st.get("ema") is not None:
             ema_m.module.load_state_dict(st["ema"])
@@ -468,7 +452,7 @@ def train(
     epoch = start_epoch - 1
     for epoch in range(start_epoch, cfg.epochs):
         t_ep = time.monotonic()
-        model.train()
+        net.train()
         rng = np.random.default_rng([cfg.seed, epoch])
         use_mosaic = epoch < cfg.epochs - cfg.close_mosaic
         perm = rng.permutation(len(src))
@@ -494,7 +478,7 @@ def train(
             idx = perm[bi * cfg.batch : (bi + 1) * cfg.batch]
             items = [src.train_item(int(i), rng, aug, use_mosaic=use_mosaic) for i in idx]
             x, targets = collate(items)
-            loss, parts = crit(model(x), targets)
+            loss, parts = crit(net(x), targets)
             if not torch.isfinite(loss):
                 raise TrainingError(
                     f"loss is {loss.detach().item()} at epoch {epoch + 1}, step {bi + 1} (global step {ni + 1}); "
@@ -504,15 +488,15 @@ def train(
             sums += np.array(parts)
             if ni - last_opt_step >= accumulate or bi == nb - 1:
                 if cfg.grad_clip is not None:
-                    torch.nn.utils.clip_grad_norm_(model.parameters(), max_norm=cfg.grad_clip)
+                    torch.nn.utils.clip_grad_norm_(net.parameters(), max_norm=cfg.grad_clip)
                 opt.step()
                 opt.zero_grad(set_to_none=True)
                 if ema_m is not None:
-                    ema_m.update(model)
+                    ema_m.update(net)
                 last_opt_step = ni
         mean = sums / nb
         prev = f"box {mean[0]:.3f} cls {mean[1]:.3f} dfl {mean[2]:.3f}"
-        final = model if ema_m is None else ema_m.module
+        final = net if ema_m is None else ema_m.module
         bad = [
             n
             for n, p in final.state_dict().items()
@@ -556,7 +540,7 @@ def train(
         tmp = state_path.with_suffix(".tmp")
         torch.save(
             {
-                "model": model.state_dict(),
+                "model": net.state_dict(),
                 "optimizer": opt.state_dict(),
                 "ema": ema_m.module.state_dict() if ema_m is not None else None,
                 "ema_updates": ema_m.updates if ema_m is not None else 0,
