@@ -5,11 +5,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from pydantic import ValidationError
 from scipy.cluster.hierarchy import fclusterdata
 
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import CameraIntrinsics, look_at
 from spotlight.lifting import (
+    LiftConfig,
     LiftedDetections,
     cluster_dbscan,
     cluster_detections,
@@ -147,7 +149,7 @@ def test_lift_and_cluster_keeps_best_detection_and_dedups_classes(rng: np.random
         frames.append(f)
         dets.append(per)
     dets[5][0] = Detection(dets[5][0].bbox, 0.99)
-    cands = lift_and_cluster(frames, dets, estimate_poses=True)
+    cands = lift_and_cluster(frames, dets, LiftConfig(estimate_poses=True))
     assert len(cands) == 3
     assert cands[0].score == pytest.approx(0.99)
     assert (cands[0].frame_index, cands[0].detection_index) == (5, 0)
@@ -298,6 +300,33 @@ def test_lift_and_cluster_pose_failure_keeps_candidate() -> None:
     depth[60, 70:90] = f.depth[60, 70:90]  # depth in one image row only
     sparse = RGBDFrame(f.rgb, depth, K, f.T_world_camera)
     det = Detection(BBox(75.5, 57.6, 84.5, 62.4), 0.9)
-    cands = lift_and_cluster([sparse], [[det]], estimate_poses=True)
+    cands = lift_and_cluster([sparse], [[det]], LiftConfig(estimate_poses=True))
     assert len(cands) == 1  # lifted from the centre row
     assert cands[0].pose is None  # but its points are collinear: no pose, candidate kept
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [
+        ({"window": -1}, "window"),
+        ({"min_score": 1.5}, "min_score"),
+        ({"distance": 0.0}, "distance"),
+        ({"method": "kmeans"}, "method"),
+        ({"min_samples": 0}, "min_samples"),
+        ({"min_cluster_size": 0}, "min_cluster_size"),
+        ({"merge_distance": -0.01}, "merge_distance"),
+        ({"eps": 0.1}, "eps"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else None,
+)
+def test_lift_config_rejects_impossible_values(kw: dict[str, object], field: str) -> None:
+    with pytest.raises(ValidationError) as ei:
+        LiftConfig(**kw)  # type: ignore[arg-type]
+    assert ei.value.errors()[0]["loc"] == (field,)
+
+
+def test_lift_and_cluster_needs_a_lift_config() -> None:
+    f = _wall_frame((0.8, 0.0, 1.0))
+    with pytest.raises(InvalidInputError) as ei:
+        lift_and_cluster([f], [[]], {"min_score": 0.5})  # type: ignore[arg-type]
+    assert ei.value.argument == "config"

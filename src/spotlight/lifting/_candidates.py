@@ -6,20 +6,21 @@ import itertools
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field
 
 from spotlight._checks import check_positive
 from spotlight._typing import FloatArray, PointsF64, Vec3
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.lifting._cluster import cluster_dbscan, cluster_single_linkage
 from spotlight.lifting._lift import LiftedDetections, lift_detections
-from spotlight.pose import estimate_pose
+from spotlight.pose import PoseConfig, estimate_pose
 from spotlight.types import Detection, ElementPose, RGBDFrame
 
-__all__ = ["ElementCandidate", "cluster_detections", "lift_and_cluster"]
+__all__ = ["ElementCandidate", "LiftConfig", "cluster_detections", "lift_and_cluster"]
 
 logger = logging.getLogger(__name__)
 
@@ -179,41 +180,62 @@ def cluster_detections(
     return out
 
 
+class LiftConfig(BaseModel):
+    """Settings of :func:`lift_and_cluster`: depth window, score threshold, clustering, poses."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    window: int = Field(2, ge=0, description="Half-size in pixels of the centre-depth window.")
+    min_score: float = Field(
+        0.0,
+        ge=0,
+        le=1,
+        description="Ignore detections below this confidence (the authors use 0.7 for switches).",
+    )
+    distance: float = Field(0.15, gt=0, description="Single-linkage distance (DBSCAN eps), metres.")
+    method: Literal["single", "dbscan"] = Field(
+        "single",
+        description="'single': single linkage, the authors' clustering; 'dbscan': DBSCAN with "
+        "min_samples (noise detections dropped; see cluster_detections).",
+    )
+    min_samples: int = Field(5, ge=1, description="DBSCAN core-point threshold.")
+    min_cluster_size: int = Field(1, ge=1, description="Drop clusters with fewer detections.")
+    class_aware: bool = Field(
+        True, description="Cluster per class and merge cross-class duplicates."
+    )
+    merge_distance: float = Field(0.05, ge=0, description="De-duplication radius, metres.")
+    estimate_poses: bool = Field(
+        False,
+        description="Also estimate each candidate's pose from its best detection (pose stays "
+        "None where spotlight.pose.estimate_pose raises PoseError).",
+    )
+    pose: PoseConfig = Field(
+        default_factory=PoseConfig, description="Settings of the pose estimates."
+    )
+
+
+_DEFAULT_CONFIG = LiftConfig()  # frozen, so one shared default is safe
+
+
 def lift_and_cluster(
     frames: Sequence[RGBDFrame],
     detections: Sequence[Sequence[Detection]],
-    *,
-    window: int = 2,
-    min_score: float = 0.0,
-    distance: float = 0.15,
-    method: Literal["single", "dbscan"] = "single",
-    min_samples: int = 5,
-    min_cluster_size: int = 1,
-    class_aware: bool = True,
-    merge_distance: float = 0.05,
-    estimate_poses: bool = False,
-    pose_kwargs: dict[str, Any] | None = None,
+    config: LiftConfig = _DEFAULT_CONFIG,
 ) -> list[ElementCandidate]:
     """Detections from many posed frames → clustered world-frame element candidates.
 
     Args:
         frames: The posed RGB-D frames (a scan, or the robot's camera stream).
         detections: One list of detections per frame.
-        window: Half-size in pixels of the centre-depth window.
-        min_score: Ignore detections below this confidence (the authors use 0.7 for switches).
-        distance: Single-linkage distance (DBSCAN eps), metres.
-        method: ``"single"`` (the authors') or ``"dbscan"`` (see :func:`cluster_detections`).
-        min_samples: DBSCAN core-point threshold.
-        min_cluster_size: Drop clusters with fewer detections.
-        class_aware: Cluster per class and merge cross-class duplicates.
-        merge_distance: De-duplication radius, metres.
-        estimate_poses: Also run :func:`spotlight.pose.estimate_pose` on each candidate's best
-            detection (``pose`` stays None where that raises :class:`PoseError`).
-        pose_kwargs: Keyword arguments for :func:`~spotlight.pose.estimate_pose`
-            (e.g. ``PoseConfig().model_dump()``).
+        config: Depth window, score threshold, clustering and pose settings
+            (see :class:`LiftConfig`).
 
     Returns:
         :class:`ElementCandidate` list, best first.
+
+    Raises:
+        InvalidInputError: For a ``config`` that is not a :class:`LiftConfig`, or bad
+            ``frames``/``detections``.
 
     Examples:
         >>> from spotlight.geometry import CameraIntrinsics
@@ -225,21 +247,26 @@ def lift_and_cluster(
         >>> [c.n_members for c in lift_and_cluster([f, f], [d, d[:1]])]
         [3]
     """
-    lifted = lift_detections(frames, detections, window=window, min_score=min_score)
+    if not isinstance(config, LiftConfig):
+        raise InvalidInputError(
+            f"config: expected a LiftConfig, got {type(config).__name__}", argument="config"
+        )
+    cfg = config
+    lifted = lift_detections(frames, detections, window=cfg.window, min_score=cfg.min_score)
     cands = cluster_detections(
         lifted,
-        distance=distance,
-        method=method,
-        min_samples=min_samples,
-        min_cluster_size=min_cluster_size,
-        class_aware=class_aware,
-        merge_distance=merge_distance,
+        distance=cfg.distance,
+        method=cfg.method,
+        min_samples=cfg.min_samples,
+        min_cluster_size=cfg.min_cluster_size,
+        class_aware=cfg.class_aware,
+        merge_distance=cfg.merge_distance,
         detections=detections,
     )
-    if not estimate_poses:
+    if not cfg.estimate_poses:
         return cands
     fr = list(frames)
-    kw = dict(pose_kwargs or {})
+    kw = cfg.pose.model_dump()
     out = []
     for c in cands:
         if c.detection is None:  # pragma: no cover - detections are always attached here

@@ -69,11 +69,21 @@ def register_switches(
         InvalidInputError: Without ``detector`` and ``detections``, or for a ``detections`` list
             whose length differs from ``frames``.
     """
-    from spotlight.lifting import lift_and_cluster
+    from spotlight.lifting import LiftConfig, lift_and_cluster
 
     fr = list(frames)
     thr = check_in_range("min_score", min_score, 0.0, 1.0)
     dup = check_positive("duplicate_distance", duplicate_distance, allow_zero=True)
+    dist = check_positive("cluster_distance", cluster_distance)
+    if (
+        isinstance(min_cluster_size, bool)
+        or not isinstance(min_cluster_size, int)
+        or min_cluster_size < 1
+    ):
+        raise InvalidInputError(
+            f"min_cluster_size: must be an integer >= 1, got {min_cluster_size!r}",
+            argument="min_cluster_size",
+        )
     if detections is None:
         if detector is None or not hasattr(detector, "detect"):
             raise InvalidInputError(
@@ -94,15 +104,14 @@ def register_switches(
     if class_ids is not None:
         keep = {int(c) for c in class_ids}
         dets = [[d for d in per if d.class_id in keep] for per in dets]
-    cands = lift_and_cluster(
-        fr,
-        dets,
+    lift = LiftConfig(
         min_score=thr,
-        distance=cluster_distance,
+        distance=dist,
         min_cluster_size=min_cluster_size,
         class_aware=False,
         estimate_poses=estimate_poses,
     )
+    cands = lift_and_cluster(fr, dets, lift)
     existing = [n.position for n in graph.nodes(kind=NodeKind.SWITCH)]
     added: list[SceneNode] = []
     k = 0
