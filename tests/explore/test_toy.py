@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from spotlight.affordance import state_change_prompt
 
+from spotlight.affordance import state_change_prompt
 from spotlight.errors import InvalidInputError, RobotError, VLMTimeoutError
 from spotlight.explore import WiringConfig, discover_wiring, wiring_scores
 from spotlight.robot import Robot
