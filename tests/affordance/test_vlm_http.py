@@ -13,7 +13,7 @@ import cv2
 import httpx
 import numpy as np
 import pytest
-from pydantic import SecretStr
+from pydantic import SecretStr, ValidationError
 
 from spotlight.affordance import (
     AsyncOpenAICompatibleClient,
@@ -34,19 +34,26 @@ from .conftest import Reply, StubServer, completion
 GOOD = '{"switch_type": "rocker", "button_count": 1, "arrangement": "single", "symbol_hint": "top_bottom"}'
 
 
+_HANDLES = ("base_url", "model", "api_key", "http_client", "sleep", "rng")
+
+
 def make(stub: StubServer, sleeps: list[float] | None = None, **kw: Any) -> OpenAICompatibleClient:
+    """A client on ``stub`` with fast retries; keywords go to the client or to its config."""
     args: dict[str, Any] = {
         "base_url": stub.url,
         "model": "test-model",
         "api_key": "sk-test-secret",
-        "timeout_s": 2.0,
-        "backoff_initial_s": 0.001,
-        "backoff_max_s": 0.004,
         "sleep": (sleeps.append if sleeps is not None else (lambda s: None)),
         "rng": np.random.default_rng(0),
     }
-    args.update(kw)
-    return OpenAICompatibleClient(**args)
+    settings: dict[str, Any] = {
+        "timeout_s": 2.0,
+        "backoff_initial_s": 0.001,
+        "backoff_max_s": 0.004,
+    }
+    for name, value in kw.items():
+        (args if name in _HANDLES else settings)[name] = value
+    return OpenAICompatibleClient(**args, config=VLMClientConfig(**settings))
 
 
 def decode_data_url(url: str) -> tuple[str, bytes]:
@@ -285,8 +292,8 @@ def test_connection_refused_is_vlm_error(image: np.ndarray) -> None:
         base_url=f"http://127.0.0.1:{port}/v1",
         model="m",
         api_key="k",
+        config=VLMClientConfig(backoff_initial_s=0.001),
         sleep=sleeps.append,
-        backoff_initial_s=0.001,
     )
     with c, pytest.raises(VLMError) as info:
         c.complete("x", [image])
@@ -405,8 +412,8 @@ def test_bad_image_is_invalid_input(stub: StubServer, bad: Any) -> None:
 def test_bad_arguments(stub: StubServer, image: np.ndarray) -> None:
     with pytest.raises(InvalidInputError, match="base_url"):
         OpenAICompatibleClient(base_url="localhost:8000", model="m")
-    with pytest.raises(InvalidInputError, match="timeout_s"):
-        OpenAICompatibleClient(base_url=stub.url, model="m", timeout_s=0)
+    with pytest.raises(ValidationError, match="timeout_s"):
+        OpenAICompatibleClient(base_url=stub.url, model="m", config=VLMClientConfig(timeout_s=0))
     with make(stub) as c:
         with pytest.raises(InvalidInputError, match="images"):
             c.complete("x", image)  # a bare array, not a list
@@ -414,6 +421,76 @@ def test_bad_arguments(stub: StubServer, image: np.ndarray) -> None:
             c.complete("", [image])
         with pytest.raises(InvalidInputError, match="schema"):
             c.complete("x", [image], schema="json")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("cls", [OpenAICompatibleClient, AsyncOpenAICompatibleClient])
+@pytest.mark.parametrize(
+    ("kwargs", "argument"),
+    [
+        ({"config": {"timeout_s": 5.0}}, "config"),
+        ({"config": None}, "config"),
+        ({"config": SwitchAffordance}, "config"),
+        ({"model": ""}, "model"),
+        ({"model": 3}, "model"),
+        ({"base_url": 8000}, "base_url"),
+        ({"base_url": "ftp://host/v1"}, "base_url"),
+        ({"api_key": 123}, "api_key"),
+    ],
+    ids=[
+        "dict-config",
+        "none-config",
+        "class-config",
+        "empty-model",
+        "int-model",
+        "int-url",
+        "ftp-url",
+        "int-key",
+    ],
+)
+def test_bad_constructor_arguments_name_the_argument(
+    stub: StubServer, cls: type, kwargs: dict[str, Any], argument: str
+) -> None:
+    args: dict[str, Any] = {"base_url": stub.url, "model": "m", "api_key": "k", **kwargs}
+    with pytest.raises(InvalidInputError, match=argument) as info:
+        cls(**args)
+    assert info.value.argument == argument
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("timeout_s", 0),
+        ("timeout_s", float("nan")),
+        ("connect_timeout_s", -1.0),
+        ("max_retries", -1),
+        ("max_retries", 11),
+        ("backoff_initial_s", -0.1),
+        ("backoff_max_s", -1.0),
+        ("max_retry_after_s", -1.0),
+        ("max_image_side", 8),
+        ("max_image_side", 10_000),
+        ("image_format", "gif"),
+        ("detail", "medium"),
+        ("temperature", -0.5),
+        ("max_tokens", 0),
+        ("max_tokens_field", "tokens"),
+        ("auth", "basic"),
+        ("max_concurrency", 0),
+        ("max_concurrency", 65),
+        ("api_key_env", ""),
+    ],
+)
+def test_config_rejects_impossible_values(field: str, value: Any) -> None:
+    with pytest.raises(ValidationError, match=field):
+        VLMClientConfig(**{field: value})
+
+
+def test_config_forbids_unknown_fields_and_is_frozen() -> None:
+    with pytest.raises(ValidationError, match="extra"):
+        VLMClientConfig(base_url="http://x/v1")  # type: ignore[call-arg]
+    cfg = VLMClientConfig()
+    with pytest.raises(ValidationError):
+        cfg.timeout_s = 1.0  # type: ignore[misc]
 
 
 def test_injected_http_client_not_closed(stub: StubServer, image: np.ndarray) -> None:
@@ -425,25 +502,36 @@ def test_injected_http_client_not_closed(stub: StubServer, image: np.ndarray) ->
     http.close()
 
 
-def test_config_matches_signature() -> None:
+def test_default_config_and_short_signatures(stub: StubServer, image: np.ndarray) -> None:
     for cls in (OpenAICompatibleClient, AsyncOpenAICompatibleClient):
         params = inspect.signature(cls.__init__).parameters
-        kw = {
-            n: p.default
-            for n, p in params.items()
-            if p.kind is p.KEYWORD_ONLY and n not in ("api_key", "http_client", "sleep", "rng")
-        }
-        assert kw == {n: f.default for n, f in VLMClientConfig.model_fields.items()}
-
-
-def test_from_config(stub: StubServer, image: np.ndarray) -> None:
-    cfg = VLMClientConfig(base_url=stub.url, model="cfg-model", max_retries=0)
+        assert list(params)[1:5] == ["base_url", "model", "api_key", "config"]
+        assert len(params) - 1 <= 10
+        assert params["config"].default == VLMClientConfig()
     stub.reply(Reply())
-    c = OpenAICompatibleClient.from_config(cfg, api_key="k")
+    with OpenAICompatibleClient(base_url=stub.url, model="m", api_key="k") as c:
+        assert c.config == VLMClientConfig()
+        assert c.base_url == stub.url
+        c.complete("x", [image])
+    body = stub.seen[0].body
+    assert body["temperature"] == 0.0
+    assert body["max_tokens"] == 300
+    assert "seed" not in body
+    assert body["messages"][0]["content"][1]["image_url"]["detail"] == "low"
+
+
+def test_config_is_used(stub: StubServer, image: np.ndarray) -> None:
+    cfg = VLMClientConfig(max_retries=0, max_tokens_field="max_completion_tokens", seed=7)
+    stub.reply(Reply())
+    c = OpenAICompatibleClient(base_url=stub.url, model="cfg-model", api_key="k", config=cfg)
     with c:
         c.complete("x", [image])
-    assert c.config == cfg
-    assert stub.seen[0].body["model"] == "cfg-model"
+    assert c.config is cfg
+    body = stub.seen[0].body
+    assert body["model"] == "cfg-model"
+    assert body["max_completion_tokens"] == 300
+    assert "max_tokens" not in body
+    assert body["seed"] == 7
     assert VLMClientConfig.model_validate_json(cfg.model_dump_json()) == cfg
 
 
@@ -486,7 +574,11 @@ def test_async_client(stub: StubServer, image: np.ndarray) -> None:
 
     async def main() -> list[Any]:
         async with AsyncOpenAICompatibleClient(
-            base_url=stub.url, model="m", api_key="k", sleep=fake_sleep, max_concurrency=3
+            base_url=stub.url,
+            model="m",
+            api_key="k",
+            config=VLMClientConfig(max_concurrency=3),
+            sleep=fake_sleep,
         ) as c:
             first = await c.complete("x", [image], schema=SwitchAffordance.json_schema())
             rest = await c.complete_many([("y", [image])] * 6)
@@ -506,7 +598,11 @@ def test_async_timeout(stub: StubServer, image: np.ndarray) -> None:
 
     async def main() -> None:
         async with AsyncOpenAICompatibleClient(
-            base_url=stub.url, model="m", api_key="k", timeout_s=0.1, max_retries=0, sleep=nosleep
+            base_url=stub.url,
+            model="m",
+            api_key="k",
+            config=VLMClientConfig(timeout_s=0.1, max_retries=0),
+            sleep=nosleep,
         ) as c:
             await c.complete("x", [image])
 

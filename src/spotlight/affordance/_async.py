@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Awaitable, Callable, Mapping, Sequence
-from typing import Any, Literal
+from typing import Any
 
 import httpx
 import numpy as np
@@ -14,9 +14,9 @@ from spotlight._checks import check_positive
 from spotlight._typing import ImageU8
 from spotlight.affordance import _http as proto
 from spotlight.affordance._core import (
+    _DEFAULT_CONFIG,
     DEFAULT_BASE_URL,
     AsyncVLMClient,
-    Detail,
     VLMClientConfig,
     VLMRequest,
     _as_request,
@@ -24,20 +24,18 @@ from spotlight.affordance._core import (
     _check_prompt,
     _check_schema,
     _ClientBase,
-    _config_from_kwargs,
     _DeadlineError,
     _Outcome,
     _Settings,
     logger,
 )
-from spotlight.affordance._images import ImageFormat
 from spotlight.errors import VLMError, VLMTimeoutError
 
 __all__ = ["AsyncOpenAICompatibleClient", "acomplete_many"]
 
 
 class AsyncOpenAICompatibleClient(_ClientBase):
-    """The asyncio twin of :class:`OpenAICompatibleClient` (same arguments; ``sleep`` is async).
+    """The asyncio twin of :class:`OpenAICompatibleClient` (same arguments and ``config``; ``sleep`` is async, ``http_client`` an ``httpx.AsyncClient``).
 
     Examples:
         >>> client = AsyncOpenAICompatibleClient(base_url="http://localhost:8000/v1", model="m")
@@ -51,49 +49,16 @@ class AsyncOpenAICompatibleClient(_ClientBase):
         base_url: str = DEFAULT_BASE_URL,
         model: str = "gpt-4o",
         api_key: str | SecretStr | None = None,
-        api_key_env: str = "OPENAI_API_KEY",
-        timeout_s: float = 60.0,
-        connect_timeout_s: float = 5.0,
-        max_retries: int = 2,
-        backoff_initial_s: float = 0.5,
-        backoff_max_s: float = 8.0,
-        max_retry_after_s: float = 60.0,
-        max_image_side: int = 512,
-        upscale: bool = True,
-        image_format: ImageFormat = "png",
-        detail: Detail | None = "low",
-        temperature: float | None = 0.0,
-        max_tokens: int | None = 300,
-        max_tokens_field: Literal["max_tokens", "max_completion_tokens"] = "max_tokens",
-        seed: int | None = None,
-        structured_output: bool = True,
-        auth: Literal["bearer", "api-key"] = "bearer",
-        max_concurrency: int = 4,
+        config: VLMClientConfig = _DEFAULT_CONFIG,
         http_client: httpx.AsyncClient | None = None,
         sleep: Callable[[float], Awaitable[None]] = asyncio.sleep,
         rng: np.random.Generator | None = None,
     ) -> None:
-        cfg = _config_from_kwargs(locals())
-        self._s = _Settings(cfg, api_key)
+        self._s = _Settings(base_url, model, config, api_key)
         self._owns_http = http_client is None
         self._http = http_client if http_client is not None else httpx.AsyncClient()
         self._sleep = sleep
         self._rng = rng if rng is not None else np.random.default_rng()
-
-    @classmethod
-    def from_config(
-        cls,
-        config: VLMClientConfig,
-        *,
-        api_key: str | SecretStr | None = None,
-        http_client: httpx.AsyncClient | None = None,
-        sleep: Callable[[float], Awaitable[None]] = asyncio.sleep,
-        rng: np.random.Generator | None = None,
-    ) -> AsyncOpenAICompatibleClient:
-        """Build a client from a :class:`VLMClientConfig`."""
-        return cls(
-            **config.model_dump(), api_key=api_key, http_client=http_client, sleep=sleep, rng=rng
-        )
 
     async def aclose(self) -> None:
         """Close the owned connection pool."""
@@ -166,12 +131,12 @@ class AsyncOpenAICompatibleClient(_ClientBase):
                 status, text, headers = await self._attempt(body)
             except (httpx.TimeoutException, _DeadlineError) as exc:
                 last = VLMTimeoutError(
-                    f"{cfg.base_url} did not answer within {cfg.timeout_s:g} s "
+                    f"{self._s.base_url} did not answer within {cfg.timeout_s:g} s "
                     f"(attempt {attempt + 1} of {cfg.max_retries + 1})"
                 )
                 last.__cause__ = exc
             except httpx.TransportError as exc:
-                last = VLMError(f"could not reach {cfg.base_url}: {type(exc).__name__}: {exc}")
+                last = VLMError(f"could not reach {self._s.base_url}: {type(exc).__name__}: {exc}")
                 last.__cause__ = exc
             else:
                 if status < 400 or not proto.should_retry(status, headers):

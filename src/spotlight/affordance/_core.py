@@ -13,6 +13,7 @@ import httpx
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, SecretStr
 
+from spotlight._checks import check_config
 from spotlight._typing import ImageU8
 from spotlight.affordance import _http as proto
 from spotlight.affordance._images import (
@@ -65,41 +66,86 @@ class VLMRequest(NamedTuple):
 
 
 class VLMClientConfig(BaseModel):
-    """Settings of :class:`OpenAICompatibleClient` (everything but the secret key and injected objects).
+    """Settings of :class:`OpenAICompatibleClient` and its async twin (pydantic, frozen).
 
-    Field names and defaults equal the client's keyword arguments; ``OpenAICompatibleClient.from_config``
-    builds a client. The key is never part of the config: pass it or set ``api_key_env``.
+    Everything but the endpoint (``base_url``, ``model``), the secret key and injected objects;
+    pass it as ``config=``. An impossible value is a validation error naming its field. The key is
+    never part of the config: pass ``api_key=`` or set the ``api_key_env`` variable.
+
+    Examples:
+        >>> VLMClientConfig(timeout_s=30.0, max_retries=1).max_image_side
+        512
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    base_url: str = DEFAULT_BASE_URL
-    model: str = "gpt-4o"
-    api_key_env: str = "OPENAI_API_KEY"
-    timeout_s: float = Field(default=60.0, gt=0)
-    connect_timeout_s: float = Field(default=5.0, gt=0)
-    max_retries: int = Field(default=2, ge=0, le=10)
-    backoff_initial_s: float = Field(default=0.5, ge=0)
-    backoff_max_s: float = Field(default=8.0, ge=0)
-    max_retry_after_s: float = Field(default=60.0, ge=0)
-    max_image_side: int = Field(default=512, ge=16, le=4096)
-    upscale: bool = True
-    image_format: ImageFormat = "png"
-    detail: Detail | None = "low"
-    temperature: float | None = 0.0
-    max_tokens: int | None = Field(default=300, ge=1)
-    max_tokens_field: Literal["max_tokens", "max_completion_tokens"] = "max_tokens"
-    seed: int | None = None
-    structured_output: bool = True
-    auth: Literal["bearer", "api-key"] = "bearer"
-    max_concurrency: int = Field(default=4, ge=1, le=64)
+    api_key_env: str = Field(
+        "OPENAI_API_KEY",
+        min_length=1,
+        description="Environment variable read when api_key is None.",
+    )
+    timeout_s: float = Field(
+        60.0, gt=0, description="Seconds one attempt may take in total (connect, send, wait, read)."
+    )
+    connect_timeout_s: float = Field(5.0, gt=0, description="Seconds to establish the connection.")
+    max_retries: int = Field(
+        2,
+        ge=0,
+        le=10,
+        description="Retries after the first attempt (408/409/429/5xx, connection errors, timeouts).",
+    )
+    backoff_initial_s: float = Field(
+        0.5, ge=0, description="First backoff delay; doubles per retry."
+    )
+    backoff_max_s: float = Field(8.0, ge=0, description="Backoff cap, seconds.")
+    max_retry_after_s: float = Field(
+        60.0, ge=0, description="Largest server Retry-After / retry-after-ms honoured, seconds."
+    )
+    max_image_side: int = Field(
+        512, ge=16, le=4096, description="Images are resized so their longer side has this many px."
+    )
+    upscale: bool = Field(True, description="Also enlarge smaller images to max_image_side.")
+    image_format: ImageFormat = Field("png", description="'png' (lossless) or 'jpeg'.")
+    detail: Detail | None = Field(
+        "low", description="OpenAI image_url.detail ('low', 'high', 'auto'); None omits it."
+    )
+    temperature: float | None = Field(0.0, ge=0, description="Sampling temperature; None omits it.")
+    max_tokens: int | None = Field(300, ge=1, description="Answer token limit; None omits it.")
+    max_tokens_field: Literal["max_tokens", "max_completion_tokens"] = Field(
+        "max_tokens", description="Body field of the token limit (newer OpenAI models: the latter)."
+    )
+    seed: int | None = Field(None, description="Sampling seed sent to the server; None omits it.")
+    structured_output: bool = Field(
+        True, description="Send response_format json_schema when a schema is given."
+    )
+    auth: Literal["bearer", "api-key"] = Field(
+        "bearer", description="'bearer' (Authorization: Bearer) or 'api-key' (Azure's header)."
+    )
+    max_concurrency: int = Field(4, ge=1, le=64, description="Requests in flight in complete_many.")
+
+
+_DEFAULT_CONFIG = VLMClientConfig()
 
 
 class _Settings:
     """Validated settings plus the request-building logic shared by both clients."""
 
-    def __init__(self, cfg: VLMClientConfig, api_key: str | SecretStr | None) -> None:
+    def __init__(
+        self, base_url: Any, model: Any, config: Any, api_key: str | SecretStr | None
+    ) -> None:
+        cfg = check_config(config, VLMClientConfig)
+        if not isinstance(model, str) or not model.strip():
+            raise InvalidInputError(
+                f"model: expected a non-empty str, got {model!r}", argument="model"
+            )
+        if not isinstance(base_url, str):
+            raise InvalidInputError(
+                f"base_url: expected an http(s) URL str, got {type(base_url).__name__}",
+                argument="base_url",
+            )
         self.cfg = cfg
+        self.base_url = base_url
+        self.model = model
         if api_key is None:
             env = os.environ.get(cfg.api_key_env, "").strip()
             self.api_key: SecretStr | None = SecretStr(env) if env else None
@@ -112,20 +158,20 @@ class _Settings:
                 f"api_key: expected str or SecretStr, got {type(api_key).__name__}",
                 argument="api_key",
             )
-        parts = urlsplit(cfg.base_url)
+        parts = urlsplit(base_url)
         if parts.scheme not in ("http", "https") or not parts.netloc:
             raise InvalidInputError(
-                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got {cfg.base_url!r}",
+                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got {base_url!r}",
                 argument="base_url",
             )
-        self.url = cfg.base_url.rstrip("/") + "/chat/completions"
+        self.url = base_url.rstrip("/") + "/chat/completions"
         self.host = parts.hostname or ""
         self.structured_ok = cfg.structured_output
         self.lock = threading.Lock()
 
     def repr(self, cls: str) -> str:
         key = "**********" if self.api_key is not None else "None"
-        return f"{cls}(base_url={self.cfg.base_url!r}, model={self.cfg.model!r}, api_key={key})"
+        return f"{cls}(base_url={self.base_url!r}, model={self.model!r}, api_key={key})"
 
     def timeout(self) -> httpx.Timeout:
         c = self.cfg
@@ -147,7 +193,7 @@ class _Settings:
             for h in _KEY_REQUIRED_HOSTS
         ):
             raise VLMError(
-                f"{self.cfg.base_url} needs an API key and none is set: pass "
+                f"{self.base_url} needs an API key and none is set: pass "
                 f"api_key=... to the client or set the {self.cfg.api_key_env} environment variable"
             )
 
@@ -171,7 +217,7 @@ class _Settings:
         c = self.cfg
         text = prompt if schema is None or structured else prompt + proto.schema_instruction(schema)
         return proto.build_body(
-            model=c.model,
+            model=self.model,
             prompt=text,
             image_urls=urls,
             detail=c.detail,
@@ -186,7 +232,7 @@ class _Settings:
         return proto.status_error(
             status,
             text,
-            base_url=self.cfg.base_url,
+            base_url=self.base_url,
             has_key=self.api_key is not None,
             api_key_env=self.cfg.api_key_env,
             request_id=headers.get("x-request-id"),
@@ -218,7 +264,7 @@ class _Settings:
             if self.structured_ok:
                 logger.warning(
                     "%s rejected response_format json_schema (HTTP %d); falling back to plain text",
-                    self.cfg.base_url,
+                    self.base_url,
                     status,
                 )
             self.structured_ok = False
@@ -236,9 +282,14 @@ class _ClientBase:
         return self._s.cfg
 
     @property
+    def base_url(self) -> str:
+        """The API root requests go to."""
+        return self._s.base_url
+
+    @property
     def model(self) -> str:
         """The model name (also part of cache keys)."""
-        return self._s.cfg.model
+        return self._s.model
 
     def __repr__(self) -> str:
         return self._s.repr(type(self).__name__)
@@ -290,18 +341,6 @@ def _check_schema(schema: Any) -> Mapping[str, Any] | None:
 
 
 _Outcome: TypeAlias = tuple[int, str, Mapping[str, str]]
-
-
-def _config_from_kwargs(kwargs: dict[str, Any]) -> VLMClientConfig:
-    from pydantic import ValidationError
-
-    fields = {k: kwargs[k] for k in VLMClientConfig.model_fields}
-    try:
-        return VLMClientConfig(**fields)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        name = str(err["loc"][0]) if err["loc"] else "config"
-        raise InvalidInputError(f"{name}: {err['msg']}", argument=name) from exc
 
 
 def _as_request(i: int, r: Any) -> VLMRequest:

@@ -7,6 +7,8 @@ see ``docs/vlm-servers.md``.
 
 Behaviour of :class:`OpenAICompatibleClient` (and its async twin):
 
+Settings live in one :class:`VLMClientConfig` passed as ``config=``.
+
 * images are checked ((H, W, 3) uint8 RGB), resized so the long side is ``max_image_side``
   (aspect kept) and sent as base64 data URLs whose MIME type matches the encoded bytes;
 * with ``schema`` it asks for ``response_format: json_schema`` (strict) and checks the answer
@@ -30,7 +32,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Literal
+from typing import Any
 
 import httpx
 import numpy as np
@@ -41,9 +43,9 @@ from spotlight._typing import ImageU8
 from spotlight.affordance import _http as proto
 from spotlight.affordance._async import AsyncOpenAICompatibleClient, acomplete_many
 from spotlight.affordance._core import (
+    _DEFAULT_CONFIG,
     DEFAULT_BASE_URL,
     AsyncVLMClient,
-    Detail,
     VLMClient,
     VLMClientConfig,
     VLMRequest,
@@ -52,13 +54,11 @@ from spotlight.affordance._core import (
     _check_prompt,
     _check_schema,
     _ClientBase,
-    _config_from_kwargs,
     _DeadlineError,
     _Outcome,
     _Settings,
     logger,
 )
-from spotlight.affordance._images import ImageFormat
 from spotlight.errors import VLMError, VLMTimeoutError
 
 __all__ = [
@@ -80,32 +80,17 @@ class OpenAICompatibleClient(_ClientBase):
     Args:
         base_url: API root, e.g. ``https://api.openai.com/v1``, ``http://localhost:11434/v1``.
         model: Model name as the server knows it.
-        api_key: Secret key (str or ``SecretStr``); default: the ``api_key_env`` variable.
+        api_key: Secret key (str or ``SecretStr``); default: the ``config.api_key_env`` variable.
             Local servers usually need none.
-        api_key_env: Environment variable read when ``api_key`` is None.
-        timeout_s: Seconds one attempt may take in total (connect, send, wait, read).
-        connect_timeout_s: Seconds to establish the connection.
-        max_retries: Retries after the first attempt (transient statuses, connection errors, timeouts).
-        backoff_initial_s: First backoff delay; doubles per retry.
-        backoff_max_s: Backoff cap.
-        max_retry_after_s: Largest server ``Retry-After`` that is honoured.
-        max_image_side: Images are resized so their longer side has this many pixels.
-        upscale: Also enlarge smaller images to ``max_image_side``.
-        image_format: ``"png"`` (lossless) or ``"jpeg"``.
-        detail: OpenAI ``image_url.detail`` (``"low"``, ``"high"``, ``"auto"``) or None to omit it.
-        temperature: Sampling temperature, None to omit.
-        max_tokens: Answer token limit, None to omit.
-        max_tokens_field: ``"max_tokens"`` or ``"max_completion_tokens"`` (newer OpenAI models).
-        seed: Optional sampling seed sent to the server.
-        structured_output: Send ``response_format`` when a schema is given.
-        auth: ``"bearer"`` (``Authorization: Bearer``) or ``"api-key"`` (Azure's header).
-        max_concurrency: Requests in flight in :meth:`complete_many`.
+        config: Timeouts, retries and backoff, image encoding, sampling, auth header style,
+            concurrency (:class:`VLMClientConfig`).
         http_client: An ``httpx.Client`` to use (tests, proxies, custom TLS); not closed by :meth:`close`.
         sleep: Function used to wait between retries (tests inject a fast one).
         rng: Generator for the backoff jitter.
 
     Raises:
-        InvalidInputError: For a malformed ``base_url`` or bad settings.
+        InvalidInputError: For a malformed ``base_url``, an empty ``model``, a bad ``api_key``
+            or a ``config`` that is not a :class:`VLMClientConfig`.
 
     Examples:
         >>> client = OpenAICompatibleClient(base_url="http://localhost:11434/v1", model="llava",
@@ -120,49 +105,16 @@ class OpenAICompatibleClient(_ClientBase):
         base_url: str = DEFAULT_BASE_URL,
         model: str = "gpt-4o",
         api_key: str | SecretStr | None = None,
-        api_key_env: str = "OPENAI_API_KEY",
-        timeout_s: float = 60.0,
-        connect_timeout_s: float = 5.0,
-        max_retries: int = 2,
-        backoff_initial_s: float = 0.5,
-        backoff_max_s: float = 8.0,
-        max_retry_after_s: float = 60.0,
-        max_image_side: int = 512,
-        upscale: bool = True,
-        image_format: ImageFormat = "png",
-        detail: Detail | None = "low",
-        temperature: float | None = 0.0,
-        max_tokens: int | None = 300,
-        max_tokens_field: Literal["max_tokens", "max_completion_tokens"] = "max_tokens",
-        seed: int | None = None,
-        structured_output: bool = True,
-        auth: Literal["bearer", "api-key"] = "bearer",
-        max_concurrency: int = 4,
+        config: VLMClientConfig = _DEFAULT_CONFIG,
         http_client: httpx.Client | None = None,
         sleep: Callable[[float], None] = time.sleep,
         rng: np.random.Generator | None = None,
     ) -> None:
-        cfg = _config_from_kwargs(locals())
-        self._s = _Settings(cfg, api_key)
+        self._s = _Settings(base_url, model, config, api_key)
         self._owns_http = http_client is None
         self._http = http_client if http_client is not None else httpx.Client()
         self._sleep = sleep
         self._rng = rng if rng is not None else np.random.default_rng()
-
-    @classmethod
-    def from_config(
-        cls,
-        config: VLMClientConfig,
-        *,
-        api_key: str | SecretStr | None = None,
-        http_client: httpx.Client | None = None,
-        sleep: Callable[[float], None] = time.sleep,
-        rng: np.random.Generator | None = None,
-    ) -> OpenAICompatibleClient:
-        """Build a client from a :class:`VLMClientConfig` (the key passed separately or from env)."""
-        return cls(
-            **config.model_dump(), api_key=api_key, http_client=http_client, sleep=sleep, rng=rng
-        )
 
     def close(self) -> None:
         """Close the owned HTTP connection pool (an injected ``http_client`` is left open)."""
@@ -246,12 +198,12 @@ class OpenAICompatibleClient(_ClientBase):
                 status, text, headers = self._attempt(body)
             except (httpx.TimeoutException, _DeadlineError) as exc:
                 last = VLMTimeoutError(
-                    f"{cfg.base_url} did not answer within {cfg.timeout_s:g} s "
+                    f"{self._s.base_url} did not answer within {cfg.timeout_s:g} s "
                     f"(attempt {attempt + 1} of {cfg.max_retries + 1})"
                 )
                 last.__cause__ = exc
             except httpx.TransportError as exc:
-                last = VLMError(f"could not reach {cfg.base_url}: {type(exc).__name__}: {exc}")
+                last = VLMError(f"could not reach {self._s.base_url}: {type(exc).__name__}: {exc}")
                 last.__cause__ = exc
             else:
                 if status < 400 or not proto.should_retry(status, headers):
