@@ -35,6 +35,7 @@ from _common import machine_info, print_table, time_call, write_result
 from spotlight.affordance import (
     OpenAICompatibleClient,
     SwitchAffordance,
+    VLMClientConfig,
     VLMRequest,
     parse_affordance,
     photometric_change,
@@ -400,7 +401,10 @@ def bench_client(rng: np.random.Generator, n_requests: int) -> dict[str, Any]:
         out: dict[str, float] = {}
         for conc in (1, 4):
             with OpenAICompatibleClient(
-                base_url=stub.url, model="m", api_key="k", max_concurrency=conc
+                base_url=stub.url,
+                model="m",
+                api_key="k",
+                config=VLMClientConfig(max_concurrency=conc),
             ) as c:
                 c.complete("warm", [crop])
                 t0 = time.perf_counter()
