@@ -2,9 +2,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from spotlight.errors import InvalidInputError
-from spotlight.scene_graph import NodeKind, SceneGraph, SceneNode, register_switches
+from spotlight.scene_graph import NodeKind, RegisterConfig, SceneGraph, SceneNode, register_switches
 from spotlight.types import Detection
 
 sim = pytest.importorskip("spotlight.sim")
@@ -61,11 +62,28 @@ def test_register_with_detector_and_filters(scan) -> None:  # type: ignore[no-un
     _, frames, dets = scan
     det = TruthDetector({hash(f.rgb.tobytes()): d for f, d in zip(frames, dets, strict=True)})
     g = SceneGraph()
-    assert len(register_switches(g, frames, det, progress=False, estimate_poses=False)) == 3
+    assert (
+        len(
+            register_switches(
+                g, frames, det, config=RegisterConfig(estimate_poses=False), progress=False
+            )
+        )
+        == 3
+    )
     assert all(n.pose is None for n in g.switches())
     g2 = SceneGraph()
-    assert register_switches(g2, frames, detections=dets, min_score=0.95, progress=False) == []
-    assert register_switches(g2, frames, detections=dets, class_ids=[3], progress=False) == []
+    assert (
+        register_switches(
+            g2, frames, detections=dets, config=RegisterConfig(min_score=0.95), progress=False
+        )
+        == []
+    )
+    assert (
+        register_switches(
+            g2, frames, detections=dets, config=RegisterConfig(class_ids=[3]), progress=False
+        )
+        == []
+    )
 
 
 def test_register_bad_input(scan) -> None:  # type: ignore[no-untyped-def]
@@ -74,3 +92,40 @@ def test_register_bad_input(scan) -> None:  # type: ignore[no-untyped-def]
         register_switches(SceneGraph(), frames, progress=False)
     with pytest.raises(InvalidInputError, match="detections"):
         register_switches(SceneGraph(), frames, detections=dets[:2], progress=False)
+    with pytest.raises(InvalidInputError, match="config") as info:
+        register_switches(
+            SceneGraph(),
+            frames,
+            detections=dets,
+            config={"min_score": 0.5},  # type: ignore[arg-type]
+            progress=False,
+        )
+    assert info.value.argument == "config"
+
+
+def test_register_custom_naming(scan) -> None:  # type: ignore[no-untyped-def]
+    _, frames, dets = scan
+    g = SceneGraph()
+    cfg = RegisterConfig(label="switch", id_prefix="sw", estimate_poses=False, class_ids=(0,))
+    added = register_switches(g, frames, detections=dets, config=cfg, progress=False)
+    assert [n.id for n in added] == ["sw000", "sw001", "sw002"]
+    assert {n.label for n in added} == {"switch"}
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("min_score", -0.1),
+        ("min_score", 1.5),
+        ("min_score", float("nan")),
+        ("cluster_distance", 0.0),
+        ("min_cluster_size", 0),
+        ("duplicate_distance", -0.01),
+        ("class_ids", ["a"]),
+        ("label", ""),
+        ("nope", 1),
+    ],
+)
+def test_register_config_rejects_impossible_values(field: str, value: object) -> None:
+    with pytest.raises(ValidationError, match=field):
+        RegisterConfig(**{field: value})  # type: ignore[arg-type]

@@ -30,7 +30,7 @@ from spotlight.scene_graph._records import (
     SceneNode,
     kind_from_label,
 )
-from spotlight.scene_graph._register import SupportsDetect, register_switches
+from spotlight.scene_graph._register import RegisterConfig, SupportsDetect, register_switches
 from spotlight.scene_graph._scene import SceneGraph, graph_from_instances
 
 __all__ = [
@@ -45,6 +45,7 @@ __all__ = [
     "NodeKind",
     "NodeState",
     "OrientedBox",
+    "RegisterConfig",
     "Relation",
     "RelationKind",
     "SceneGraph",
