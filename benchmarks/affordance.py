@@ -36,11 +36,11 @@ from spotlight.affordance import (
     OpenAICompatibleClient,
     SwitchAffordance,
     VLMClientConfig,
-    VLMRequest,
     parse_affordance,
     photometric_change,
 )
 from spotlight.affordance._images import encode_image, resize_long_side
+from spotlight.affordance._vlm import VLMRequest
 from spotlight.errors import VLMResponseError
 from spotlight.geometry import look_at
 from spotlight.types import BBox
@@ -89,10 +89,10 @@ def _catalogue() -> list[SwitchAffordance]:
     """The simulator's switch models (fallback: a fixed list) plus a few extra combinations."""
     base: list[SwitchAffordance] = []
     try:
-        from spotlight import sim
+        from spotlight.sim._catalog import SWITCH_MODELS, model_affordance
 
-        for name in sim.SWITCH_MODELS:
-            m = sim.model_affordance(name)
+        for name in SWITCH_MODELS:
+            m = model_affordance(name)
             base.append(
                 SwitchAffordance(
                     switch_type=m.switch_type,
@@ -328,7 +328,7 @@ def bench_photometric(
 
 
 def _uncompensated(b: Any, a: Any, box: BBox, thr: float) -> Any:
-    from spotlight.affordance import PhotometricChange
+    from spotlight.affordance._predict import PhotometricChange
 
     H, W = b.shape[:2]
     r = box.clip(W, H)
@@ -459,7 +459,7 @@ def bench_simulated_vlm() -> dict[str, Any]:
             if not truth:
                 continue
             crop = crop_image(out.frame.rgb, truth[0].bbox, margin=0.1)
-            m = sim.model_affordance(el.model)
+            m = model_affordance(el.model)
             expect = SwitchAffordance(
                 switch_type=m.switch_type,
                 button_count=m.button_count,

@@ -7,7 +7,7 @@ whole leaf is in view, drawers from 0.8–1.5 m), rendered with the default sens
 640×480. A view is kept only if the handle is in the renderer's ground truth, the whole front is
 inside the image, the camera is in free space and ≥ 80 % of the front's pixels see the front
 (no occlusion); otherwise another random view is drawn. Boxes: the front box is the projection
-of the leaf's / drawer front's corners (:func:`spotlight.sim.front_bbox`), the handle box the
+of the leaf's / drawer front's corners (:func:`spotlight.front_bbox`), the handle box the
 renderer's occlusion-aware ground truth; in the ``perturbed`` condition every side of both boxes
 moves by N(0, ``--box-sigma`` px) (default 2), in the ``stress`` condition by N(0,
 ``--stress-sigma`` px) (default 5; a door handle's box is only ≈ 4 px tall at 2.8 m).
@@ -16,7 +16,7 @@ Per case: :func:`spotlight.articulated.estimate_articulation` → type right?; f
 between the estimated and the true hinge axis (both oriented so that a positive rotation opens),
 the lever error ``|l̂ − l|`` and the hinge position error at handle height; then
 ``opening_trajectory(angle=π/2, steps=5, include_grasp=True)`` executed in a copy of the world by
-:func:`spotlight.sim.execute_opening` (default tolerance 4 cm, and 2 cm as a stricter figure) →
+:func:`spotlight.execute_opening` (default tolerance 4 cm, and 2 cm as a stricter figure) →
 the door's final angle (success ≥ 80°) or the drawer's extension (success ≥ 0.25 m of 0.3 m).
 The eccentricity |e| of every case is recorded to measure the door/drawer threshold: the gap
 between the largest drawer |e| and the smallest door |e|, and the type accuracy over a sweep of
@@ -45,12 +45,8 @@ from spotlight import sim
 from spotlight.articulated import ArticulationKind, estimate_articulation, opening_trajectory
 from spotlight.errors import PoseError
 from spotlight.geometry import look_at, rotation_about_axis
-from spotlight.sim import (
-    execute_opening,
-    front_bbox,
-    front_corners,
-    true_articulation,
-)
+from spotlight.sim._articulation import front_bbox, front_corners, true_articulation
+from spotlight.sim._physics import execute_opening
 from spotlight.types import BBox
 
 THRESHOLDS = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35]

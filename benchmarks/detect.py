@@ -298,7 +298,7 @@ def measure_interleaved(
 def bench_model(key: str, args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
     import torch
 
-    from spotlight.detect import letterbox, to_input_tensor
+    from spotlight.detect._preprocess import letterbox, to_input_tensor
 
     wanted = set(args.variants.split(","))
     dets, size = _detectors(key, tmp, wanted)
@@ -358,7 +358,9 @@ _RAWS: list[tuple[str, Any]] = []  # (name, raw output) shared by the NMS and 1-
 def bench_nms(args: argparse.Namespace) -> list[dict[str, Any]]:
     import torch
 
-    from spotlight.detect import YoloDetector, letterbox, non_max_suppression, to_input_tensor
+    from spotlight.detect import YoloDetector
+    from spotlight.detect._nms import non_max_suppression
+    from spotlight.detect._preprocess import letterbox, to_input_tensor
 
     raws: list[tuple[str, torch.Tensor]] = []
     if (FIXTURES / "raw_640.npy").is_file():
@@ -405,13 +407,9 @@ def bench_single_thread(args: argparse.Namespace) -> list[dict[str, Any]]:
     """
     import torch
 
-    from spotlight.detect import (
-        OnnxDetector,
-        YoloDetector,
-        letterbox,
-        non_max_suppression,
-        to_input_tensor,
-    )
+    from spotlight.detect import OnnxDetector, YoloDetector
+    from spotlight.detect._nms import non_max_suppression
+    from spotlight.detect._preprocess import letterbox, to_input_tensor
 
     if not (FIXTURES / "yolov8n_nc1.pt").is_file():
         return []

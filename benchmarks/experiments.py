@@ -24,13 +24,10 @@ from typing import Any
 
 from _common import RESULTS, print_table, write_result
 
-from spotlight.eval import (
-    EXPERIMENTS,
-    PAPER_SUCCESS_RATES,
-    format_table,
-    run_experiment,
-    save_figure,
-)
+from spotlight.eval import EXPERIMENTS, run_experiment
+from spotlight.eval._experiments import PAPER_SUCCESS_RATES
+from spotlight.eval._noise import BoxNoise
+from spotlight.eval._report import format_table, save_figure
 from spotlight.pipeline import PipelineConfig
 
 
@@ -182,10 +179,9 @@ class _OneBox:
 
 
 def mean_noisy_iou(sigma: float, n: int = 4000) -> float:
-    """Mean IoU of a :class:`~spotlight.eval.BoxNoise` box with the box it came from."""
+    """Mean IoU of a :class:`~spotlight.BoxNoise` box with the box it came from."""
     import numpy as np
 
-    from spotlight.eval import BoxNoise
     from spotlight.types import BBox
 
     noisy = BoxNoise(_OneBox(), sigma, np.random.default_rng(0))

@@ -51,16 +51,18 @@ from spotlight.geometry import (
     rotation_about_axis,
     transform_from_rt,
 )
-from spotlight.lifting import cluster_detections, cluster_single_linkage, lift_detections
+from spotlight.lifting._candidates import cluster_detections
+from spotlight.lifting._cluster import cluster_single_linkage
+from spotlight.lifting._lift import lift_detections
 from spotlight.pose import (
     PoseConfig,
     PoseEstimate,
     average_poses,
     estimate_pose,
     fit_plane_ransac,
-    gate_view,
     refinement_viewpoints,
 )
+from spotlight.pose._views import gate_view
 from spotlight.types import BBox, Detection, ElementPose, RGBDFrame
 
 #: name -> PoseConfig overrides. "authors" is their light-switch call (§4 of the reference).

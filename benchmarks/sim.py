@@ -35,6 +35,8 @@ from _common import LoadMeter, print_table, wait_quiet, write_result
 
 from spotlight import sim
 from spotlight.geometry import look_at
+from spotlight.sim._catalog import model_affordance
+from spotlight.sim._views import random_camera_pose
 from spotlight.types import BBox
 
 
@@ -44,7 +46,7 @@ def _poses(world: sim.World, n: int, rng: np.random.Generator) -> list[Any]:
     for _ in range(n):
         e = elements[int(rng.integers(len(elements)))]
         out.append(
-            sim.random_camera_pose(e.center, e.normal, rng, distance=(0.4, 2.5), max_angle_deg=45)
+            random_camera_pose(e.center, e.normal, rng, distance=(0.4, 2.5), max_angle_deg=45)
         )
     return out
 
@@ -153,7 +155,7 @@ def bench_vlm(trials: int) -> list[dict[str, Any]]:
             tr = next((t for t in out.truth if t.element_id == s.element_id), None)
             if tr is None:
                 continue
-            truth = sim.model_affordance(s.model)
+            truth = model_affordance(s.model)
             n += 1
             t0 = time.perf_counter()
             ok = vlm.classify_crop(_crop(out.frame.rgb, tr.bbox)) == truth

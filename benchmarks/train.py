@@ -23,7 +23,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine_info, print_table, write_result
 
-from spotlight.detect import build_model
+from spotlight.detect._model import build_model
 from spotlight.detect.train._augment import (
     hflip,
     mosaic4,

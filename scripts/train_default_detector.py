@@ -44,15 +44,11 @@ from typing import Any
 import torch
 import yaml
 
-from spotlight.detect import YoloDetector, build_model
-from spotlight.detect.train import (
-    TrainConfig,
-    evaluate,
-    load_yolo_dataset,
-    save_yolo_dataset,
-    split_dataset,
-    train,
-)
+from spotlight.detect import YoloDetector
+from spotlight.detect._model import build_model
+from spotlight.detect.train import TrainConfig, load_yolo_dataset, split_dataset, train
+from spotlight.detect.train._dataset import save_yolo_dataset
+from spotlight.detect.train._evaluate import evaluate
 
 logger = logging.getLogger("train_default_detector")
 REPO = Path(__file__).resolve().parents[1]

@@ -11,6 +11,7 @@ import pytest
 
 from spotlight import sim
 from spotlight.cli import main
+from spotlight.sim._render import ElementTruth
 
 
 def test_help_and_version(capsys: pytest.CaptureFixture[str]) -> None:
@@ -27,7 +28,7 @@ def test_help_and_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert "spotlight" in capsys.readouterr().out
 
 
-def _rendered_png(tmp_path: Path) -> tuple[Path, sim.ElementTruth]:
+def _rendered_png(tmp_path: Path) -> tuple[Path, ElementTruth]:
     world = sim.make_world("test_rig", seed=0)
     T = sim.look_at_element(world, world.elements[0].element_id, distance=0.5)
     out = sim.render(world, T, sim.default_intrinsics(640, 480), rng=np.random.default_rng(0))

@@ -50,17 +50,11 @@ from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, Motio
 __all__ = [
     "Articulation",
     "ArticulationKind",
-    "ArticulationQuality",
-    "HandleAxis",
     "apply_opening",
     "estimate_articulation",
-    "gripper_frame",
-    "gripper_roll",
-    "handle_axis",
     "locate_handle",
     "match_handles",
     "opening_trajectory",
-    "shift_articulation",
 ]
 
 MIN_IOA = 0.9

@@ -17,7 +17,9 @@ from typing import Any
 from spotlight._version import __version__
 from spotlight.errors import SpotlightError
 
-__all__ = ["main"]
+__all__ = [
+    "main",
+]
 
 logger = logging.getLogger("spotlight")
 
@@ -59,7 +61,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from spotlight.eval import EXPERIMENTS, format_table, run_experiment, save_figure
+    from spotlight.eval import EXPERIMENTS, run_experiment
+    from spotlight.eval._report import format_table, save_figure
 
     names = args.experiments or list(EXPERIMENTS)
     results = [
@@ -134,8 +137,7 @@ def _cmd_refine(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from spotlight.detect import train
-    from spotlight.detect.train import TrainConfig
+    from spotlight.detect.train import TrainConfig, train
     from spotlight.errors import InvalidInputError
 
     try:

@@ -18,21 +18,12 @@ from spotlight._typing import DepthF32, FloatArray, Mat3, Mat4, PointsF64, Vec3
 from spotlight.errors import InvalidInputError
 
 __all__ = [
-    "BODY",
-    "HAND",
-    "HAND_CAMERA",
-    "WORLD",
     "CameraIntrinsics",
     "Transform",
     "as_transform",
-    "intersect_ray_plane",
     "look_at",
     "orthonormal_basis",
-    "plane_from_points",
-    "points_from_depth",
-    "project_to_rotation",
     "rotation_about_axis",
-    "transform_from_rt",
 ]
 
 WORLD = "world"

@@ -6,15 +6,17 @@ import pytest
 from pydantic import ValidationError
 
 from spotlight.affordance import (
-    AFFORDANCE_PROMPT,
-    PAPER_AFFORDANCE_PROMPT,
-    PAPER_STATE_CHANGE_PROMPT,
-    STATE_CHANGE_PROMPT,
     StateChange,
     SwitchAffordance,
     affordance_prompt,
     parse_affordance,
     state_change_prompt,
+)
+from spotlight.affordance._prompts import (
+    AFFORDANCE_PROMPT,
+    PAPER_AFFORDANCE_PROMPT,
+    PAPER_STATE_CHANGE_PROMPT,
+    STATE_CHANGE_PROMPT,
 )
 from spotlight.errors import InvalidInputError
 

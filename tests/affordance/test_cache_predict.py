@@ -14,10 +14,6 @@ import pytest
 from pydantic import ValidationError
 
 from spotlight.affordance import (
-    AFFORDANCE_PROMPT,
-    PAPER_AFFORDANCE_PROMPT,
-    PAPER_STATE_CHANGE_PROMPT,
-    STATE_CHANGE_PROMPT,
     AffordanceConfig,
     AffordanceQuery,
     CachedVLMClient,
@@ -32,6 +28,12 @@ from spotlight.affordance import (
     query_state_change,
 )
 from spotlight.affordance._cache import cache_key
+from spotlight.affordance._prompts import (
+    AFFORDANCE_PROMPT,
+    PAPER_AFFORDANCE_PROMPT,
+    PAPER_STATE_CHANGE_PROMPT,
+    STATE_CHANGE_PROMPT,
+)
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
 from spotlight.types import BBox
 

@@ -17,16 +17,13 @@ from pydantic import SecretStr, ValidationError
 
 from spotlight.affordance import (
     AsyncOpenAICompatibleClient,
-    AsyncVLMClient,
     OpenAICompatibleClient,
     SwitchAffordance,
     VLMClient,
     VLMClientConfig,
-    VLMRequest,
-    acomplete_many,
-    complete_many,
     predict_affordance,
 )
+from spotlight.affordance._vlm import AsyncVLMClient, VLMRequest, acomplete_many, complete_many
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError, VLMTimeoutError
 
 from .conftest import Reply, StubServer, completion

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from spotlight import sim
 from spotlight.affordance import (
     AffordanceConfig,
     StateChangeConfig,
@@ -15,10 +16,7 @@ from spotlight.affordance import (
     predict_affordance,
     query_state_change,
 )
-
-sim = pytest.importorskip("spotlight.sim")
-if not hasattr(sim, "SimulatedVLM"):  # pragma: no cover - until the simulator ships it
-    pytest.skip("spotlight.sim.SimulatedVLM not available", allow_module_level=True)
+from spotlight.sim._catalog import model_affordance
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +32,7 @@ def rig_crops() -> list[tuple[str, SwitchAffordance, np.ndarray, object]]:
             rng=np.random.default_rng(1),
         )
         (truth,) = [t for t in frame.truth if t.element_id == el.element_id]
-        m = sim.model_affordance(el.model)
+        m = model_affordance(el.model)
         expect = SwitchAffordance(
             switch_type=m.switch_type,
             button_count=m.button_count,

@@ -6,14 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from spotlight.bbox_refine import (
-    RefineConfig,
-    RefinementResult,
-    box_loss,
-    distance_map,
-    line_mask,
-    refine_bbox,
-)
+from spotlight.bbox_refine import RefineConfig, RefinementResult, refine_bbox
+from spotlight.bbox_refine._maps import box_loss, distance_map, line_mask
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox
 

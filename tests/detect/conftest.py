@@ -72,7 +72,7 @@ def match_one_to_one(
     """Greedy one-to-one matching (same class, IoU > min_iou, |Δconf| < max_dconf); returns #matched."""
     import torch
 
-    from spotlight.detect import box_iou
+    from spotlight.detect._nms import box_iou
 
     if len(got_xyxy) == 0 or len(ref_xyxy) == 0:
         return 0

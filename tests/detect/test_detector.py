@@ -46,7 +46,7 @@ def test_detect_matches_ultralytics_predict(
 def test_raw_inside_predict_matches(
     detector: YoloDetector, letterbox_cases: list[dict[str, Any]], ultralytics_fixtures: Path
 ) -> None:
-    from spotlight.detect import letterbox, to_input_tensor
+    from spotlight.detect._preprocess import letterbox, to_input_tensor
 
     for c in letterbox_cases:
         rgb = read_rgb(ultralytics_fixtures / c["image"])

@@ -9,7 +9,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spotlight.detect import box_iou, nms, non_max_suppression
+from spotlight.detect._nms import box_iou, nms, non_max_suppression
 
 from .conftest import match_one_to_one
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from spotlight.detect import OnnxDetector, YoloDetector, letterbox, to_input_tensor
+from spotlight.detect import OnnxDetector, YoloDetector
+from spotlight.detect._preprocess import letterbox, to_input_tensor
 from spotlight.errors import CheckpointError, InvalidInputError
 
 from .conftest import match_one_to_one, read_rgb

@@ -2,7 +2,12 @@ from __future__ import annotations
 
 import pytest
 
-from spotlight.detect import filter_area, filter_detections, filter_nested, filter_squareness
+from spotlight.detect._postfilter import (
+    filter_area,
+    filter_detections,
+    filter_nested,
+    filter_squareness,
+)
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox, Detection
 

@@ -9,7 +9,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spotlight.detect import letterbox, scale_boxes, to_input_tensor
+from spotlight.detect._preprocess import letterbox, scale_boxes, to_input_tensor
 
 from .conftest import read_rgb
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spotlight.detect.train import (
+from spotlight.detect.train._augment import (
     AugmentParams,
     hflip,
     letterbox,

@@ -8,13 +8,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from spotlight.detect.train import (
-    load_coco_dataset,
-    load_yolo_dataset,
-    save_coco_json,
-    save_yolo_dataset,
-    split_dataset,
-)
+from spotlight.detect.train import load_coco_dataset, load_yolo_dataset, split_dataset
+from spotlight.detect.train._dataset import save_coco_json, save_yolo_dataset
 from spotlight.errors import InvalidInputError
 
 from ._helpers import write_dataset

@@ -5,7 +5,8 @@ import math
 import pytest
 import torch
 
-from spotlight.detect.train import DetectionLoss, TaskAlignedAssigner, bbox_iou, dfl_loss
+from spotlight.detect.train._assigner import TaskAlignedAssigner, bbox_iou
+from spotlight.detect.train._loss import DetectionLoss, dfl_loss
 
 
 def test_iou_and_ciou_known_values() -> None:

@@ -8,19 +8,11 @@ import pytest
 
 from spotlight import sim
 from spotlight.errors import InvalidInputError
-from spotlight.eval import (
-    EXPERIMENTS,
-    PAPER_SUCCESS_RATES,
-    AttemptRecord,
-    BoxNoise,
-    ExperimentResult,
-    format_table,
-    normal_interval,
-    robot_placement,
-    run_experiment,
-    save_figure,
-    wilson_interval,
-)
+from spotlight.eval import EXPERIMENTS, ExperimentResult, robot_placement, run_experiment
+from spotlight.eval._experiments import PAPER_SUCCESS_RATES, AttemptRecord
+from spotlight.eval._noise import BoxNoise
+from spotlight.eval._report import format_table, save_figure
+from spotlight.eval._stats import normal_interval, wilson_interval
 from spotlight.types import BBox, Detection
 
 

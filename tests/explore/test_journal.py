@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from spotlight.errors import InvalidInputError
-from spotlight.explore import JOURNAL_VERSION, InteractionRecord, Verdict
 from spotlight.explore._journal import Journal
+from spotlight.explore._records import JOURNAL_VERSION, InteractionRecord, Verdict
 from spotlight.robot import OutcomeStatus
 
 

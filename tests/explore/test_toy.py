@@ -10,7 +10,8 @@ import pytest
 
 from spotlight.affordance import state_change_prompt
 from spotlight.errors import InvalidInputError, RobotError, VLMTimeoutError
-from spotlight.explore import WiringConfig, discover_wiring, wiring_scores
+from spotlight.explore import WiringConfig, discover_wiring
+from spotlight.explore._records import wiring_scores
 from spotlight.robot import Robot
 
 from ._toy import ToyRobot, ToyVLM, ToyWorld

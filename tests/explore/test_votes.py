@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from spotlight.explore import Verdict
+from spotlight.explore._records import Verdict
 from spotlight.explore._votes import VoteBook, plan_restore
 from spotlight.scene_graph import SceneNode
 from spotlight.types import ElementPose, MotionPrimitive

@@ -10,16 +10,10 @@ from scipy.cluster.hierarchy import fclusterdata
 
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import CameraIntrinsics, look_at
-from spotlight.lifting import (
-    LiftConfig,
-    LiftedDetections,
-    cluster_dbscan,
-    cluster_detections,
-    cluster_single_linkage,
-    lift_and_cluster,
-    lift_boxes,
-    lift_detections,
-)
+from spotlight.lifting import LiftConfig, lift_and_cluster
+from spotlight.lifting._candidates import cluster_detections
+from spotlight.lifting._cluster import cluster_dbscan, cluster_single_linkage
+from spotlight.lifting._lift import LiftedDetections, lift_boxes, lift_detections
 from spotlight.types import BBox, Detection, RGBDFrame
 
 K = CameraIntrinsics.from_fov(160, 120, hfov_deg=60)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from spotlight.errors import InvalidInputError, PoseError, PoseFailure
-from spotlight.pose import average_poses, estimate_pose, quality_weight
+from spotlight.pose import average_poses, estimate_pose
+from spotlight.pose._average import quality_weight
 from spotlight.types import ElementPose
 
 TRUTH = ElementPose(np.array([1.0, 0.5, 1.1]), np.array([-1.0, 0.0, 0.0]))

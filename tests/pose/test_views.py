@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, orthonormal_basis
-from spotlight.pose import AUTHORS_VIEW_OFFSETS, consensus_gate, gate_view, refinement_viewpoints
+from spotlight.pose import refinement_viewpoints
+from spotlight.pose._views import AUTHORS_VIEW_OFFSETS, consensus_gate, gate_view
 from spotlight.types import ElementPose
 
 WALL = ElementPose(np.array([1.0, 0.5, 1.1]), np.array([-1.0, 0.0, 0.0]))

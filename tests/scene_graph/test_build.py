@@ -8,10 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spotlight.errors import InvalidInputError
-from spotlight.scene_graph import (
+from spotlight.scene_graph import NodeKind, SceneGraph
+from spotlight.scene_graph._build import (
     SCANNET200_SUBSET,
-    NodeKind,
-    SceneGraph,
     read_instance_predictions,
     read_label_mapping,
 )

@@ -11,9 +11,9 @@ from spotlight.scene_graph import (
     RelationKind,
     SceneGraph,
     SceneNode,
-    add_spatial_relations,
-    kind_from_label,
 )
+from spotlight.scene_graph._build import add_spatial_relations
+from spotlight.scene_graph._records import kind_from_label
 from spotlight.types import ElementPose, MotionPrimitive
 
 

@@ -11,15 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spotlight.errors import InvalidInputError
-from spotlight.scene_graph import (
-    FORMAT,
-    SCHEMA_VERSION,
-    ControlEvidence,
-    OrientedBox,
-    SceneGraph,
-    SceneNode,
-    atomic_write_text,
-)
+from spotlight.scene_graph import ControlEvidence, OrientedBox, SceneGraph, SceneNode
+from spotlight.scene_graph._io import FORMAT, SCHEMA_VERSION, atomic_write_text
 from spotlight.types import ElementPose, MotionPrimitive
 
 

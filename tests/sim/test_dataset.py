@@ -6,6 +6,7 @@ import yaml
 
 from spotlight import sim
 from spotlight.errors import InvalidInputError
+from spotlight.sim._views import random_camera_pose
 
 
 def test_write_yolo_dataset_layout_and_labels(tmp_path) -> None:
@@ -118,11 +119,11 @@ def test_bad_count_ranges_are_input_errors(tmp_path, bad) -> None:
 def test_random_camera_pose_min_height_lifts_the_camera_above_the_floor() -> None:
     lows = []
     for seed in range(40):
-        T = sim.random_camera_pose(
+        T = random_camera_pose(
             (0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(seed), min_height=0.25
         )
         lows.append(T.matrix[2, 3])
-        free = sim.random_camera_pose((0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(seed))
+        free = random_camera_pose((0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(seed))
         if free.matrix[2, 3] >= 0.25:  # draws above the limit are unchanged
             np.testing.assert_allclose(T.matrix, free.matrix)
     assert min(lows) >= 0.25 - 1e-12
@@ -131,6 +132,6 @@ def test_random_camera_pose_min_height_lifts_the_camera_above_the_floor() -> Non
 
 def test_random_camera_pose_rejects_a_non_finite_min_height() -> None:
     with pytest.raises(InvalidInputError, match="min_height"):
-        sim.random_camera_pose(
+        random_camera_pose(
             (0.0, 0.0, 0.3), (1.0, 0.0, 0.0), np.random.default_rng(0), min_height=float("nan")
         )

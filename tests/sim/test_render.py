@@ -8,6 +8,7 @@ import pytest
 from spotlight import sim
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, look_at
+from spotlight.sim._catalog import SWITCH_MODELS
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,7 @@ def test_make_world_unknown_name_lists_names() -> None:
 def test_test_rig_has_nine_distinct_switch_models(rig: sim.World) -> None:
     models = {s.model for s in rig.switches}
     assert len(rig.switches) == 9
-    assert models == set(sim.SWITCH_MODELS)
+    assert models == set(SWITCH_MODELS)
     knob = next(s for s in rig.switches if s.model == "rotary_knob")
     assert knob.buttons[0].protrusion == pytest.approx(0.02)
 

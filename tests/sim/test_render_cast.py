@@ -12,6 +12,7 @@ from spotlight.geometry import CameraIntrinsics, Transform, look_at
 from spotlight.sim._dataset import random_wall_world
 from spotlight.sim._raycast import _outline_cells, _outline_pixels, cast_image
 from spotlight.sim._scene import Scene, build_scene
+from spotlight.sim._views import random_camera_pose
 
 
 def _poses(world: sim.World, n: int, seed: int) -> list[Transform]:
@@ -20,7 +21,7 @@ def _poses(world: sim.World, n: int, seed: int) -> list[Transform]:
     for _ in range(n):
         e = world.switches[int(rng.integers(len(world.switches)))]
         out.append(
-            sim.random_camera_pose(e.center, e.normal, rng, distance=(0.3, 2.5), max_angle_deg=60)
+            random_camera_pose(e.center, e.normal, rng, distance=(0.3, 2.5), max_angle_deg=60)
         )
     return out
 
@@ -61,7 +62,7 @@ def test_adaptive_cast_matches_at_640_and_on_a_random_wall() -> None:
     world = random_wall_world(rng)
     scene = build_scene(world)
     K = sim.default_intrinsics(640, 480)
-    T = sim.random_camera_pose(world.switches[0].center, (1.0, 0.0, 0.0), rng)
+    T = random_camera_pose(world.switches[0].center, (1.0, 0.0, 0.0), rng)
     assert _compare(scene, T.matrix, K) < 0.5
 
 

@@ -10,6 +10,7 @@ from spotlight.articulated import opening_trajectory
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at, orthonormal_basis
 from spotlight.robot import OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
+from spotlight.sim._articulation import true_articulation
 from spotlight.types import MotionPrimitive, MotionType
 
 PUSH, TURN = MotionType.TRANSLATION, MotionType.ROTATION
@@ -279,7 +280,7 @@ def _door_robot(world: sim.World) -> sim.SimulatedRobot:
 def test_a_turn_at_a_door_handle_drags_the_door_as_a_trajectory_does() -> None:
     # one door physics: execute(turn) and follow_trajectory give the same door
     by_turn, by_path = sim.make_world("apartment"), sim.make_world("apartment")
-    art = sim.true_articulation(by_turn, "door_kitchen")
+    art = true_articulation(by_turn, "door_kitchen")
     turned = _door_robot(by_turn).execute(art.primitive, at=art.handle_pose)
     followed = _door_robot(by_path).follow_trajectory(opening_trajectory(art, include_grasp=True))
     assert turned.ok, turned.reason
@@ -290,7 +291,7 @@ def test_a_turn_at_a_door_handle_drags_the_door_as_a_trajectory_does() -> None:
     assert angle == pytest.approx(by_path.door("door_kitchen").angle, abs=1e-9)
     # turning the other way closes it again
     closing = MotionPrimitive(TURN, -art.axis, art.origin)
-    opened = sim.true_articulation(by_turn, "door_kitchen")
+    opened = true_articulation(by_turn, "door_kitchen")
     out = _door_robot(by_turn).execute(closing, at=opened.handle_pose)
     assert out.ok, out.reason
     assert by_turn.door("door_kitchen").angle == pytest.approx(0.0, abs=0.01)
@@ -298,7 +299,7 @@ def test_a_turn_at_a_door_handle_drags_the_door_as_a_trajectory_does() -> None:
 
 def test_a_turn_about_the_wrong_axis_loses_the_door_handle() -> None:
     world = sim.make_world("apartment")
-    art = sim.true_articulation(world, "door_kitchen")
+    art = true_articulation(world, "door_kitchen")
     wrong = MotionPrimitive(TURN, (0.0, 1.0, 0.0), art.handle_center)
     out = _door_robot(world).execute(wrong, at=art.handle_pose)
     assert out.status is OutcomeStatus.CONTACT_LOST, out.reason

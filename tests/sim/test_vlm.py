@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 
 from spotlight import sim
-from spotlight.affordance import (
+from spotlight.affordance import parse_affordance, parse_state_change
+from spotlight.affordance._prompts import (
     AFFORDANCE_PROMPT,
     PAPER_AFFORDANCE_PROMPT,
     STATE_CHANGE_PROMPT,
-    parse_affordance,
-    parse_state_change,
 )
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at
+from spotlight.sim._catalog import model_affordance
 
 AFF_SCHEMA = {
     "type": "object",
@@ -50,7 +50,7 @@ def _tuple(a) -> tuple:
 def test_affordance_from_crops_all_models(rig_crops) -> None:
     vlm = sim.SimulatedVLM(seed=0)
     for model, crop in rig_crops.items():
-        truth = _tuple(sim.model_affordance(model))
+        truth = _tuple(model_affordance(model))
         for _ in range(4):  # several phrasings
             text = vlm.complete(AFFORDANCE_PROMPT.replace("JSON", "text"), [crop])
             assert _tuple(parse_affordance(text)) == truth, (model, text)
@@ -114,7 +114,7 @@ def test_lamp_change_from_images() -> None:
 def test_error_rate_gives_wrong_but_well_formed(rig_crops) -> None:
     vlm = sim.SimulatedVLM(error_rate=1.0, seed=2)
     crop = rig_crops["rocker_arrows"]
-    truth = _tuple(sim.model_affordance("rocker_arrows"))
+    truth = _tuple(model_affordance("rocker_arrows"))
     for _ in range(5):
         assert _tuple(parse_affordance(vlm.complete(AFFORDANCE_PROMPT, [crop]))) != truth
     a = np.zeros((40, 40, 3), np.uint8)

@@ -29,7 +29,6 @@ from spotlight.affordance._parse import parse_affordance, parse_state_change
 from spotlight.affordance._predict import (
     AffordanceConfig,
     AffordanceQuery,
-    PhotometricChange,
     StateChangeConfig,
     StateChangeQuery,
     crop_image,
@@ -38,51 +37,27 @@ from spotlight.affordance._predict import (
     query_state_change,
 )
 from spotlight.affordance._primitives import motion_primitives
-from spotlight.affordance._prompts import (
-    AFFORDANCE_PROMPT,
-    PAPER_AFFORDANCE_PROMPT,
-    PAPER_CLASS_PROMPT,
-    PAPER_STATE_CHANGE_PROMPT,
-    STATE_CHANGE_PROMPT,
-    PromptVariant,
-    affordance_prompt,
-    state_change_prompt,
-)
+from spotlight.affordance._prompts import affordance_prompt, state_change_prompt
 from spotlight.affordance._vlm import (
     AsyncOpenAICompatibleClient,
-    AsyncVLMClient,
     OpenAICompatibleClient,
     VLMClient,
     VLMClientConfig,
-    VLMRequest,
-    acomplete_many,
-    complete_many,
 )
 
 __all__ = [
-    "AFFORDANCE_PROMPT",
-    "PAPER_AFFORDANCE_PROMPT",
-    "PAPER_CLASS_PROMPT",
-    "PAPER_STATE_CHANGE_PROMPT",
-    "STATE_CHANGE_PROMPT",
     "AffordanceConfig",
     "AffordanceQuery",
     "AsyncOpenAICompatibleClient",
-    "AsyncVLMClient",
     "CachedVLMClient",
     "OpenAICompatibleClient",
-    "PhotometricChange",
-    "PromptVariant",
     "StateChange",
     "StateChangeConfig",
     "StateChangeQuery",
     "SwitchAffordance",
     "VLMClient",
     "VLMClientConfig",
-    "VLMRequest",
-    "acomplete_many",
     "affordance_prompt",
-    "complete_many",
     "crop_image",
     "motion_primitives",
     "parse_affordance",

@@ -40,13 +40,9 @@ from __future__ import annotations
 
 from spotlight.bbox_refine._api import refine_bbox
 from spotlight.bbox_refine._config import RefineConfig, RefinementResult
-from spotlight.bbox_refine._maps import box_loss, distance_map, line_mask
 
 __all__ = [
     "RefineConfig",
     "RefinementResult",
-    "box_loss",
-    "distance_map",
-    "line_mask",
     "refine_bbox",
 ]

@@ -13,45 +13,17 @@ Examples:
 from __future__ import annotations
 
 # Training / evaluation names (train, evaluate, metrics) are exported below by their module owner.
-from spotlight.detect import metrics
-from spotlight.detect._checkpoint import LoadedCheckpoint, load_checkpoint, read_torch_pickle
+from spotlight.detect._checkpoint import LoadedCheckpoint, load_checkpoint
 from spotlight.detect._config import DetectConfig
 from spotlight.detect._detector import YoloDetector
-from spotlight.detect._model import ModelConfig, YoloV8, build_model
-from spotlight.detect._nms import NmsResult, box_iou, nms, non_max_suppression
 from spotlight.detect._onnx import OnnxDetector
-from spotlight.detect._postfilter import (
-    filter_area,
-    filter_detections,
-    filter_nested,
-    filter_squareness,
-)
-from spotlight.detect._preprocess import LetterboxInfo, letterbox, scale_boxes, to_input_tensor
-from spotlight.detect.train import evaluate, train
+from spotlight.detect.train._evaluate import evaluate
 
 __all__ = [
     "DetectConfig",
-    "LetterboxInfo",
     "LoadedCheckpoint",
-    "ModelConfig",
-    "NmsResult",
     "OnnxDetector",
     "YoloDetector",
-    "YoloV8",
-    "box_iou",
-    "build_model",
     "evaluate",
-    "filter_area",
-    "filter_detections",
-    "filter_nested",
-    "filter_squareness",
-    "letterbox",
     "load_checkpoint",
-    "metrics",
-    "nms",
-    "non_max_suppression",
-    "read_torch_pickle",
-    "scale_boxes",
-    "to_input_tensor",
-    "train",
 ]

@@ -29,7 +29,6 @@ from spotlight.errors import InvalidInputError
 from spotlight.types import BBox, Detection
 
 __all__ = [
-    "ClassMetrics",
     "DetectionMetrics",
     "PRCurve",
     "evaluate_detections",

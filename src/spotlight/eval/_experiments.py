@@ -216,7 +216,7 @@ def _classify(
     truth: ElementPose, element: Any, result: InteractionResult
 ) -> tuple[str | None, float | None, float | None, bool | None]:
     """The paper's failure class of an attempt, from the ground truth (in the robot's believed frame)."""
-    from spotlight.sim import model_affordance
+    from spotlight.sim._catalog import model_affordance
 
     center_err = normal_err = None
     if result.refine is not None and result.refine.pose is not None:

@@ -23,29 +23,14 @@ from __future__ import annotations
 from spotlight.explore._config import WiringConfig
 from spotlight.explore._discover import discover_wiring
 from spotlight.explore._operate import pipeline_operate
-from spotlight.explore._records import (
-    JOURNAL_VERSION,
-    InteractionRecord,
-    LampView,
-    OperateFn,
-    Strategy,
-    Verdict,
-    WiringReport,
-    wiring_scores,
-)
+from spotlight.explore._records import LampView, WiringReport
 from spotlight.explore._robot import plan_lamp_views
 
 __all__ = [
-    "JOURNAL_VERSION",
-    "InteractionRecord",
     "LampView",
-    "OperateFn",
-    "Strategy",
-    "Verdict",
     "WiringConfig",
     "WiringReport",
     "discover_wiring",
     "pipeline_operate",
     "plan_lamp_views",
-    "wiring_scores",
 ]

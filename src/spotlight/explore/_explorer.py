@@ -23,8 +23,7 @@ from spotlight.explore._lamps import (
 from spotlight.explore._records import InteractionRecord, LampView, OperateFn, Verdict
 from spotlight.explore._robot import CountingRobot, CountingVLM, Counts
 from spotlight.explore._votes import VoteBook, plan_restore
-from spotlight.geometry import HAND_CAMERA
-from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
+from spotlight.robot import HAND_CAMERA, InteractionOutcome, OutcomeStatus, Robot
 from spotlight.robot.motion import DriftCorrectedRobot, DriftCorrection
 from spotlight.scene_graph import SceneGraph, SceneNode
 

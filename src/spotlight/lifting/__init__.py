@@ -17,23 +17,10 @@ the highest-confidence detection per cluster. This module does the same at scale
 
 from __future__ import annotations
 
-from spotlight.lifting._candidates import (
-    ElementCandidate,
-    LiftConfig,
-    cluster_detections,
-    lift_and_cluster,
-)
-from spotlight.lifting._cluster import cluster_dbscan, cluster_single_linkage
-from spotlight.lifting._lift import LiftedDetections, lift_boxes, lift_detections
+from spotlight.lifting._candidates import ElementCandidate, LiftConfig, lift_and_cluster
 
 __all__ = [
     "ElementCandidate",
     "LiftConfig",
-    "LiftedDetections",
-    "cluster_dbscan",
-    "cluster_detections",
-    "cluster_single_linkage",
     "lift_and_cluster",
-    "lift_boxes",
-    "lift_detections",
 ]

@@ -12,28 +12,15 @@ from __future__ import annotations
 
 from spotlight.pipeline._config import ActuateConfig, OpenConfig, PipelineConfig
 from spotlight.pipeline._pipeline import Pipeline
-from spotlight.pipeline._results import (
-    ActuateResult,
-    AffordResult,
-    Candidate,
-    InteractionResult,
-    LocateResult,
-    RefineResult,
-    Stage,
-    ViewResult,
-)
+from spotlight.pipeline._results import ActuateResult, Candidate, InteractionResult, Stage
 
 __all__ = [
     "ActuateConfig",
     "ActuateResult",
-    "AffordResult",
     "Candidate",
     "InteractionResult",
-    "LocateResult",
     "OpenConfig",
     "Pipeline",
     "PipelineConfig",
-    "RefineResult",
     "Stage",
-    "ViewResult",
 ]

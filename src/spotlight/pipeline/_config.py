@@ -11,8 +11,8 @@ from spotlight.affordance import AffordanceConfig
 from spotlight.bbox_refine import RefineConfig
 from spotlight.detect import DetectConfig
 from spotlight.errors import InvalidInputError
-from spotlight.geometry import HAND_CAMERA
 from spotlight.pose import PoseConfig
+from spotlight.robot import HAND_CAMERA
 
 __all__ = ["ActuateConfig", "OpenConfig", "PipelineConfig"]
 

@@ -25,34 +25,18 @@ Examples:
 
 from __future__ import annotations
 
-from spotlight.pose._average import average_poses, quality_weight
-from spotlight.pose._estimate import (
-    EstimateQuality,
-    PoseConfig,
-    PoseEstimate,
-    estimate_pose,
-)
-from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
-from spotlight.pose._views import (
-    AUTHORS_VIEW_OFFSETS,
-    ViewGate,
-    consensus_gate,
-    gate_view,
-    refinement_viewpoints,
-)
+from spotlight.pose._average import average_poses
+from spotlight.pose._estimate import PoseConfig, PoseEstimate, estimate_pose
+from spotlight.pose._ransac import fit_plane_ransac
+from spotlight.pose._views import consensus_gate, gate_view, refinement_viewpoints
 
 __all__ = [
-    "AUTHORS_VIEW_OFFSETS",
-    "EstimateQuality",
-    "PlaneFit",
     "PoseConfig",
     "PoseEstimate",
-    "ViewGate",
     "average_poses",
     "consensus_gate",
     "estimate_pose",
     "fit_plane_ransac",
     "gate_view",
-    "quality_weight",
     "refinement_viewpoints",
 ]

@@ -1,5 +1,9 @@
 """The one small interface every robot implements, and the outcome of what it did.
 
+The camera vocabulary is one name: :data:`HAND_CAMERA`, what :class:`~spotlight.Pipeline` and
+:mod:`~spotlight.explore` capture from; every adapter maps it to its own source (the Spot
+adapter to the gripper camera).
+
 A robot is anything with these verbs (structural typing: no inheritance needed). The
 simulated robot (``spotlight.sim.SimulatedRobot``) and the Spot adapter
 (``spotlight.robot.spot.SpotRobot``, extra ``spot``) implement it.
@@ -14,10 +18,11 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from spotlight._checks import check_finite_number
-from spotlight.geometry import Transform
+from spotlight.geometry import HAND_CAMERA, Transform
 from spotlight.types import ElementPose, MotionPrimitive, RGBDFrame
 
 __all__ = [
+    "HAND_CAMERA",
     "InteractionOutcome",
     "OutcomeStatus",
     "Robot",

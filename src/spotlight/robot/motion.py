@@ -17,8 +17,8 @@ import numpy as np
 
 from spotlight._checks import as_array, check_positive
 from spotlight.errors import InvalidInputError
-from spotlight.geometry import HAND_CAMERA, Transform, as_transform, look_at, rotation_about_axis
-from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
+from spotlight.geometry import Transform, as_transform, look_at, rotation_about_axis
+from spotlight.robot import HAND_CAMERA, InteractionOutcome, OutcomeStatus, Robot, SE2Pose
 from spotlight.types import ElementPose, MotionPrimitive, RGBDFrame
 
 __all__ = [
@@ -27,11 +27,7 @@ __all__ = [
     "Footprint",
     "base_pose_candidates",
     "drive_near",
-    "execute_all",
     "gaze_pose",
-    "look_from_base",
-    "shift_primitive",
-    "stand_off_pose",
 ]
 
 _Z = np.array([0.0, 0.0, 1.0])

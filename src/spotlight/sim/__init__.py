@@ -12,76 +12,31 @@ Examples:
 
 from __future__ import annotations
 
-from spotlight.sim._articulation import (
-    front_bbox,
-    front_corners,
-    true_articulation,
-    update_articulated_node,
-)
-from spotlight.sim._catalog import SWITCH_MODELS, ModelAffordance, make_switch, model_affordance
+from spotlight.sim._articulation import update_articulated_node
 from spotlight.sim._dataset import random_wall_world, write_yolo_dataset
-from spotlight.sim._models import (
-    Button,
-    Decor,
-    Drawer,
-    HandleElement,
-    Lamp,
-    Material,
-    StaticBox,
-    SwingDoor,
-    SwitchElement,
-    World,
-)
+from spotlight.sim._models import World
 from spotlight.sim._oracle import OracleArticulatedDetector
-from spotlight.sim._physics import OpeningResult, execute_opening, follow_trajectory
-from spotlight.sim._render import (
-    ElementTruth,
-    RenderedFrame,
-    SensorModel,
-    default_intrinsics,
-    render,
-)
+from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics, render
 from spotlight.sim._robot import SimulatedRobot
 from spotlight.sim._scene_graph import initial_scene_graph
-from spotlight.sim._views import look_at_element, random_camera_pose
+from spotlight.sim._views import look_at_element
 from spotlight.sim._vlm import SimulatedVLM
 from spotlight.sim._worlds import WORLD_NAMES, make_world
 
 __all__ = [
-    "SWITCH_MODELS",
     "WORLD_NAMES",
-    "Button",
-    "Decor",
-    "Drawer",
-    "ElementTruth",
-    "HandleElement",
-    "Lamp",
-    "Material",
-    "ModelAffordance",
-    "OpeningResult",
     "OracleArticulatedDetector",
     "RenderedFrame",
     "SensorModel",
     "SimulatedRobot",
     "SimulatedVLM",
-    "StaticBox",
-    "SwingDoor",
-    "SwitchElement",
     "World",
     "default_intrinsics",
-    "execute_opening",
-    "follow_trajectory",
-    "front_bbox",
-    "front_corners",
     "initial_scene_graph",
     "look_at_element",
-    "make_switch",
     "make_world",
-    "model_affordance",
-    "random_camera_pose",
     "random_wall_world",
     "render",
-    "true_articulation",
     "update_articulated_node",
     "write_yolo_dataset",
 ]

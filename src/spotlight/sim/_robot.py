@@ -13,8 +13,8 @@ import numpy as np
 from spotlight._checks import check_positive
 from spotlight.articulated import gripper_frame
 from spotlight.errors import InvalidInputError
-from spotlight.geometry import HAND_CAMERA, Transform, as_transform
-from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
+from spotlight.geometry import Transform, as_transform
+from spotlight.robot import HAND_CAMERA, InteractionOutcome, OutcomeStatus, SE2Pose
 from spotlight.sim._models import World
 from spotlight.sim._physics import (
     SPEED,
