@@ -37,9 +37,9 @@ from spotlight.affordance import (
     SwitchAffordance,
     VLMClientConfig,
     parse_affordance,
-    photometric_change,
 )
 from spotlight.affordance._images import encode_image, resize_long_side
+from spotlight.affordance._predict import photometric_change
 from spotlight.affordance._vlm import VLMRequest
 from spotlight.errors import VLMResponseError
 from spotlight.geometry import look_at
@@ -439,8 +439,9 @@ def bench_client(rng: np.random.Generator, n_requests: int) -> dict[str, Any]:
 def bench_simulated_vlm() -> dict[str, Any]:
     try:
         from spotlight import sim
+        from spotlight.sim._catalog import model_affordance
 
-        SimulatedVLM = sim.SimulatedVLM  # type: ignore[attr-defined]
+        SimulatedVLM = sim.SimulatedVLM
     except (ImportError, AttributeError):
         print("\n4. SimulatedVLM: not available in spotlight.sim yet; skipped")
         return {"available": False}

@@ -29,7 +29,6 @@ __all__ = [
     "BBox",
     "Detection",
     "ElementPose",
-    "FramePoints",
     "MotionPrimitive",
     "MotionType",
     "RGBDFrame",

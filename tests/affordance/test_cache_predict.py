@@ -23,11 +23,11 @@ from spotlight.affordance import (
     SwitchAffordance,
     VLMClient,
     crop_image,
-    photometric_change,
     predict_affordance,
     query_state_change,
 )
 from spotlight.affordance._cache import cache_key
+from spotlight.affordance._predict import photometric_change
 from spotlight.affordance._prompts import (
     AFFORDANCE_PROMPT,
     PAPER_AFFORDANCE_PROMPT,

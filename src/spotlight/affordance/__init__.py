@@ -32,7 +32,6 @@ from spotlight.affordance._predict import (
     StateChangeConfig,
     StateChangeQuery,
     crop_image,
-    photometric_change,
     predict_affordance,
     query_state_change,
 )
@@ -62,7 +61,6 @@ __all__ = [
     "motion_primitives",
     "parse_affordance",
     "parse_state_change",
-    "photometric_change",
     "predict_affordance",
     "query_state_change",
     "state_change_prompt",

@@ -13,7 +13,7 @@ Examples:
 from __future__ import annotations
 
 # Training / evaluation names (train, evaluate, metrics) are exported below by their module owner.
-from spotlight.detect._checkpoint import LoadedCheckpoint, load_checkpoint
+from spotlight.detect._checkpoint import load_checkpoint
 from spotlight.detect._config import DetectConfig
 from spotlight.detect._detector import YoloDetector
 from spotlight.detect._onnx import OnnxDetector
@@ -21,7 +21,6 @@ from spotlight.detect.train._evaluate import evaluate
 
 __all__ = [
     "DetectConfig",
-    "LoadedCheckpoint",
     "OnnxDetector",
     "YoloDetector",
     "evaluate",

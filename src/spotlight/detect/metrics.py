@@ -30,7 +30,6 @@ from spotlight.types import BBox, Detection
 
 __all__ = [
     "DetectionMetrics",
-    "PRCurve",
     "evaluate_detections",
 ]
 

@@ -124,7 +124,7 @@ class WiringConfig(_Validated):
         le=1.0,
         allow_inf_nan=False,
         description=(
-            "threshold of `affordance.photometric_change` on the exposure-matched crops: below "
+            "threshold of the photometric pre-check of `affordance.query_state_change` on the exposure-matched crops: below "
             'it the lamp counts as unchanged without a VLM call (verdict source "photometric"); '
             "None asks the VLM about every lamp"
         ),

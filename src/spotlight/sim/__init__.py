@@ -21,10 +21,9 @@ from spotlight.sim._robot import SimulatedRobot
 from spotlight.sim._scene_graph import initial_scene_graph
 from spotlight.sim._views import look_at_element
 from spotlight.sim._vlm import SimulatedVLM
-from spotlight.sim._worlds import WORLD_NAMES, make_world
+from spotlight.sim._worlds import make_world
 
 __all__ = [
-    "WORLD_NAMES",
     "OracleArticulatedDetector",
     "RenderedFrame",
     "SensorModel",

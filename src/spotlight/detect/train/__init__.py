@@ -7,16 +7,10 @@ function; import the other names from this subpackage with
 
 from __future__ import annotations
 
-from spotlight.detect.train._dataset import (
-    DetectionDataset,
-    load_coco_dataset,
-    load_yolo_dataset,
-    split_dataset,
-)
+from spotlight.detect.train._dataset import load_coco_dataset, load_yolo_dataset, split_dataset
 from spotlight.detect.train._trainer import TrainConfig, TrainResult, train
 
 __all__ = [
-    "DetectionDataset",
     "TrainConfig",
     "TrainResult",
     "load_coco_dataset",
