@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from spotlight.detect import YoloDetector, load_checkpoint
 from spotlight.detect._checkpoint import read_torch_pickle
-from spotlight.detect._model import build_model
+from spotlight.detect import build_model
 from spotlight.errors import CheckpointError, UnsafeCheckpointError
 
 from .conftest import rewrite_pickle

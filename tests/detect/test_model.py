@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from spotlight.detect._model import build_model
+from spotlight.detect import build_model
 from spotlight.errors import InvalidInputError
 
 # Parameter counts of ultralytics' yolov8{n,s,m,l,x}.yaml at nc=80 (from its model summaries).

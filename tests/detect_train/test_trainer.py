@@ -9,7 +9,7 @@ import torch
 from pydantic import ValidationError
 
 from spotlight.detect import YoloDetector
-from spotlight.detect._model import build_model
+from spotlight.detect import build_model
 from spotlight.detect.train import TrainConfig, load_yolo_dataset, train
 from spotlight.detect.train._trainer import TrainingError
 from spotlight.errors import InvalidInputError
@@ -131,7 +131,9 @@ def test_finetune_from_checkpoint_with_new_class_count(tmp_path: Path, data: Pat
 def test_evaluate_runs_the_detector(tmp_path: Path, data: Path) -> None:
     import spotlight.detect as sd
 
-    r = sd.train(data, _cfg(epochs=1), model=_model(), out_dir=tmp_path / "run", progress=False)
+    r = sd.train.train(
+        data, _cfg(epochs=1), model=_model(), out_dir=tmp_path / "run", progress=False
+    )
     det = YoloDetector.from_checkpoint(r.last)
     m = sd.evaluate(det, data, split="val", imgsz=64, progress=False)
     assert m.n_images == 2
