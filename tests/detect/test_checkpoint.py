@@ -13,9 +13,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spotlight.detect import YoloDetector, load_checkpoint
+from spotlight.detect import YoloDetector, build_model, load_checkpoint
 from spotlight.detect._checkpoint import read_torch_pickle
-from spotlight.detect import build_model
 from spotlight.errors import CheckpointError, UnsafeCheckpointError
 
 from .conftest import rewrite_pickle

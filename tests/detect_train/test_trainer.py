@@ -8,8 +8,7 @@ import pytest
 import torch
 from pydantic import ValidationError
 
-from spotlight.detect import YoloDetector
-from spotlight.detect import build_model
+from spotlight.detect import YoloDetector, build_model
 from spotlight.detect.train import TrainConfig, load_yolo_dataset, train
 from spotlight.detect.train._trainer import TrainingError
 from spotlight.errors import InvalidInputError
