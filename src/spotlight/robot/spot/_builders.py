@@ -28,6 +28,7 @@ __all__ = [
     "CommandStep",
     "FeedbackPart",
     "build_arm_cartesian_command",
+    "build_back_off_commands",
     "build_gripper_command",
     "build_hand_camera_command",
     "build_image_requests",
@@ -454,6 +455,40 @@ def build_plan_commands(plan: PrimitivePlan, config: SpotConfig | None = None) -
         )
         for st in plan.steps
     ]
+
+
+def build_back_off_commands(plan: PrimitivePlan, config: SpotConfig) -> list[CommandStep]:
+    """The best-effort recovery after a failure in contact: re-open the claw, then retreat.
+
+    Args:
+        plan: The plan that failed; its ``reopen_gripper`` and ``retreat`` pose are used.
+        config: Limits and frames.
+
+    Returns:
+        ``release`` (only when ``plan.reopen_gripper``) and ``back_off``, in order.
+    """
+    cfg = config
+    steps: list[CommandStep] = []
+    if plan.reopen_gripper:
+        steps.append(
+            CommandStep("release", build_gripper_command(1.0), ("gripper",), cfg.gripper_duration_s)
+        )
+    steps.append(
+        CommandStep(
+            "back_off",
+            build_arm_cartesian_command(
+                plan.retreat,
+                frame_name=cfg.world_frame,
+                duration_s=cfg.arm_move_duration_s,
+                max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
+                max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
+                wrist_to_tool_m=cfg.wrist_to_tool_m,
+            ),
+            ("arm_cartesian",),
+            cfg.arm_move_duration_s,
+        )
+    )
+    return steps
 
 
 def build_primitive_commands(

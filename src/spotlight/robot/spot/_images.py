@@ -1,4 +1,4 @@
-"""``ImageResponse`` protos → :class:`~spotlight.types.RGBDFrame`."""
+"""``ImageResponse`` protos → :class:`~spotlight.types.RGBDFrame`; frames read from the robot."""
 
 from __future__ import annotations
 
@@ -9,15 +9,21 @@ import numpy as np
 
 from spotlight._typing import ImageU8
 from spotlight.errors import RobotError
-from spotlight.geometry import WORLD, CameraIntrinsics, Transform
-from spotlight.robot.spot._sdk import sdk, transform_from_se3_proto
+from spotlight.geometry import HAND, WORLD, CameraIntrinsics, Transform
+from spotlight.robot.spot._builders import build_image_requests
+from spotlight.robot.spot._config import CameraSources, SpotConfig
+from spotlight.robot.spot._sdk import call_sdk, sdk, transform_from_se3_proto
 from spotlight.types import RGBDFrame
 
 __all__ = [
     "decode_color",
     "decode_depth",
     "frame_from_image_responses",
+    "hand_camera_extrinsics",
     "intrinsics_from_source",
+    "read_body_pose",
+    "read_hand_camera_extrinsics",
+    "read_image_pair",
     "snapshot_transform",
 ]
 
@@ -183,3 +189,60 @@ def frame_from_image_responses(color: Any, depth: Any, *, world_frame: str = "vi
         timestamp=float(stamp) if shot.HasField("acquisition_time") else None,
         depth_scale=1.0 / scale,
     )
+
+
+def hand_camera_extrinsics(color: Any) -> Transform:
+    """``T_hand_camera`` from a hand colour ``ImageResponse``'s transforms snapshot."""
+    shot = color.shot
+    return snapshot_transform(shot.transforms_snapshot, HAND, shot.frame_name_image_sensor)
+
+
+def read_image_pair(image: Any, sources: CameraSources, config: SpotConfig) -> tuple[Any, Any]:
+    """Ask an ``ImageClient`` for one camera's colour and registered depth responses.
+
+    Returns:
+        ``(color, depth)`` ``ImageResponse`` s.
+
+    Raises:
+        RobotError: If the SDK call fails or a source did not answer.
+    """
+    requests = build_image_requests(
+        sources.color,
+        sources.depth,
+        quality_percent=config.image_quality_percent,
+        color_format=config.color_format,
+    )
+    responses = call_sdk("get_image", image.get_image, requests)
+    by_name = {r.source.name: r for r in responses}
+    missing = [n for n in (sources.color, sources.depth) if n not in by_name]
+    if missing:
+        raise RobotError(f"get_image: no response for source(s) {missing}")
+    return by_name[sources.color], by_name[sources.depth]
+
+
+def read_hand_camera_extrinsics(image: Any, config: SpotConfig) -> Transform:
+    """``T_hand_camera`` from one hand colour image (its transforms snapshot).
+
+    Raises:
+        RobotError: If ``config.cameras`` has no ``"hand"``, the SDK call fails or no image came.
+    """
+    sources = config.cameras.get("hand")
+    if sources is None:
+        raise RobotError("move_camera: config.cameras has no 'hand' camera")
+    request = build_image_requests(
+        sources.color, sources.depth, quality_percent=config.image_quality_percent
+    )[:1]
+    responses = call_sdk("get_image", image.get_image, request)
+    if not responses:
+        raise RobotError(f"get_image: no response for {sources.color!r}")
+    return hand_camera_extrinsics(responses[0])
+
+
+def read_body_pose(state: Any, world_frame: str) -> Transform:
+    """``T_world_body`` from a ``RobotStateClient``'s kinematic state.
+
+    Raises:
+        RobotError: If the SDK call fails or the snapshot lacks the frames.
+    """
+    robot_state = call_sdk("get_robot_state", state.get_robot_state)
+    return snapshot_transform(robot_state.kinematic_state.transforms_snapshot, world_frame, "body")

@@ -6,26 +6,27 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 from spotlight._checks import check_positive
 from spotlight.errors import InvalidInputError, RobotError
-from spotlight.geometry import HAND, Transform, as_transform
+from spotlight.geometry import Transform, as_transform
 from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
 from spotlight.robot.spot._builders import (
     CommandStep,
-    build_arm_cartesian_command,
-    build_gripper_command,
     build_hand_camera_command,
-    build_image_requests,
-    build_plan_commands,
     build_se2_trajectory_command,
-    build_stop_command,
     build_stow_command,
 )
 from spotlight.robot.spot._config import SpotConfig
-from spotlight.robot.spot._feedback import StepState, read_feedback
-from spotlight.robot.spot._images import frame_from_image_responses, snapshot_transform
+from spotlight.robot.spot._feedback import StepState
+from spotlight.robot.spot._images import (
+    frame_from_image_responses,
+    hand_camera_extrinsics,
+    read_body_pose,
+    read_hand_camera_extrinsics,
+    read_image_pair,
+)
 from spotlight.robot.spot._plan import (
     PrimitivePlan,
     UnsupportedPrimitiveError,
@@ -33,14 +34,13 @@ from spotlight.robot.spot._plan import (
     plan_trajectory,
     reach_violations,
 )
+from spotlight.robot.spot._runner import CommandRunner
 from spotlight.robot.spot._sdk import sdk
 from spotlight.types import ElementPose, MotionPrimitive, RGBDFrame
 
 __all__ = ["SpotClients", "SpotRobot"]
 
 logger = logging.getLogger(__name__)
-
-_T = TypeVar("_T")
 
 _STATUS = {
     StepState.DONE: OutcomeStatus.SUCCESS,
@@ -137,8 +137,7 @@ class SpotRobot:
         self.config = config
         self.clients = clients
         self._clock = clock
-        self._sleep = sleep
-        self._wall_clock = wall_clock
+        self._runner = CommandRunner(config, clients.command, clock, sleep, wall_clock)
         self._T_hand_camera: Transform | None = None
 
     # -- Robot verbs --------------------------------------------------------------------------
@@ -155,23 +154,10 @@ class SpotRobot:
                 f"camera: unknown camera {camera!r}; configured: {sorted(self.config.cameras)}",
                 argument="camera",
             )
-        requests = build_image_requests(
-            sources.color,
-            sources.depth,
-            quality_percent=self.config.image_quality_percent,
-            color_format=self.config.color_format,
-        )
-        responses = self._call("get_image", self.clients.image.get_image, requests)
-        by_name = {r.source.name: r for r in responses}
-        missing = [n for n in (sources.color, sources.depth) if n not in by_name]
-        if missing:
-            raise RobotError(f"get_image: no response for source(s) {missing}")
-        color, depth = by_name[sources.color], by_name[sources.depth]
+        color, depth = read_image_pair(self.clients.image, sources, self.config)
         frame = frame_from_image_responses(color, depth, world_frame=self.config.world_frame)
         if camera == "hand":
-            self._T_hand_camera = snapshot_transform(
-                color.shot.transforms_snapshot, HAND, color.shot.frame_name_image_sensor
-            )
+            self._T_hand_camera = hand_camera_extrinsics(color)
         return frame
 
     def move_base(self, pose: SE2Pose, *, timeout_s: float = 30.0) -> InteractionOutcome:
@@ -194,7 +180,7 @@ class SpotRobot:
             max_angular_velocity_rps=cfg.base_max_angular_velocity_rps,
         )
         step = CommandStep("move_base", cmd, ("mobility",), budget)
-        state, reason = self._run(step, start + budget, stop_parts=("mobility",))
+        state, reason = self._runner.run(step, start + budget, stop_parts=("mobility",))
         return self._outcome(state, reason, start)
 
     def move_camera(
@@ -227,7 +213,7 @@ class SpotRobot:
             wrist_to_tool_m=cfg.wrist_to_tool_m,
         )
         step = CommandStep("move_camera", cmd, ("arm_cartesian",), cfg.arm_move_duration_s)
-        state, reason = self._run(step, start + budget, stop_parts=("arm",))
+        state, reason = self._runner.run(step, start + budget, stop_parts=("arm",))
         return self._outcome(state, reason, start)
 
     def execute(
@@ -295,121 +281,27 @@ class SpotRobot:
         step = CommandStep(
             "stow", build_stow_command(), ("arm_named", "gripper"), self.config.stow_timeout_s
         )
-        state, reason = self._run(step, start + self.config.stow_timeout_s, stop_parts=("arm",))
+        state, reason = self._runner.run(
+            step, start + self.config.stow_timeout_s, stop_parts=("arm",)
+        )
         return self._outcome(state, reason, start)
 
     # -- internals ----------------------------------------------------------------------------
     def _perform(self, plan: PrimitivePlan, start: float, budget: float) -> InteractionOutcome:
         """Run a plan's commands in order; back off after a failure in contact."""
-        steps = build_plan_commands(plan, self.config)
-        deadline = start + budget
-        touched = False
-        for step in steps:
-            touched = touched or step.contact
-            state, reason = self._run(step, deadline, stop_parts=("arm",))
-            if state is StepState.STALLED and step.stall_ok:
-                logger.debug("step %s stalled against the surface: counted as pressed", step.name)
-                state = StepState.DONE
-            if state is not StepState.DONE:
-                reason = f"{plan.kind.value} step {step.name!r}: {reason}"
-                if touched:
-                    reason += self._back_off(plan)
-                return self._outcome(state, reason, start)
-        logger.info("%s %r done in %.1f s", plan.kind.value, plan.label, self._clock() - start)
-        return InteractionOutcome(OutcomeStatus.SUCCESS, "", self._clock() - start)
-
-    def _call(self, what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
-        try:
-            return fn(*args, **kwargs)
-        except sdk().errors as exc:
-            raise RobotError(f"{what}: {exc}") from exc
+        state, reason = self._runner.run_plan(plan, start + budget)
+        if state is StepState.DONE:
+            logger.info("%s %r done in %.1f s", plan.kind.value, plan.label, self._clock() - start)
+        return self._outcome(state, reason, start)
 
     def _outcome(self, state: StepState, reason: str, start: float) -> InteractionOutcome:
         return InteractionOutcome(_STATUS[state], reason, max(0.0, self._clock() - start))
-
-    def _run(
-        self, step: CommandStep, deadline: float, *, stop_parts: tuple[str, ...]
-    ) -> tuple[StepState, str]:
-        """Send one command and poll its feedback until it ends or a deadline passes."""
-        cfg = self.config
-        t0 = self._clock()
-        step_deadline = min(deadline, t0 + step.duration_s + cfg.feedback_slack_s)
-        remaining = max(step_deadline - t0, 0.0)
-        if remaining <= 0.0:
-            return StepState.TIMEOUT, f"no time left for step {step.name!r}"
-        cmd_id = self._call(
-            f"robot_command ({step.name})",
-            self.clients.command.robot_command,
-            step.command,
-            end_time_secs=self._wall_clock() + remaining,
-        )
-        while True:
-            response = self._call(
-                f"robot_command_feedback ({step.name})",
-                self.clients.command.robot_command_feedback,
-                cmd_id,
-            )
-            state, reason = read_feedback(
-                response, step.parts, require_settled=cfg.base_require_settled
-            )
-            if state is not StepState.IN_PROGRESS:
-                return state, reason
-            now = self._clock()
-            if now >= step_deadline:
-                self._stop(stop_parts)
-                return StepState.TIMEOUT, (
-                    f"step {step.name!r} did not finish within {step_deadline - t0:.1f} s"
-                )
-            self._sleep(min(cfg.feedback_period_s, max(step_deadline - now, 0.0)))
-
-    def _stop(self, parts: tuple[str, ...]) -> None:
-        cmd = build_stop_command(arm="arm" in parts, mobility="mobility" in parts)
-        self._call("robot_command (stop)", self.clients.command.robot_command, cmd)
-
-    def _back_off(self, plan: PrimitivePlan) -> str:
-        """Best effort after a failure in contact: re-open the claw and retreat."""
-        cfg = self.config
-        steps: list[CommandStep] = []
-        if plan.reopen_gripper:
-            steps.append(
-                CommandStep(
-                    "release", build_gripper_command(1.0), ("gripper",), cfg.gripper_duration_s
-                )
-            )
-        steps.append(
-            CommandStep(
-                "back_off",
-                build_arm_cartesian_command(
-                    plan.retreat,
-                    frame_name=cfg.world_frame,
-                    duration_s=cfg.arm_move_duration_s,
-                    max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
-                    max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
-                    wrist_to_tool_m=cfg.wrist_to_tool_m,
-                ),
-                ("arm_cartesian",),
-                cfg.arm_move_duration_s,
-            )
-        )
-        for step in steps:
-            state, reason = self._run(
-                step, self._clock() + step.duration_s + cfg.feedback_slack_s, stop_parts=("arm",)
-            )
-            if state is not StepState.DONE:
-                logger.warning("back-off step %s ended %s: %s", step.name, state.value, reason)
-                return f"; back-off {step.name!r} ended {state.value}"
-        return "; backed off"
-
-    def _body_pose(self) -> Transform:
-        state = self._call("get_robot_state", self.clients.state.get_robot_state)
-        snapshot = state.kinematic_state.transforms_snapshot
-        return snapshot_transform(snapshot, self.config.world_frame, "body")
 
     def _reach_check(self, targets: tuple[Transform, ...]) -> str:
         cfg = self.config
         problems = reach_violations(
             targets,
-            self._body_pose(),
+            read_body_pose(self.clients.state, cfg.world_frame),
             shoulder_in_body=cfg.shoulder_in_body,
             min_reach_m=cfg.min_reach_m,
             max_reach_m=cfg.max_reach_m,
@@ -419,17 +311,5 @@ class SpotRobot:
     def _hand_camera_extrinsics(self) -> Transform:
         """``T_hand_camera``: from the last hand capture, else from one hand colour image."""
         if self._T_hand_camera is None:
-            sources = self.config.cameras.get("hand")
-            if sources is None:
-                raise RobotError("move_camera: config.cameras has no 'hand' camera")
-            request = build_image_requests(
-                sources.color, sources.depth, quality_percent=self.config.image_quality_percent
-            )[:1]
-            responses = self._call("get_image", self.clients.image.get_image, request)
-            if not responses:
-                raise RobotError(f"get_image: no response for {sources.color!r}")
-            shot = responses[0].shot
-            self._T_hand_camera = snapshot_transform(
-                shot.transforms_snapshot, HAND, shot.frame_name_image_sensor
-            )
+            self._T_hand_camera = read_hand_camera_extrinsics(self.clients.image, self.config)
         return self._T_hand_camera

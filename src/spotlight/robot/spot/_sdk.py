@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from spotlight._deps import require
 from spotlight._typing import Mat4
+from spotlight.errors import RobotError
 from spotlight.geometry import Transform, project_to_rotation
 
-__all__ = ["Sdk", "sdk", "se3_pose_proto", "transform_from_se3_proto"]
+__all__ = ["Sdk", "call_sdk", "sdk", "se3_pose_proto", "transform_from_se3_proto"]
+
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,14 @@ def sdk() -> Sdk:
         frame_helpers=require("bosdyn.client.frame_helpers", extra="spot"),
         errors=(exceptions.Error, lease.Error),
     )
+
+
+def call_sdk(what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
+    """Call an SDK client method; an SDK error becomes a :class:`RobotError` naming ``what``."""
+    try:
+        return fn(*args, **kwargs)
+    except sdk().errors as exc:
+        raise RobotError(f"{what}: {exc}") from exc
 
 
 def _quat_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
