@@ -7,10 +7,12 @@ file ever runs); the resulting placeholder tree is walked here to recover the ``
 
 from __future__ import annotations
 
+import contextlib
+import importlib.resources
 import json
 import logging
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +45,7 @@ __all__ = [
     "load_checkpoint",
     "load_safetensors",
     "load_ultralytics_pt",
+    "packaged_weights",
     "read_torch_pickle",
     "save_safetensors",
     "unpickle_bytes",
@@ -53,6 +56,7 @@ logger = logging.getLogger(__name__)
 FORMAT_NAME = "spotlight-yolov8"
 FORMAT_VERSION = 1
 _META_KEY = "spotlight"
+_DEFAULT_WEIGHTS = ("weights", "default.safetensors")
 
 _TASK_BY_MODEL = {
     "DetectionModel": "detect",
@@ -486,3 +490,21 @@ def load_checkpoint(path: str | Path) -> LoadedCheckpoint:
         f"{p}: unknown checkpoint format (expected an ultralytics/torch .pt zip archive or "
         ".safetensors with spotlight metadata)"
     )
+
+
+@contextlib.contextmanager
+def packaged_weights() -> Iterator[Path]:
+    """The path of the light-switch weights packaged with the library, while the context lasts.
+
+    Raises:
+        CheckpointError: If the packaged weights are not installed in this build.
+    """
+    res = importlib.resources.files("spotlight.detect").joinpath(*_DEFAULT_WEIGHTS)
+    if not res.is_file():
+        raise CheckpointError(
+            "the packaged default detector weights (spotlight/detect/weights/"
+            "default.safetensors) are not installed in this build; load a checkpoint with "
+            "YoloDetector.from_checkpoint(path)"
+        )
+    with importlib.resources.as_file(res) as p:
+        yield p

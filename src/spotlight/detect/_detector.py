@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.resources
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -12,17 +11,16 @@ import torch
 from torch import Tensor
 
 from spotlight.detect._base import DetectorBase, check_imgsz
-from spotlight.detect._checkpoint import load_checkpoint, save_safetensors
+from spotlight.detect._checkpoint import load_checkpoint, packaged_weights, save_safetensors
 from spotlight.detect._fast import FastRunner, build_fast_model, model_fingerprint
 from spotlight.detect._model import YoloV8, build_model
 from spotlight.detect._onnx import export_onnx
-from spotlight.errors import CheckpointError, InvalidInputError
+from spotlight.detect._preprocess import check_batch
+from spotlight.errors import InvalidInputError
 
 __all__ = ["YoloDetector"]
 
 logger = logging.getLogger(__name__)
-
-_DEFAULT_WEIGHTS = ("weights", "default.safetensors")
 
 
 class YoloDetector(DetectorBase):
@@ -163,14 +161,7 @@ class YoloDetector(DetectorBase):
         Raises:
             CheckpointError: If the packaged weights are not installed.
         """
-        res = importlib.resources.files("spotlight.detect").joinpath(*_DEFAULT_WEIGHTS)
-        if not res.is_file():
-            raise CheckpointError(
-                "the packaged default detector weights (spotlight/detect/weights/"
-                "default.safetensors) are not installed in this build; load a checkpoint with "
-                "YoloDetector.from_checkpoint(path)"
-            )
-        with importlib.resources.as_file(res) as p:
+        with packaged_weights() as p:
             return cls.from_checkpoint(p, device=device, fuse=fuse)
 
     # -- inference ----------------------------------------------------------------------------
@@ -219,24 +210,7 @@ class YoloDetector(DetectorBase):
             InvalidInputError: For a non-tensor, wrong rank/channels, non-float dtype or sizes that
                 are not multiples of the stride.
         """
-        if not isinstance(x, Tensor):
-            raise InvalidInputError(
-                f"x: expected a torch.Tensor, got {type(x).__name__}", argument="x"
-            )
-        if x.dim() != 4 or x.shape[1] != 3:
-            raise InvalidInputError(
-                f"x: expected shape (B, 3, H, W), got {tuple(x.shape)}", argument="x"
-            )
-        if not x.is_floating_point():
-            raise InvalidInputError(
-                f"x: expected a float tensor in [0, 1], got {x.dtype}", argument="x"
-            )
-        h, w = int(x.shape[2]), int(x.shape[3])
-        if h == 0 or w == 0 or h % self._stride or w % self._stride:
-            raise InvalidInputError(
-                f"x: H and W must be positive multiples of {self._stride}, got {h}x{w}",
-                argument="x",
-            )
+        check_batch(x, self._stride)
         param = next(self.model.parameters())
         return self._infer(x.to(device=param.device, dtype=param.dtype))
 

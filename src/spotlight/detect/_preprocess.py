@@ -9,15 +9,18 @@ letterboxing, here there is nothing to flip.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from spotlight._typing import ImageU8
+from spotlight.errors import InvalidInputError
 
 __all__ = [
     "LetterboxInfo",
+    "check_batch",
     "letterbox",
     "scale_boxes",
     "to_input_tensor",
@@ -111,6 +114,31 @@ def to_input_tensor(images: list[ImageU8], *, device: torch.device | str = "cpu"
     batch = np.stack(images)
     x = torch.from_numpy(batch).to(device).permute(0, 3, 1, 2)
     return x.float().div_(255.0)
+
+
+def check_batch(x: Any, stride: int) -> Tensor:
+    """Check a preprocessed network input: a (B, 3, H, W) float tensor, sides multiples of ``stride``.
+
+    Raises:
+        InvalidInputError: For a non-tensor, wrong rank/channels, non-float dtype or sizes that
+            are not positive multiples of ``stride`` (``argument="x"``).
+    """
+    if not isinstance(x, Tensor):
+        raise InvalidInputError(f"x: expected a torch.Tensor, got {type(x).__name__}", argument="x")
+    if x.dim() != 4 or x.shape[1] != 3:
+        raise InvalidInputError(
+            f"x: expected shape (B, 3, H, W), got {tuple(x.shape)}", argument="x"
+        )
+    if not x.is_floating_point():
+        raise InvalidInputError(
+            f"x: expected a float tensor in [0, 1], got {x.dtype}", argument="x"
+        )
+    h, w = int(x.shape[2]), int(x.shape[3])
+    if h == 0 or w == 0 or h % stride or w % stride:
+        raise InvalidInputError(
+            f"x: H and W must be positive multiples of {stride}, got {h}x{w}", argument="x"
+        )
+    return x
 
 
 def scale_boxes(
