@@ -5,15 +5,18 @@ The tree::
     SpotlightError
     ├── InvalidInputError (also ValueError)   bad argument; names it
     ├── MissingDependencyError (also ImportError)
-    ├── CheckpointError
+    ├── CheckpointError                        carries ``failure`` (a CheckpointFailure)
     │   └── UnsafeCheckpointError              a pickle global that is not allowed
     ├── RefinementError
-    ├── PoseError
+    ├── PoseError                              carries ``failure`` (a PoseFailure)
     ├── AffordanceError                        an affordance with no motion mapping
     ├── VLMError                               transport / HTTP status
     │   ├── VLMTimeoutError
     │   └── VLMResponseError                   the answer could not be used; carries ``raw``
-    └── RobotError
+    └── RobotError                             carries ``failure`` (a RobotFailure)
+
+Tests and callers branch on those fields (and on ``InvalidInputError.argument``), never on the
+message text, which is for people.
 """
 
 from __future__ import annotations
@@ -24,12 +27,14 @@ from typing import Any
 __all__ = [
     "AffordanceError",
     "CheckpointError",
+    "CheckpointFailure",
     "InvalidInputError",
     "MissingDependencyError",
     "PoseError",
     "PoseFailure",
     "RefinementError",
     "RobotError",
+    "RobotFailure",
     "SpotlightError",
     "UnsafeCheckpointError",
     "VLMError",
@@ -69,19 +74,42 @@ class MissingDependencyError(SpotlightError, ImportError):
     """An optional dependency is not installed; the message says which extra brings it."""
 
 
+class CheckpointFailure(str, enum.Enum):
+    """Why a :class:`CheckpointError` was raised (its ``failure`` field)."""
+
+    NOT_FOUND = "not_found"  # no file at the path, or the packaged weights are not installed
+    FORMAT = "format"  # not a torch zip / safetensors / ONNX file, or not a checkpoint dict
+    CORRUPT = "corrupt"  # a readable container with a broken pickle, tensor or record
+    UNSAFE_GLOBAL = "unsafe_global"  # a pickle global off the allow-list (UnsafeCheckpointError)
+    WRONG_TASK = "wrong_task"  # a segmentation, pose … model, not a detection model
+    UNSUPPORTED = "unsupported"  # an architecture or variant this library does not build
+    METADATA = "metadata"  # missing or invalid names, yaml, nc or spotlight metadata
+    MISMATCH = "mismatch"  # weights, stride, names or outputs disagree with the architecture
+
+
 class CheckpointError(SpotlightError):
-    """A checkpoint file is missing, corrupt or holds something other than expected."""
+    """A checkpoint file is missing, corrupt or holds something other than expected.
+
+    Attributes:
+        failure: Why, as a :class:`CheckpointFailure` (assert on it, not on the message).
+    """
+
+    def __init__(self, message: str, *, failure: CheckpointFailure) -> None:
+        super().__init__(message)
+        self.failure = failure
 
 
 class UnsafeCheckpointError(CheckpointError):
     """A pickled checkpoint references a global that is not on the allow-list.
+
+    Its ``failure`` is always :attr:`CheckpointFailure.UNSAFE_GLOBAL`.
 
     Attributes:
         global_name: The fully qualified ``module.name`` that was refused.
     """
 
     def __init__(self, message: str, *, global_name: str | None = None) -> None:
-        super().__init__(message)
+        super().__init__(message, failure=CheckpointFailure.UNSAFE_GLOBAL)
         self.global_name = global_name
 
 
@@ -149,5 +177,27 @@ class VLMResponseError(VLMError):
         self.raw = raw
 
 
+class RobotFailure(str, enum.Enum):
+    """Why a :class:`RobotError` was raised (its ``failure`` field)."""
+
+    SDK = "sdk"  # an SDK call failed (connection, lease, service); the SDK error is the cause
+    NO_RESPONSE = "no_response"  # a requested image source sent nothing back
+    SOURCE_STATUS = "source_status"  # an image source answered with an error status
+    BAD_IMAGE = "bad_image"  # an undecodable payload, an unsupported format, wrong sizes
+    UNREGISTERED_DEPTH = "unregistered_depth"  # depth not registered to the colour image
+    BAD_SOURCE = "bad_source"  # no pinhole model, focal length or depth scale not positive
+    MISSING_FRAME = "missing_frame"  # a transforms snapshot does not connect two frames
+    NOT_CONFIGURED = "not_configured"  # the adapter's config lacks what the call needs
+
+
 class RobotError(SpotlightError):
-    """The robot (or its connection, lease or SDK) failed."""
+    """The robot (or its connection, lease or SDK) failed.
+
+    Attributes:
+        failure: Why, as a :class:`RobotFailure` (assert on it, not on the message); ``None``
+            when raised by a robot adapter that does not say.
+    """
+
+    def __init__(self, message: str, *, failure: RobotFailure | None = None) -> None:
+        super().__init__(message)
+        self.failure = failure

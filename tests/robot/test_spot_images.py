@@ -12,7 +12,7 @@ pytest.importorskip("bosdyn.client")
 
 from bosdyn.api import image_pb2
 
-from spotlight.errors import RobotError
+from spotlight.errors import RobotError, RobotFailure
 from spotlight.geometry import Transform, rotation_about_axis
 from spotlight.robot.spot import (
     decode_color,
@@ -162,32 +162,39 @@ def test_intrinsics_scale_with_a_resized_image() -> None:
     assert (K.cx, K.cy) == ((31.5 + 0.5) / 2 - 0.5, (23.5 + 0.5) / 2 - 0.5)
     Kb = intrinsics_from_source(_source("s", model="brown"), W, H)
     assert Kb.fx == 50.0
-    with pytest.raises(RobotError, match="pinhole"):
+    with pytest.raises(RobotError) as err:
         intrinsics_from_source(_source("s", model="kb"), W, H)
+    assert err.value.failure is RobotFailure.BAD_SOURCE
 
 
 def test_bad_responses_raise_robot_error(rng: np.random.Generator) -> None:
     rgb, depth = _images(rng)
     bad = color_response(rgb)
     bad.status = image_pb2.ImageResponse.STATUS_UNKNOWN_CAMERA
-    with pytest.raises(RobotError, match="STATUS_UNKNOWN_CAMERA"):
+    with pytest.raises(RobotError) as err:
         frame_from_image_responses(bad, depth_response(depth))
-    with pytest.raises(RobotError, match="registered"):
+    assert err.value.failure is RobotFailure.SOURCE_STATUS
+    with pytest.raises(RobotError) as err:
         frame_from_image_responses(color_response(rgb), depth_response(depth[:, :-2].copy()))
-    with pytest.raises(RobotError, match="depth_scale"):
+    assert err.value.failure is RobotFailure.UNREGISTERED_DEPTH
+    with pytest.raises(RobotError) as err:
         frame_from_image_responses(color_response(rgb), depth_response(depth, depth_scale=0.0))
+    assert err.value.failure is RobotFailure.BAD_SOURCE
     broken = color_response(rgb)
     broken.shot.image.data = b"not a jpeg"
-    with pytest.raises(RobotError, match="JPEG"):
+    with pytest.raises(RobotError) as err:
         frame_from_image_responses(broken, depth_response(depth))
+    assert err.value.failure is RobotFailure.BAD_IMAGE
     short = color_response(rgb, fmt="raw")
     short.shot.image.data = short.shot.image.data[:-3]
-    with pytest.raises(RobotError, match="bytes"):
+    with pytest.raises(RobotError) as err:
         decode_color(short.shot.image)
+    assert err.value.failure is RobotFailure.BAD_IMAGE
     lost = color_response(rgb)
     lost.shot.frame_name_image_sensor = "nowhere"
-    with pytest.raises(RobotError, match="nowhere"):
+    with pytest.raises(RobotError) as err:
         frame_from_image_responses(lost, depth_response(depth))
+    assert err.value.failure is RobotFailure.MISSING_FRAME
 
 
 def test_greyscale_raw_becomes_rgb() -> None:

@@ -18,7 +18,7 @@ from spotlight.articulated import (
     HandleAxis,
     opening_trajectory,
 )
-from spotlight.errors import InvalidInputError, RobotError
+from spotlight.errors import InvalidInputError, RobotError, RobotFailure
 from spotlight.geometry import Transform, look_at
 from spotlight.robot import OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
 from spotlight.robot.spot import SpotClients, SpotConfig, SpotRobot
@@ -269,8 +269,9 @@ def test_pull_is_reported_failed_without_moving(clock: FakeClock) -> None:
 def test_lost_connection_raises_robot_error_with_the_sdk_message(clock: FakeClock) -> None:
     lost = UnableToConnectToRobotError(None, "robot at 10.0.0.3 unreachable")
     robot, _ = _robot([[feedback("mobility"), lost]], clock=clock)
-    with pytest.raises(RobotError, match=r"robot at 10\.0\.0\.3 unreachable") as info:
+    with pytest.raises(RobotError) as info:
         robot.move_base(SE2Pose(1.0, 0.0, 0.0))
+    assert info.value.failure is RobotFailure.SDK
     assert isinstance(info.value.__cause__, UnableToConnectToRobotError)
 
 
@@ -278,11 +279,15 @@ def test_lost_lease_raises_robot_error(clock: FakeClock) -> None:
     response = robot_command_pb2.RobotCommandResponse()
     response.header.error.message = "lease is older than the current lease"
     robot, _ = _robot([[DONE["gripper"]]], clock=clock, send_error=LeaseUseError(response, None))
-    with pytest.raises(RobotError, match="lease is older"):
+    with pytest.raises(RobotError) as info:
         robot.execute(PUSH, at=WALL)
+    assert info.value.failure is RobotFailure.SDK
+    assert isinstance(info.value.__cause__, LeaseUseError)
     robot2, _ = _robot([[DONE["gripper"]]], clock=clock, send_error=NoSuchLease("arm"))
-    with pytest.raises(RobotError, match="arm"):
+    with pytest.raises(RobotError) as info:
         robot2.stow()
+    assert info.value.failure is RobotFailure.SDK
+    assert isinstance(info.value.__cause__, NoSuchLease)
 
 
 def test_state_client_error_is_wrapped(clock: FakeClock) -> None:
@@ -294,8 +299,10 @@ def test_state_client_error_is_wrapped(clock: FakeClock) -> None:
         command=FakeCommandClient([[]]), image=FakeImageClient([]), state=Broken()
     )
     robot = SpotRobot(SpotConfig(), clients, clock=clock, sleep=clock.sleep)
-    with pytest.raises(RobotError, match="state service down"):
+    with pytest.raises(RobotError) as info:
         robot.execute(PUSH, at=WALL)
+    assert info.value.failure is RobotFailure.SDK
+    assert isinstance(info.value.__cause__, UnableToConnectToRobotError)
 
 
 # -- stow -------------------------------------------------------------------------------------
@@ -331,10 +338,12 @@ def test_capture_hand(clock: FakeClock) -> None:
         "hand_color_image",
         "hand_depth_in_hand_color_frame",
     ]
-    with pytest.raises(InvalidInputError, match="camera"):
+    with pytest.raises(InvalidInputError) as bad:
         robot.capture("nose")
-    with pytest.raises(RobotError, match="frontleft"):
+    assert bad.value.argument == "camera"
+    with pytest.raises(RobotError) as info:
         robot.capture("frontleft")  # no response for that source
+    assert info.value.failure is RobotFailure.NO_RESPONSE
 
 
 def test_move_camera(clock: FakeClock) -> None:

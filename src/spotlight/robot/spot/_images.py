@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from spotlight._typing import ImageU8
-from spotlight.errors import RobotError
+from spotlight.errors import RobotError, RobotFailure
 from spotlight.geometry import HAND, WORLD, CameraIntrinsics, Transform
 from spotlight.robot.spot._builders import build_image_requests
 from spotlight.robot.spot._config import CameraSources, SpotConfig
@@ -34,7 +34,10 @@ def _check_ok(response: Any) -> None:
     image = sdk().image_pb2
     if response.status != image.ImageResponse.STATUS_OK:
         name = image.ImageResponse.Status.Name(response.status)
-        raise RobotError(f"image source {response.source.name!r} answered {name}")
+        raise RobotError(
+            f"image source {response.source.name!r} answered {name}",
+            failure=RobotFailure.SOURCE_STATUS,
+        )
 
 
 def _cv2() -> Any:
@@ -56,7 +59,9 @@ def decode_color(image: Any) -> ImageU8:
         buf = np.frombuffer(image.data, dtype=np.uint8)
         arr = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if buf.size else None
         if arr is None:
-            raise RobotError("colour image: JPEG payload could not be decoded")
+            raise RobotError(
+                "colour image: JPEG payload could not be decoded", failure=RobotFailure.BAD_IMAGE
+            )
         if arr.ndim == 2:
             rgb = np.repeat(arr[:, :, None], 3, axis=2)
         elif arr.shape[2] == 4:
@@ -71,17 +76,27 @@ def decode_color(image: Any) -> ImageU8:
         }.get(image.pixel_format)
         if channels is None:
             raise RobotError(
-                f"colour image: unsupported pixel format {pb.PixelFormat.Name(image.pixel_format)}"
+                f"colour image: unsupported pixel format {pb.PixelFormat.Name(image.pixel_format)}",
+                failure=RobotFailure.BAD_IMAGE,
             )
         flat = np.frombuffer(image.data, dtype=np.uint8)
         if flat.size != rows * cols * channels:
-            raise RobotError(f"colour image: {flat.size} bytes for {rows}x{cols}x{channels} pixels")
+            raise RobotError(
+                f"colour image: {flat.size} bytes for {rows}x{cols}x{channels} pixels",
+                failure=RobotFailure.BAD_IMAGE,
+            )
         arr = flat.reshape(rows, cols, channels)
         rgb = np.repeat(arr, 3, axis=2) if channels == 1 else arr[:, :, :3]
     else:
-        raise RobotError(f"colour image: unsupported format {pb.Format.Name(image.format)}")
+        raise RobotError(
+            f"colour image: unsupported format {pb.Format.Name(image.format)}",
+            failure=RobotFailure.BAD_IMAGE,
+        )
     if rows and cols and rgb.shape[:2] != (rows, cols):
-        raise RobotError(f"colour image: decoded {rgb.shape[:2]}, header says {(rows, cols)}")
+        raise RobotError(
+            f"colour image: decoded {rgb.shape[:2]}, header says {(rows, cols)}",
+            failure=RobotFailure.BAD_IMAGE,
+        )
     return np.ascontiguousarray(rgb, dtype=np.uint8)
 
 
@@ -95,12 +110,16 @@ def decode_depth(image: Any) -> np.ndarray:
     if image.format != pb.FORMAT_RAW or image.pixel_format != pb.PIXEL_FORMAT_DEPTH_U16:
         raise RobotError(
             f"depth image: expected RAW DEPTH_U16, got {pb.Format.Name(image.format)} "
-            f"{pb.PixelFormat.Name(image.pixel_format)}"
+            f"{pb.PixelFormat.Name(image.pixel_format)}",
+            failure=RobotFailure.BAD_IMAGE,
         )
     rows, cols = int(image.rows), int(image.cols)
     flat = np.frombuffer(image.data, dtype="<u2")
     if flat.size != rows * cols:
-        raise RobotError(f"depth image: {len(image.data)} bytes for {rows}x{cols} uint16 pixels")
+        raise RobotError(
+            f"depth image: {len(image.data)} bytes for {rows}x{cols} uint16 pixels",
+            failure=RobotFailure.BAD_IMAGE,
+        )
     return flat.reshape(rows, cols).astype(np.uint16)
 
 
@@ -120,13 +139,17 @@ def intrinsics_from_source(source: Any, width: int, height: int) -> CameraIntrin
         k = source.pinhole_brown_conrady.intrinsics.pinhole_intrinsics
     else:
         raise RobotError(
-            f"image source {source.name!r}: camera model {model!r} is not a pinhole model"
+            f"image source {source.name!r}: camera model {model!r} is not a pinhole model",
+            failure=RobotFailure.BAD_SOURCE,
         )
     sx = width / source.cols if source.cols else 1.0
     sy = height / source.rows if source.rows else 1.0
     fx, fy = k.focal_length.x * sx, k.focal_length.y * sy
     if not (fx > 0 and fy > 0):
-        raise RobotError(f"image source {source.name!r}: focal length is not positive")
+        raise RobotError(
+            f"image source {source.name!r}: focal length is not positive",
+            failure=RobotFailure.BAD_SOURCE,
+        )
     # Pixel centres at integer coordinates (OpenCV); scaling keeps them as in CameraIntrinsics.scaled.
     cx = (k.principal_point.x + 0.5) * sx - 0.5
     cy = (k.principal_point.y + 0.5) * sy - 0.5
@@ -141,7 +164,10 @@ def snapshot_transform(snapshot: Any, parent: str, child: str) -> Transform:
     """
     pose = sdk().frame_helpers.get_a_tform_b(snapshot, parent, child)
     if pose is None:
-        raise RobotError(f"transforms snapshot does not connect {parent!r} and {child!r}")
+        raise RobotError(
+            f"transforms snapshot does not connect {parent!r} and {child!r}",
+            failure=RobotFailure.MISSING_FRAME,
+        )
     return transform_from_se3_proto(pose)
 
 
@@ -172,11 +198,15 @@ def frame_from_image_responses(color: Any, depth: Any, *, world_frame: str = "vi
         raise RobotError(
             f"depth source {depth.source.name!r} is {raw.shape[1]}x{raw.shape[0]} but colour "
             f"{color.source.name!r} is {rgb.shape[1]}x{rgb.shape[0]}: request a depth source "
-            "registered to the colour camera (…_depth_in_…_frame)"
+            "registered to the colour camera (…_depth_in_…_frame)",
+            failure=RobotFailure.UNREGISTERED_DEPTH,
         )
     scale = float(depth.source.depth_scale)
     if not scale > 0:
-        raise RobotError(f"depth source {depth.source.name!r}: depth_scale must be positive")
+        raise RobotError(
+            f"depth source {depth.source.name!r}: depth_scale must be positive",
+            failure=RobotFailure.BAD_SOURCE,
+        )
     K = intrinsics_from_source(color.source, rgb.shape[1], rgb.shape[0])
     shot = color.shot
     T = snapshot_transform(shot.transforms_snapshot, world_frame, shot.frame_name_image_sensor)
@@ -216,7 +246,9 @@ def read_image_pair(image: Any, sources: CameraSources, config: SpotConfig) -> t
     by_name = {r.source.name: r for r in responses}
     missing = [n for n in (sources.color, sources.depth) if n not in by_name]
     if missing:
-        raise RobotError(f"get_image: no response for source(s) {missing}")
+        raise RobotError(
+            f"get_image: no response for source(s) {missing}", failure=RobotFailure.NO_RESPONSE
+        )
     return by_name[sources.color], by_name[sources.depth]
 
 
@@ -228,13 +260,17 @@ def read_hand_camera_extrinsics(image: Any, config: SpotConfig) -> Transform:
     """
     sources = config.cameras.get("hand")
     if sources is None:
-        raise RobotError("move_camera: config.cameras has no 'hand' camera")
+        raise RobotError(
+            "move_camera: config.cameras has no 'hand' camera", failure=RobotFailure.NOT_CONFIGURED
+        )
     request = build_image_requests(
         sources.color, sources.depth, quality_percent=config.image_quality_percent
     )[:1]
     responses = call_sdk("get_image", image.get_image, request)
     if not responses:
-        raise RobotError(f"get_image: no response for {sources.color!r}")
+        raise RobotError(
+            f"get_image: no response for {sources.color!r}", failure=RobotFailure.NO_RESPONSE
+        )
     return hand_camera_extrinsics(responses[0])
 
 

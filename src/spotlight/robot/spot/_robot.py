@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from spotlight._checks import check_positive
-from spotlight.errors import InvalidInputError, RobotError
+from spotlight.errors import InvalidInputError, RobotError, RobotFailure
 from spotlight.geometry import Transform, as_transform
 from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
 from spotlight.robot.spot._builders import (
@@ -79,7 +79,9 @@ class SpotClients:
                 state=robot.ensure_client(s.robot_state.RobotStateClient.default_service_name),
             )
         except sdk().errors as exc:
-            raise RobotError(f"connecting the SDK clients: {exc}") from exc
+            raise RobotError(
+                f"connecting the SDK clients: {exc}", failure=RobotFailure.SDK
+            ) from exc
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import numpy as np
 
 from spotlight._deps import require
 from spotlight._typing import Mat4
-from spotlight.errors import RobotError
+from spotlight.errors import RobotError, RobotFailure
 from spotlight.geometry import Transform, project_to_rotation
 
 __all__ = ["Sdk", "call_sdk", "sdk", "se3_pose_proto", "transform_from_se3_proto"]
@@ -65,7 +65,7 @@ def call_sdk(what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
     try:
         return fn(*args, **kwargs)
     except sdk().errors as exc:
-        raise RobotError(f"{what}: {exc}") from exc
+        raise RobotError(f"{what}: {exc}", failure=RobotFailure.SDK) from exc
 
 
 def _quat_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
