@@ -85,12 +85,19 @@ def test_error_tree() -> None:
     assert issubclass(errors.UnsafeCheckpointError, errors.CheckpointError)
     for sub in (errors.VLMTimeoutError, errors.VLMResponseError):
         assert issubclass(sub, errors.VLMError)
-    reasons = {errors.PoseFailure}  # the enums of the errors' structured fields
+    # the enums of the errors' structured fields
+    reasons = {errors.CheckpointFailure, errors.PoseFailure, errors.RobotFailure}
     for name in errors.__all__:
         obj = getattr(errors, name)
         assert obj in reasons or issubclass(obj, errors.SpotlightError), name
     pose = errors.PoseError("no depth", failure=errors.PoseFailure.NO_DEPTH)
     assert pose.failure is errors.PoseFailure.NO_DEPTH and str(pose) == "no depth"
+    ckpt = errors.CheckpointError("gone", failure=errors.CheckpointFailure.NOT_FOUND)
+    assert ckpt.failure is errors.CheckpointFailure.NOT_FOUND and str(ckpt) == "gone"
+    unsafe = errors.UnsafeCheckpointError("refused", global_name="os.system")
+    assert unsafe.failure is errors.CheckpointFailure.UNSAFE_GLOBAL
+    robot = errors.RobotError("lease lost", failure=errors.RobotFailure.SDK)
+    assert robot.failure is errors.RobotFailure.SDK and errors.RobotError("x").failure is None
     err = errors.VLMResponseError("bad", raw="text")
     assert err.raw == "text" and err.body == "text"
     inv = errors.InvalidInputError("x: bad", argument="x", expected="int", got=1.5)
@@ -100,8 +107,10 @@ def test_error_tree() -> None:
 def test_require_names_the_extra() -> None:
     from spotlight._deps import require
 
-    with pytest.raises(errors.MissingDependencyError, match=r"spotlight\[viz\]"):
+    with pytest.raises(errors.MissingDependencyError) as err:
         require("not_a_real_module_xyz", extra="viz")
+    assert (err.value.module, err.value.extra) == ("not_a_real_module_xyz", "viz")
+    assert "spotlight[viz]" in str(err.value)  # the message says how to install it
     assert require("json", extra="core") is json
 
 
@@ -112,8 +121,9 @@ def test_outcome_and_se2() -> None:
     assert not bad.ok and bad.status is OutcomeStatus.TIMEOUT and bad.reason == "timeout"
     T = SE2Pose(1.0, 2.0, 1.5707963267948966).to_transform(z=0.5)
     assert T.apply([1.0, 0.0, 0.0]).round(9).tolist() == [1.0, 3.0, 0.5]
-    with pytest.raises(errors.InvalidInputError, match="yaw"):
+    with pytest.raises(errors.InvalidInputError) as bad:
         SE2Pose(0.0, 0.0, float("nan"))
+    assert bad.value.argument == "yaw"
 
 
 def test_unknown_attribute_is_an_attribute_error() -> None:

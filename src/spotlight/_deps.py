@@ -21,4 +21,6 @@ def require(module: str, *, extra: str) -> ModuleType:
         return importlib.import_module(module)
     except ImportError as exc:
         hint = "pip install spotlight" if extra == "core" else f"pip install 'spotlight[{extra}]'"
-        raise MissingDependencyError(f"{module!r} is needed here: {hint}") from exc
+        raise MissingDependencyError(
+            f"{module!r} is needed here: {hint}", module=module, extra=extra
+        ) from exc

@@ -71,7 +71,19 @@ class InvalidInputError(SpotlightError, ValueError):
 
 
 class MissingDependencyError(SpotlightError, ImportError):
-    """An optional dependency is not installed; the message says which extra brings it."""
+    """An optional dependency is not installed; the message says which extra brings it.
+
+    Attributes:
+        module: The dotted name of the module that could not be imported, when known.
+        extra: The spotlight extra that brings it (``"core"`` for a core dependency), when known.
+    """
+
+    def __init__(
+        self, message: str, *, module: str | None = None, extra: str | None = None
+    ) -> None:
+        super().__init__(message)
+        self.module = module
+        self.extra = extra
 
 
 class CheckpointFailure(str, enum.Enum):

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from spotlight.detect import YoloDetector, load_checkpoint
 from spotlight.detect._checkpoint import read_torch_pickle
 from spotlight.detect._model import build_model
-from spotlight.errors import CheckpointError, UnsafeCheckpointError
+from spotlight.errors import CheckpointError, CheckpointFailure, UnsafeCheckpointError
 
 from .conftest import rewrite_pickle
 
@@ -107,8 +107,10 @@ def test_malicious_global_inside_real_checkpoint(tmp_path: Path, fixture_pt: Pat
         tmp_path / "bad.pt",
         {b"cultralytics.nn.modules.block\nSPPF\n": b"cos\nsystem\n"},
     )
-    with pytest.raises(UnsafeCheckpointError, match=r"os\.system"):
+    with pytest.raises(UnsafeCheckpointError) as err:
         load_checkpoint(bad)
+    assert err.value.global_name == "os.system"
+    assert err.value.failure is CheckpointFailure.UNSAFE_GLOBAL
 
 
 # -- wrong task / corrupt ----------------------------------------------------------------------
@@ -133,8 +135,9 @@ def test_non_detection_task_names_the_task(
             b"ultralytics.nn.modules.head\nDetect\n": f"ultralytics.nn.modules.head\n{head}\n".encode(),
         },
     )
-    with pytest.raises(CheckpointError, match=repr(task)):
+    with pytest.raises(CheckpointError) as err:
         YoloDetector.from_checkpoint(path)
+    assert err.value.failure is CheckpointFailure.WRONG_TASK
 
 
 def test_train_args_task_is_checked(tmp_path: Path, fixture_pt: Path) -> None:
@@ -144,8 +147,9 @@ def test_train_args_task_is_checked(tmp_path: Path, fixture_pt: Path) -> None:
         tmp_path / "seg_args.pt",
         {b"X\x06\x00\x00\x00detect": b"X\x07\x00\x00\x00segment"},
     )
-    with pytest.raises(CheckpointError, match="segment"):
+    with pytest.raises(CheckpointError) as err:
         load_checkpoint(path)
+    assert err.value.failure is CheckpointFailure.WRONG_TASK
 
 
 def _truncated(src: Path, dst: Path) -> Path:
@@ -155,31 +159,52 @@ def _truncated(src: Path, dst: Path) -> Path:
 
 
 @pytest.mark.parametrize(
-    "make",
+    ("make", "failure"),
     [
-        lambda src, d: ((d / "empty.pt").write_bytes(b"") and d / "empty.pt") or d / "empty.pt",
-        lambda src, d: (d / "noise.pt").write_bytes(os.urandom(4096)) and d / "noise.pt",
-        lambda src, d: _truncated(src, d / "half.pt"),
-        lambda src, d: (d / "plain.pkl").write_bytes(pickle.dumps({"a": 1})) and d / "plain.pkl",
-        lambda src, d: (
-            (d / "x.safetensors").write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{garbage")
-            and d / "x.safetensors"
+        (
+            lambda src, d: ((d / "empty.pt").write_bytes(b"") and d / "empty.pt") or d / "empty.pt",
+            CheckpointFailure.FORMAT,
         ),
-        lambda src, d: d / "missing.pt",
+        (
+            lambda src, d: (d / "noise.pt").write_bytes(os.urandom(4096)) and d / "noise.pt",
+            CheckpointFailure.FORMAT,
+        ),
+        (lambda src, d: _truncated(src, d / "half.pt"), CheckpointFailure.FORMAT),
+        (
+            lambda src, d: (
+                (d / "plain.pkl").write_bytes(pickle.dumps({"a": 1})) and d / "plain.pkl"
+            ),
+            CheckpointFailure.FORMAT,
+        ),
+        (
+            lambda src, d: (
+                (d / "x.safetensors").write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{garbage")
+                and d / "x.safetensors"
+            ),
+            CheckpointFailure.FORMAT,
+        ),
+        (lambda src, d: d / "missing.pt", CheckpointFailure.NOT_FOUND),
     ],
     ids=["empty", "noise", "truncated-zip", "bare-pickle", "bad-safetensors", "missing"],
 )
-def test_corrupt_files_raise_checkpoint_error(tmp_path: Path, fixture_pt: Path, make) -> None:  # type: ignore[no-untyped-def]
+def test_corrupt_files_raise_checkpoint_error(
+    tmp_path: Path,
+    fixture_pt: Path,
+    make,  # type: ignore[no-untyped-def]
+    failure: CheckpointFailure,
+) -> None:
     path = make(fixture_pt, tmp_path)
-    with pytest.raises(CheckpointError):
+    with pytest.raises(CheckpointError) as err:
         YoloDetector.from_checkpoint(path)
+    assert err.value.failure is failure
 
 
 def test_zip_without_model_is_checkpoint_error(tmp_path: Path) -> None:
     path = tmp_path / "other.pt"
     torch.save({"model": {"not": "a tensor"}, "x": 1}, path)
-    with pytest.raises(CheckpointError, match="expected an ultralytics checkpoint"):
+    with pytest.raises(CheckpointError) as err:
         load_checkpoint(path)
+    assert err.value.failure is CheckpointFailure.FORMAT
 
 
 def test_missing_storage_record(tmp_path: Path, fixture_pt: Path) -> None:
@@ -188,8 +213,9 @@ def test_missing_storage_record(tmp_path: Path, fixture_pt: Path) -> None:
         for info in zin.infolist():
             if info.filename != "last/data/0":
                 zout.writestr(info.filename, zin.read(info.filename))
-    with pytest.raises(CheckpointError, match="storage record"):
+    with pytest.raises(CheckpointError) as err:
         load_checkpoint(dst)
+    assert err.value.failure is CheckpointFailure.CORRUPT
 
 
 # -- plain state_dict .pt ----------------------------------------------------------------------
@@ -257,29 +283,35 @@ def _edit_meta(path: Path, **changes: object) -> None:
 
 
 @pytest.mark.parametrize(
-    ("changes", "match"),
+    ("changes", "failure"),
     [
-        ({"task": "segment"}, "'segment'"),
-        ({"format": "something-else"}, "metadata format"),
-        ({"format_version": 99}, "newer"),
-        ({"names": ["a", "b"]}, "2 names for nc=1"),
+        ({"task": "segment"}, CheckpointFailure.WRONG_TASK),
+        ({"format": "something-else"}, CheckpointFailure.METADATA),
+        ({"format_version": 99}, CheckpointFailure.METADATA),
+        ({"names": ["a", "b"]}, CheckpointFailure.MISMATCH),
         (
             {
                 "model": {"nc": 2, "depth": 0.33, "width": 0.25, "max_channels": 1024},
                 "names": ["a", "b"],
             },
-            "do not match",
+            CheckpointFailure.MISMATCH,
         ),
-        ({"model": {"nc": 1, "depth": 0.33, "width": 0.5, "max_channels": 1024}}, "do not match"),
+        (
+            {"model": {"nc": 1, "depth": 0.33, "width": 0.5, "max_channels": 1024}},
+            CheckpointFailure.MISMATCH,
+        ),
     ],
     ids=["task", "format", "version", "names", "nc", "width"],
 )
-def test_safetensors_bad_metadata(tmp_path: Path, changes: dict, match: str) -> None:
+def test_safetensors_bad_metadata(
+    tmp_path: Path, changes: dict, failure: CheckpointFailure
+) -> None:
     det = YoloDetector.from_config(scale="n", nc=1, seed=0)
     path = det.save(tmp_path / "m.safetensors", half=True)
     _edit_meta(path, **changes)
-    with pytest.raises(CheckpointError, match=match):
+    with pytest.raises(CheckpointError) as err:
         YoloDetector.from_checkpoint(path)
+    assert err.value.failure is failure
 
 
 def test_safetensors_sidecar_metadata_is_used(tmp_path: Path) -> None:
@@ -290,8 +322,9 @@ def test_safetensors_sidecar_metadata_is_used(tmp_path: Path) -> None:
     save_file(load_file(str(path)), str(path))  # header metadata stripped
     assert YoloDetector.from_checkpoint(path).names == ["sw"]
     path.with_suffix(".json").unlink()
-    with pytest.raises(CheckpointError, match="no spotlight metadata"):
+    with pytest.raises(CheckpointError) as err:
         YoloDetector.from_checkpoint(path)
+    assert err.value.failure is CheckpointFailure.METADATA
 
 
 def test_default_weights() -> None:
@@ -303,8 +336,9 @@ def test_default_weights() -> None:
         assert det.nc >= 1
         assert det.names
     else:
-        with pytest.raises(CheckpointError, match=r"default\.safetensors"):
+        with pytest.raises(CheckpointError) as err:
             YoloDetector.default()
+        assert err.value.failure is CheckpointFailure.NOT_FOUND
 
 
 @pytest.fixture(scope="module")

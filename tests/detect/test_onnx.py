@@ -8,7 +8,7 @@ import torch
 
 from spotlight.detect import OnnxDetector, YoloDetector
 from spotlight.detect._preprocess import letterbox, to_input_tensor
-from spotlight.errors import CheckpointError, InvalidInputError
+from spotlight.errors import CheckpointError, CheckpointFailure, InvalidInputError
 
 from .conftest import match_one_to_one, read_rgb
 
@@ -80,12 +80,14 @@ def test_onnx_static_shape(
 
 
 def test_onnx_bad_files(tmp_path: Path) -> None:
-    with pytest.raises(CheckpointError):
+    with pytest.raises(CheckpointError) as err:
         OnnxDetector(tmp_path / "missing.onnx")
+    assert err.value.failure is CheckpointFailure.NOT_FOUND
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"not a model")
-    with pytest.raises(CheckpointError):
+    with pytest.raises(CheckpointError) as err:
         OnnxDetector(bad)
+    assert err.value.failure is CheckpointFailure.FORMAT
 
 
 def test_onnx_ultralytics_style_metadata(onnx_path: Path, tmp_path: Path) -> None:

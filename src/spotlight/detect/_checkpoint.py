@@ -34,7 +34,7 @@ from spotlight.detect._unpickle import (
     read_torch_pickle,
     unpickle_bytes,
 )
-from spotlight.errors import CheckpointError, InvalidInputError
+from spotlight.errors import CheckpointError, CheckpointFailure, InvalidInputError
 
 __all__ = [
     "FORMAT_NAME",
@@ -89,7 +89,9 @@ def _module_state_dict(root: Placeholder) -> dict[str, Tensor]:
 
     def walk(mod: Any, prefix: str, depth: int) -> None:
         if depth > 64:
-            raise CheckpointError("corrupt checkpoint: module tree too deep")
+            raise CheckpointError(
+                "corrupt checkpoint: module tree too deep", failure=CheckpointFailure.CORRUPT
+            )
         if not isinstance(mod, Placeholder):
             return
         st = mod.state
@@ -102,7 +104,10 @@ def _module_state_dict(root: Placeholder) -> dict[str, Tensor]:
             if t is None:
                 continue
             if not isinstance(t, Tensor):
-                raise CheckpointError(f"corrupt checkpoint: {prefix}{name} is not a tensor")
+                raise CheckpointError(
+                    f"corrupt checkpoint: {prefix}{name} is not a tensor",
+                    failure=CheckpointFailure.CORRUPT,
+                )
             out[f"{prefix}{name}"] = t
         for name, child in (st.get("_modules") or {}).items():
             if child is not None:
@@ -127,16 +132,24 @@ def _names_list(names: Any, nc: int) -> list[str]:
         try:
             items = sorted((int(k), str(v)) for k, v in names.items())
         except (TypeError, ValueError) as exc:
-            raise CheckpointError(f"checkpoint names are not {{int: str}}: {names!r:.120}") from exc
+            raise CheckpointError(
+                f"checkpoint names are not {{int: str}}: {names!r:.120}",
+                failure=CheckpointFailure.METADATA,
+            ) from exc
         if [k for k, _ in items] != list(range(len(items))):
-            raise CheckpointError(f"checkpoint names have non-contiguous ids: {names!r:.120}")
+            raise CheckpointError(
+                f"checkpoint names have non-contiguous ids: {names!r:.120}",
+                failure=CheckpointFailure.METADATA,
+            )
         out = [v for _, v in items]
     elif isinstance(names, (list, tuple)):
         out = [str(v) for v in names]
     else:
         out = [f"class{i}" for i in range(nc)]
     if len(out) != nc:
-        raise CheckpointError(f"checkpoint has {len(out)} class names for nc={nc}")
+        raise CheckpointError(
+            f"checkpoint has {len(out)} class names for nc={nc}", failure=CheckpointFailure.MISMATCH
+        )
     return out
 
 
@@ -147,7 +160,8 @@ def _norm_rows(rows: Any) -> Any:
 def _config_from_yaml(yaml: Mapping[str, Any], nc: int, reg_max: int) -> ModelConfig:
     if yaml.get("activation") not in (None, "nn.SiLU()"):
         raise CheckpointError(
-            f"unsupported activation {yaml.get('activation')!r} (YOLOv8 uses SiLU)"
+            f"unsupported activation {yaml.get('activation')!r} (YOLOv8 uses SiLU)",
+            failure=CheckpointFailure.UNSUPPORTED,
         )
     max_channels: float = 1 << 30
     depth = float(yaml.get("depth_multiple", 1.0))
@@ -159,11 +173,15 @@ def _config_from_yaml(yaml: Mapping[str, Any], nc: int, reg_max: int) -> ModelCo
         try:
             depth, width, max_channels = (float(v) for v in scales[scale])
         except (KeyError, TypeError, ValueError) as exc:
-            raise CheckpointError(f"checkpoint yaml has a bad scale {scale!r}") from exc
+            raise CheckpointError(
+                f"checkpoint yaml has a bad scale {scale!r}", failure=CheckpointFailure.UNSUPPORTED
+            ) from exc
     backbone = _norm_rows(yaml.get("backbone"))
     head = _norm_rows(yaml.get("head"))
     if backbone is None or head is None:
-        raise CheckpointError("checkpoint yaml has no backbone/head")
+        raise CheckpointError(
+            "checkpoint yaml has no backbone/head", failure=CheckpointFailure.METADATA
+        )
     std_b, std_h = _norm_rows(YOLOV8_BACKBONE), _norm_rows(YOLOV8_HEAD)
     is_std = backbone == std_b and head == std_h
     if is_std and scale in SCALES and SCALES[str(scale)] != (depth, width, int(max_channels)):
@@ -191,7 +209,8 @@ def _config_from_state_dict(sd: Mapping[str, Tensor]) -> tuple[ModelConfig, bool
         reg_max = int(sd["model.22.cv2.0.2.weight"].shape[0]) // 4
     except KeyError as exc:
         raise CheckpointError(
-            "state_dict is not a YOLOv8 detection model (no model.22.cv2/cv3 head weights)"
+            "state_dict is not a YOLOv8 detection model (no model.22.cv2/cv3 head weights)",
+            failure=CheckpointFailure.UNSUPPORTED,
         ) from exc
     fused = not any(".bn." in k for k in sd)
     for scale, (d, w, mc) in SCALES.items():
@@ -204,7 +223,8 @@ def _config_from_state_dict(sd: Mapping[str, Tensor]) -> tuple[ModelConfig, bool
             return cfg, fused
     raise CheckpointError(
         "state_dict does not match any standard YOLOv8 scale (n/s/m/l/x); custom models need "
-        "metadata (save them with YoloDetector.save)"
+        "metadata (save them with YoloDetector.save)",
+        failure=CheckpointFailure.UNSUPPORTED,
     )
 
 
@@ -225,7 +245,9 @@ def _build_and_load(
     try:
         model = YoloV8(cfg)
     except InvalidInputError as exc:
-        raise CheckpointError(f"{where}: unsupported architecture: {exc}") from exc
+        raise CheckpointError(
+            f"{where}: unsupported architecture: {exc}", failure=CheckpointFailure.UNSUPPORTED
+        ) from exc
     if fused:
         model.fuse()
     sd32 = {k: (v.float() if v.is_floating_point() else v) for k, v in sd.items()}
@@ -235,7 +257,8 @@ def _build_and_load(
             f"{where}: weights do not match YOLOv8 ({cfg.scale or 'custom'}, nc={cfg.nc}): "
             f"missing {result.missing_keys[:4]}{'…' if len(result.missing_keys) > 4 else ''}, "
             f"unexpected {result.unexpected_keys[:4]}"
-            f"{'…' if len(result.unexpected_keys) > 4 else ''}"
+            f"{'…' if len(result.unexpected_keys) > 4 else ''}",
+            failure=CheckpointFailure.MISMATCH,
         )
     return model.eval()
 
@@ -246,7 +269,10 @@ def _safe_load_state_dict(
     try:
         return _build_and_load(cfg, sd, fused=fused, where=where)
     except RuntimeError as exc:  # shape mismatch from load_state_dict
-        raise CheckpointError(f"{where}: weights do not match the architecture: {exc}") from exc
+        raise CheckpointError(
+            f"{where}: weights do not match the architecture: {exc}",
+            failure=CheckpointFailure.MISMATCH,
+        ) from exc
 
 
 def load_ultralytics_pt(path: str | Path) -> LoadedCheckpoint:
@@ -277,7 +303,8 @@ def checkpoint_from_object(obj: Any, *, where: str) -> LoadedCheckpoint:
     except (TypeError, AttributeError, ValueError, KeyError, IndexError, RuntimeError) as exc:
         # a well-formed pickle whose contents do not have the expected structure
         raise CheckpointError(
-            f"{where}: unexpected checkpoint structure ({type(exc).__name__}: {exc})"
+            f"{where}: unexpected checkpoint structure ({type(exc).__name__}: {exc})",
+            failure=CheckpointFailure.CORRUPT,
         ) from exc
 
 
@@ -298,7 +325,8 @@ def _from_object(obj: Any, p: str) -> LoadedCheckpoint:
     if not isinstance(model_obj, Placeholder):
         raise CheckpointError(
             f"{p}: expected an ultralytics checkpoint (a dict with a 'model' DetectionModel) or a "
-            f"state_dict, got {type(model_obj).__name__}"
+            f"state_dict, got {type(model_obj).__name__}",
+            failure=CheckpointFailure.FORMAT,
         )
     cls_name = model_obj.qualname.rsplit(".", 1)[-1]
     layers = _layer_classes(model_obj)
@@ -313,23 +341,32 @@ def _from_object(obj: Any, p: str) -> LoadedCheckpoint:
         )
         raise CheckpointError(
             f"{p}: this checkpoint holds a {held!r} model ({model_obj.qualname}, head {head_name or '?'}); "
-            "only 'detect' models are supported"
+            "only 'detect' models are supported",
+            failure=CheckpointFailure.WRONG_TASK,
         )
     st = model_obj.state
     sd = _module_state_dict(model_obj)
     head_obj = ((st.get("_modules") or {}).get("model")).state["_modules"][str(len(layers) - 1)]  # type: ignore[union-attr]
     head_state = head_obj.state if isinstance(head_obj, Placeholder) else {}
     if head_state.get("end2end") or head_state.get("_end2end"):
-        raise CheckpointError(f"{p}: end-to-end (NMS-free) heads are not supported")
+        raise CheckpointError(
+            f"{p}: end-to-end (NMS-free) heads are not supported",
+            failure=CheckpointFailure.UNSUPPORTED,
+        )
     nc_any = st.get("nc", head_state.get("nc"))
     yaml = st.get("yaml")
     if not isinstance(yaml, Mapping):
-        raise CheckpointError(f"{p}: checkpoint model has no 'yaml' architecture description")
+        raise CheckpointError(
+            f"{p}: checkpoint model has no 'yaml' architecture description",
+            failure=CheckpointFailure.METADATA,
+        )
     try:
         nc = int(nc_any if nc_any is not None else yaml["nc"])
         reg_max = int(head_state.get("reg_max", 16))
     except (KeyError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"{p}: checkpoint does not state nc/reg_max") from exc
+        raise CheckpointError(
+            f"{p}: checkpoint does not state nc/reg_max", failure=CheckpointFailure.METADATA
+        ) from exc
     cfg = _config_from_yaml(yaml, nc, reg_max)
     fused = not any(".bn." in k for k in sd) and any(k.endswith(".conv.bias") for k in sd)
     model = _safe_load_state_dict(cfg, sd, fused=fused, where=str(p))
@@ -337,7 +374,8 @@ def _from_object(obj: Any, p: str) -> LoadedCheckpoint:
     if isinstance(stride, Tensor) and not torch.equal(stride.float().flatten(), model.stride):
         raise CheckpointError(
             f"{p}: checkpoint stride {stride.tolist()} differs from the architecture's "
-            f"{model.stride.tolist()}"
+            f"{model.stride.tolist()}",
+            failure=CheckpointFailure.MISMATCH,
         )
     names = _names_list(st.get("names", top.get("names")), nc)
     imgsz_any = train_args.get("imgsz")
@@ -356,19 +394,25 @@ def _meta_from(path: Path, header: Mapping[str, str] | None) -> dict[str, Any]:
         side = path.with_suffix(".json")
         if not side.is_file():
             raise CheckpointError(
-                f"{path}: no spotlight metadata (neither in the safetensors header nor in {side.name})"
+                f"{path}: no spotlight metadata (neither in the safetensors header nor in {side.name})",
+                failure=CheckpointFailure.METADATA,
             )
         text = side.read_text(encoding="utf-8")
     try:
         meta = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise CheckpointError(f"{path}: metadata is not valid JSON: {exc}") from exc
+        raise CheckpointError(
+            f"{path}: metadata is not valid JSON: {exc}", failure=CheckpointFailure.METADATA
+        ) from exc
     if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
-        raise CheckpointError(f"{path}: metadata format is not {FORMAT_NAME!r}")
+        raise CheckpointError(
+            f"{path}: metadata format is not {FORMAT_NAME!r}", failure=CheckpointFailure.METADATA
+        )
     if int(meta.get("format_version", 0)) > FORMAT_VERSION:
         raise CheckpointError(
             f"{path}: metadata format_version {meta.get('format_version')} is newer than this "
-            f"library's {FORMAT_VERSION}"
+            f"library's {FORMAT_VERSION}",
+            failure=CheckpointFailure.METADATA,
         )
     return meta
 
@@ -385,7 +429,7 @@ def load_safetensors(path: str | Path) -> LoadedCheckpoint:
     """
     p = Path(path)
     if not p.is_file():
-        raise CheckpointError(f"checkpoint not found: {p}")
+        raise CheckpointError(f"checkpoint not found: {p}", failure=CheckpointFailure.NOT_FOUND)
     from safetensors import safe_open
 
     try:
@@ -393,20 +437,28 @@ def load_safetensors(path: str | Path) -> LoadedCheckpoint:
             header = f.metadata()
             sd = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118 (safe_open API)
     except Exception as exc:  # safetensors raises its own untyped errors
-        raise CheckpointError(f"{p}: not a valid safetensors file ({exc})") from exc
+        raise CheckpointError(
+            f"{p}: not a valid safetensors file ({exc})", failure=CheckpointFailure.FORMAT
+        ) from exc
     meta = _meta_from(p, header)
     task = meta.get("task", "detect")
     if task != "detect":
         raise CheckpointError(
-            f"{p}: this checkpoint holds a {task!r} model; only 'detect' is supported"
+            f"{p}: this checkpoint holds a {task!r} model; only 'detect' is supported",
+            failure=CheckpointFailure.WRONG_TASK,
         )
     try:
         cfg = ModelConfig.from_dict(meta["model"])
         names = [str(n) for n in meta["names"]]
     except (KeyError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"{p}: metadata lacks a valid 'model'/'names' entry ({exc})") from exc
+        raise CheckpointError(
+            f"{p}: metadata lacks a valid 'model'/'names' entry ({exc})",
+            failure=CheckpointFailure.METADATA,
+        ) from exc
     if len(names) != cfg.nc:
-        raise CheckpointError(f"{p}: {len(names)} names for nc={cfg.nc}")
+        raise CheckpointError(
+            f"{p}: {len(names)} names for nc={cfg.nc}", failure=CheckpointFailure.MISMATCH
+        )
     model = _safe_load_state_dict(cfg, sd, fused=bool(meta.get("fused", False)), where=str(p))
     imgsz = meta.get("imgsz")
     return LoadedCheckpoint(
@@ -479,7 +531,7 @@ def load_checkpoint(path: str | Path) -> LoadedCheckpoint:
     """
     p = Path(path)
     if not p.is_file():
-        raise CheckpointError(f"checkpoint not found: {p}")
+        raise CheckpointError(f"checkpoint not found: {p}", failure=CheckpointFailure.NOT_FOUND)
     if zipfile.is_zipfile(p):
         return load_ultralytics_pt(p)
     with p.open("rb") as fh:
@@ -488,7 +540,8 @@ def load_checkpoint(path: str | Path) -> LoadedCheckpoint:
         return load_safetensors(p)
     raise CheckpointError(
         f"{p}: unknown checkpoint format (expected an ultralytics/torch .pt zip archive or "
-        ".safetensors with spotlight metadata)"
+        ".safetensors with spotlight metadata)",
+        failure=CheckpointFailure.FORMAT,
     )
 
 
@@ -504,7 +557,8 @@ def packaged_weights() -> Iterator[Path]:
         raise CheckpointError(
             "the packaged default detector weights (spotlight/detect/weights/"
             "default.safetensors) are not installed in this build; load a checkpoint with "
-            "YoloDetector.from_checkpoint(path)"
+            "YoloDetector.from_checkpoint(path)",
+            failure=CheckpointFailure.NOT_FOUND,
         )
     with importlib.resources.as_file(res) as p:
         yield p

@@ -19,7 +19,7 @@ from spotlight._typing import ImageU8
 from spotlight.detect._base import DetectorBase
 from spotlight.detect._fast import as_plain_conv, split_c2f
 from spotlight.detect._model import Detect, YoloV8, make_anchors
-from spotlight.errors import CheckpointError, InvalidInputError
+from spotlight.errors import CheckpointError, CheckpointFailure, InvalidInputError
 
 __all__ = ["OnnxDetector", "export_onnx"]
 
@@ -190,7 +190,7 @@ class OnnxDetector(DetectorBase):
         ort = require("onnxruntime", extra="onnx")
         p = Path(path)
         if not p.is_file():
-            raise CheckpointError(f"ONNX model not found: {p}")
+            raise CheckpointError(f"ONNX model not found: {p}", failure=CheckpointFailure.NOT_FOUND)
         opts = ort.SessionOptions()
         opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         if threads is not None:
@@ -205,14 +205,19 @@ class OnnxDetector(DetectorBase):
                 str(p), sess_options=opts, providers=providers or ["CPUExecutionProvider"]
             )
         except Exception as exc:  # onnxruntime raises its own untyped errors
-            raise CheckpointError(f"{p}: onnxruntime cannot load it ({exc})") from exc
+            raise CheckpointError(
+                f"{p}: onnxruntime cannot load it ({exc})", failure=CheckpointFailure.FORMAT
+            ) from exc
         meta: dict[str, str] = dict(self.session.get_modelmeta().custom_metadata_map)
         inp = self.session.get_inputs()[0]
         out = self.session.get_outputs()[0]
         self._input_name = inp.name
         shape = list(inp.shape)
         if len(shape) != 4:
-            raise CheckpointError(f"{p}: input has shape {shape}, expected (B, 3, H, W)")
+            raise CheckpointError(
+                f"{p}: input has shape {shape}, expected (B, 3, H, W)",
+                failure=CheckpointFailure.UNSUPPORTED,
+            )
         self._fixed: tuple[int, int] | None = (
             (int(shape[2]), int(shape[3]))
             if isinstance(shape[2], int) and isinstance(shape[3], int)
@@ -229,17 +234,24 @@ class OnnxDetector(DetectorBase):
             )
         except (ValueError, SyntaxError, TypeError) as exc:
             raise CheckpointError(
-                f"{p}: unreadable names/stride metadata in the ONNX file"
+                f"{p}: unreadable names/stride metadata in the ONNX file",
+                failure=CheckpointFailure.METADATA,
             ) from exc
         out_rows = out.shape[1] if len(out.shape) == 3 else None
         if names is None:
             if meta_names is None:
                 if not isinstance(out_rows, int):
-                    raise CheckpointError(f"{p}: no class names in the metadata; pass names=")
+                    raise CheckpointError(
+                        f"{p}: no class names in the metadata; pass names=",
+                        failure=CheckpointFailure.METADATA,
+                    )
                 meta_names = [f"class{k}" for k in range(out_rows - 4)]
             names = [str(n) for n in meta_names]
         if isinstance(out_rows, int) and out_rows != 4 + len(names):
-            raise CheckpointError(f"{p}: output has {out_rows} rows, expected 4 + {len(names)}")
+            raise CheckpointError(
+                f"{p}: output has {out_rows} rows, expected 4 + {len(names)}",
+                failure=CheckpointFailure.MISMATCH,
+            )
         self._names = list(names)
         self._stride = int(max(stride))
         self.path = p

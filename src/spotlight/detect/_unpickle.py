@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from spotlight.errors import CheckpointError, UnsafeCheckpointError
+from spotlight.errors import CheckpointError, CheckpointFailure, UnsafeCheckpointError
 
 __all__ = ["Placeholder", "RestrictedUnpickler", "read_torch_pickle", "unpickle_bytes"]
 
@@ -129,27 +129,39 @@ def _rebuild_tensor(
     metadata: Any = None,
 ) -> Tensor:
     if not isinstance(storage, Tensor) or storage.dim() != 1:
-        raise CheckpointError("corrupt checkpoint: tensor without a storage")
+        raise CheckpointError(
+            "corrupt checkpoint: tensor without a storage", failure=CheckpointFailure.CORRUPT
+        )
     try:
         offset = int(storage_offset)
         shape = tuple(int(s) for s in size)
         strides = tuple(int(s) for s in stride)
     except (TypeError, ValueError) as exc:
-        raise CheckpointError("corrupt checkpoint: bad tensor size/stride") from exc
+        raise CheckpointError(
+            "corrupt checkpoint: bad tensor size/stride", failure=CheckpointFailure.CORRUPT
+        ) from exc
     if len(shape) != len(strides) or offset < 0 or any(s < 0 for s in shape + strides):
-        raise CheckpointError("corrupt checkpoint: bad tensor size/stride")
+        raise CheckpointError(
+            "corrupt checkpoint: bad tensor size/stride", failure=CheckpointFailure.CORRUPT
+        )
     if math.prod(shape) > 0:
         last = offset + sum((n - 1) * st for n, st in zip(shape, strides, strict=True))
         if last >= storage.numel():
-            raise CheckpointError("corrupt checkpoint: tensor exceeds its storage")
+            raise CheckpointError(
+                "corrupt checkpoint: tensor exceeds its storage", failure=CheckpointFailure.CORRUPT
+            )
     elif offset > storage.numel():
-        raise CheckpointError("corrupt checkpoint: tensor exceeds its storage")
+        raise CheckpointError(
+            "corrupt checkpoint: tensor exceeds its storage", failure=CheckpointFailure.CORRUPT
+        )
     return storage.as_strided(shape, strides, offset)
 
 
 def _rebuild_parameter(data: Any, requires_grad: Any = False, backward_hooks: Any = None) -> Tensor:
     if not isinstance(data, Tensor):
-        raise CheckpointError("corrupt checkpoint: parameter without a tensor")
+        raise CheckpointError(
+            "corrupt checkpoint: parameter without a tensor", failure=CheckpointFailure.CORRUPT
+        )
     return data
 
 
@@ -232,10 +244,16 @@ class RestrictedUnpickler(pickle.Unpickler):
     def persistent_load(self, pid: Any) -> Any:
         """Resolve a ``('storage', type, key, location, numel)`` record to a flat tensor."""
         if not (isinstance(pid, tuple) and len(pid) == 5 and pid[0] == "storage"):
-            raise CheckpointError(f"corrupt checkpoint: unexpected persistent id {pid!r:.80}")
+            raise CheckpointError(
+                f"corrupt checkpoint: unexpected persistent id {pid!r:.80}",
+                failure=CheckpointFailure.CORRUPT,
+            )
         _, stype, key, _location, numel = pid
         if not isinstance(stype, _StorageType):
-            raise CheckpointError(f"corrupt checkpoint: unknown storage type {stype!r:.80}")
+            raise CheckpointError(
+                f"corrupt checkpoint: unknown storage type {stype!r:.80}",
+                failure=CheckpointFailure.CORRUPT,
+            )
         key = str(key)
         cached = self._storages.get(key)
         if cached is not None:
@@ -244,7 +262,8 @@ class RestrictedUnpickler(pickle.Unpickler):
         itemsize = torch.empty((), dtype=stype.dtype).element_size()
         if not isinstance(numel, int) or numel < 0 or len(raw) < numel * itemsize:
             raise CheckpointError(
-                f"corrupt checkpoint: storage {key} has {len(raw)} bytes, expected {numel} × {itemsize}"
+                f"corrupt checkpoint: storage {key} has {len(raw)} bytes, expected {numel} × {itemsize}",
+                failure=CheckpointFailure.CORRUPT,
             )
         buf = bytearray(raw[: numel * itemsize])
         flat = (
@@ -271,7 +290,7 @@ def read_torch_pickle(path: str | Path) -> Any:
     """
     p = Path(path)
     if not p.is_file():
-        raise CheckpointError(f"checkpoint not found: {p}")
+        raise CheckpointError(f"checkpoint not found: {p}", failure=CheckpointFailure.NOT_FOUND)
     try:
         zf = zipfile.ZipFile(p)
     except zipfile.BadZipFile as exc:
@@ -284,7 +303,8 @@ def read_torch_pickle(path: str | Path) -> Any:
             else ""
         )
         raise CheckpointError(
-            f"{p}: not a torch zip checkpoint (expected a zip archive with <name>/data.pkl){hint}"
+            f"{p}: not a torch zip checkpoint (expected a zip archive with <name>/data.pkl){hint}",
+            failure=CheckpointFailure.FORMAT,
         ) from exc
     with zf:
         names = zf.namelist()
@@ -295,23 +315,35 @@ def read_torch_pickle(path: str | Path) -> Any:
                 if any(n.endswith("/constants.pkl") for n in names)
                 else "no data.pkl"
             )
-            raise CheckpointError(f"{p}: not a torch checkpoint ({what}); expected <name>/data.pkl")
+            raise CheckpointError(
+                f"{p}: not a torch checkpoint ({what}); expected <name>/data.pkl",
+                failure=CheckpointFailure.FORMAT,
+            )
         prefix = pkls[0][: -len("data.pkl")]
         order = f"{prefix}byteorder"
         if order in names and zf.read(order).strip() not in {b"little", b""}:
-            raise CheckpointError(f"{p}: big-endian checkpoints are not supported")
+            raise CheckpointError(
+                f"{p}: big-endian checkpoints are not supported",
+                failure=CheckpointFailure.UNSUPPORTED,
+            )
         member_names = set(names)
 
         def read_record(key: str) -> bytes:
             member = f"{prefix}data/{key}"
             if member not in member_names:
-                raise CheckpointError(f"{p}: corrupt checkpoint, storage record {member} missing")
+                raise CheckpointError(
+                    f"{p}: corrupt checkpoint, storage record {member} missing",
+                    failure=CheckpointFailure.CORRUPT,
+                )
             return zf.read(member)
 
         try:
             data = zf.read(pkls[0])
         except (zipfile.BadZipFile, ValueError, OSError) as exc:
-            raise CheckpointError(f"{p}: corrupt checkpoint ({type(exc).__name__}: {exc})") from exc
+            raise CheckpointError(
+                f"{p}: corrupt checkpoint ({type(exc).__name__}: {exc})",
+                failure=CheckpointFailure.CORRUPT,
+            ) from exc
         return unpickle_bytes(data, read_record, where=str(p))
 
 
@@ -336,4 +368,7 @@ def unpickle_bytes(
     except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, ValueError, TypeError,
             AttributeError, IndexError, KeyError, RuntimeError, OverflowError,
             MemoryError) as exc:  # fmt: skip
-        raise CheckpointError(f"{where}: corrupt checkpoint ({type(exc).__name__}: {exc})") from exc
+        raise CheckpointError(
+            f"{where}: corrupt checkpoint ({type(exc).__name__}: {exc})",
+            failure=CheckpointFailure.CORRUPT,
+        ) from exc
