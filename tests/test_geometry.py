@@ -152,14 +152,15 @@ def test_intrinsics_scaling_matches_resize_convention() -> None:
 )
 def test_intrinsics_reject_bad_values(kwargs, argument) -> None:
     base = {"fx": 500.0, "fy": 500.0, "cx": 320.0, "cy": 240.0, "width": 640, "height": 480}
-    with pytest.raises(InvalidInputError, match=argument) as info:
+    with pytest.raises(InvalidInputError) as info:
         CameraIntrinsics(**{**base, **kwargs})
     assert info.value.argument == argument
 
 
 def test_from_fov_rejects_impossible_angles() -> None:
-    with pytest.raises(InvalidInputError, match="hfov_deg"):
+    with pytest.raises(InvalidInputError) as err:
         CameraIntrinsics.from_fov(640, 480, hfov_deg=180)
+    assert err.value.argument == "hfov_deg"
 
 
 def test_points_from_depth_drops_missing_and_matches_unproject() -> None:
@@ -171,10 +172,12 @@ def test_points_from_depth_drops_missing_and_matches_unproject() -> None:
     assert pts.shape == (10, 3)
     np.testing.assert_allclose(pts[-1], cam.unproject([[3.0, 2.0]], [2.0])[0])
     assert points_from_depth(depth, cam.K, stride=2).shape == (3, 3)
-    with pytest.raises(InvalidInputError, match="stride"):
+    with pytest.raises(InvalidInputError) as err:
         points_from_depth(depth, cam.K, stride=0)
-    with pytest.raises(InvalidInputError, match="depth"):
+    assert err.value.argument == "stride"
+    with pytest.raises(InvalidInputError) as err:
         points_from_depth(np.ones(3), cam.K)
+    assert err.value.argument == "depth"
 
 
 def test_look_at_points_optical_axis_at_target_with_image_down_along_minus_up() -> None:
@@ -186,8 +189,9 @@ def test_look_at_points_optical_axis_at_target_with_image_down_along_minus_up() 
     # straight down still works
     T2 = look_at([0, 0, 2], [0, 0, 0])
     np.testing.assert_allclose(T2.rotation[:, 2], [0, 0, -1], atol=1e-12)
-    with pytest.raises(InvalidInputError, match="target"):
+    with pytest.raises(InvalidInputError) as err:
         look_at([0, 0, 0], [0, 0, 0])
+    assert err.value.argument == "target"
 
 
 @settings(max_examples=50)
@@ -210,8 +214,9 @@ def test_orthonormal_basis_on_a_wall_has_vertical_up() -> None:
 def test_rotation_about_axis_rotates_by_the_right_hand_rule() -> None:
     R = rotation_about_axis([0, 0, 2.0], np.pi / 2)
     np.testing.assert_allclose(R @ [1, 0, 0], [0, 1, 0], atol=1e-12)
-    with pytest.raises(InvalidInputError, match="axis"):
+    with pytest.raises(InvalidInputError) as err:
         rotation_about_axis([0, 0, 0], 1.0)
+    assert err.value.argument == "axis"
 
 
 def test_plane_from_points_and_ray_intersection() -> None:
@@ -223,7 +228,8 @@ def test_plane_from_points_and_ray_intersection() -> None:
     np.testing.assert_allclose(hit, [0.2, 0.3, 1.0])
     assert intersect_ray_plane([0, 0, 0.0], [1.0, 0, 0], n, d) is None
     assert intersect_ray_plane([0, 0, 2.0], [0, 0, 1.0], n, d) is None
-    with pytest.raises(InvalidInputError, match="collinear"):
+    with pytest.raises(InvalidInputError) as err:
         plane_from_points([[0, 0, 0], [1, 1, 1], [2, 2, 2.0]])
+    assert err.value.argument == "points"  # collinear
     with pytest.raises(InvalidInputError, match="at least 3"):
         plane_from_points(pts[:2])

@@ -33,8 +33,9 @@ def test_target_point_accepts_poses_points_and_elements() -> None:
     np.testing.assert_allclose(target_point(WALL_SWITCH), WALL_SWITCH.center)
     np.testing.assert_allclose(target_point(Element()), WALL_SWITCH.center)
     np.testing.assert_allclose(target_point([1, 2, 3]), [1, 2, 3])
-    with pytest.raises(InvalidInputError, match="target"):
+    with pytest.raises(InvalidInputError) as err:
         target_point("switch 1")
+    assert err.value.argument == "target"
 
 
 def test_close_up_distance_backs_off_for_large_elements() -> None:
@@ -44,8 +45,9 @@ def test_close_up_distance_backs_off_for_large_elements() -> None:
     )  # a plain switch: the paper's 30 cm
     d = close_up_distance(0.17, fov, fill=0.3, minimum=0.3)  # a four-gang plate
     assert 0.17 / (2 * d * math.tan(fov / 2)) == pytest.approx(0.3)
-    with pytest.raises(InvalidInputError, match="fill"):
+    with pytest.raises(InvalidInputError) as err:
         close_up_distance(0.1, fov, fill=0.0, minimum=0.3)
+    assert err.value.argument == "fill"
 
 
 def test_metric_size_and_fov() -> None:

@@ -52,33 +52,45 @@ def test_box_geometry() -> None:
 
 
 @pytest.mark.parametrize(
-    "xyxy",
-    [(0, 0, 0, 10), (5, 0, 1, 10), (0, 0, 10, float("nan")), (0, float("inf"), 10, 10)],
+    ("xyxy", "argument"),
+    [
+        ((0, 0, 0, 10), "bbox"),
+        ((5, 0, 1, 10), "bbox"),
+        ((0, 0, 10, float("nan")), "bbox.y2"),
+        ((0, float("inf"), 10, 10), "bbox.y1"),
+    ],
     ids=["zero-width", "inverted", "nan", "inf"],
 )
-def test_bad_boxes_are_rejected(xyxy) -> None:
-    with pytest.raises(InvalidInputError, match="bbox"):
+def test_bad_boxes_are_rejected(xyxy, argument) -> None:
+    with pytest.raises(InvalidInputError) as err:
         BBox(*xyxy)
+    assert err.value.argument == argument
 
 
 def test_box_operations_reject_impossible_results() -> None:
-    with pytest.raises(InvalidInputError, match="overlap"):
+    with pytest.raises(InvalidInputError) as err:
         BBox(700, 10, 800, 20).clip(640, 480)
-    with pytest.raises(InvalidInputError, match="factor"):
+    assert err.value.argument == "bbox"  # the clipped box would not overlap the image
+    with pytest.raises(InvalidInputError) as err:
         BBox(0, 0, 10, 10).expand(-1.0)
-    with pytest.raises(InvalidInputError, match="xyxy"):
+    assert err.value.argument == "factor"
+    with pytest.raises(InvalidInputError) as err:
         BBox.from_xyxy([1, 2, 3])
+    assert err.value.argument == "xyxy"
 
 
 def test_detection_validates_fields() -> None:
     d = Detection(BBox(0, 0, 1, 1), 0.5, 2, "switch")
     assert d.class_id == 2
-    with pytest.raises(InvalidInputError, match="score"):
+    with pytest.raises(InvalidInputError) as err:
         Detection(BBox(0, 0, 1, 1), 1.5)
-    with pytest.raises(InvalidInputError, match="class_id"):
+    assert err.value.argument == "score"
+    with pytest.raises(InvalidInputError) as err:
         Detection(BBox(0, 0, 1, 1), 0.5, -1)
-    with pytest.raises(InvalidInputError, match="bbox"):
+    assert err.value.argument == "class_id"
+    with pytest.raises(InvalidInputError) as err:
         Detection((0, 0, 1, 1), 0.5)  # type: ignore[arg-type]
+    assert err.value.argument == "bbox"
 
 
 def _frame(depth: np.ndarray, **kwargs) -> RGBDFrame:
@@ -114,8 +126,9 @@ def test_frame_accepts_uint16_millimetres_with_explicit_scale() -> None:
     frame = _frame(depth_mm, depth_scale=0.001)
     assert frame.depth.dtype == np.float32
     np.testing.assert_allclose(frame.depth, 1.5)
-    with pytest.raises(InvalidInputError, match="depth_scale"):
+    with pytest.raises(InvalidInputError) as err:
         _frame(depth_mm)
+    assert err.value.argument == "depth_scale"
 
 
 def test_frame_is_immutable_and_converts_gray() -> None:
@@ -150,7 +163,7 @@ def test_frame_rejects_bad_input(change, argument) -> None:
         "T_world_camera": np.eye(4),
         **change,
     }
-    with pytest.raises(InvalidInputError, match=argument) as info:
+    with pytest.raises(InvalidInputError) as info:
         RGBDFrame(**kwargs)
     assert info.value.argument == argument
 
@@ -163,10 +176,12 @@ def test_element_pose_normalises_and_measures() -> None:
     assert a.angle_to(b) == pytest.approx(np.pi / 2)
     assert a == ElementPose([0, 0, 1.0], [0, 0, 1.0])
     assert len({a, ElementPose([0, 0, 1.0], [0, 0, 1.0])}) == 1
-    with pytest.raises(InvalidInputError, match="normal"):
+    with pytest.raises(InvalidInputError) as err:
         ElementPose([0, 0, 0], [0, 0, 0])
-    with pytest.raises(InvalidInputError, match="center"):
+    assert err.value.argument == "normal"
+    with pytest.raises(InvalidInputError) as err:
         ElementPose([0, np.nan, 0], [0, 0, 1])
+    assert err.value.argument == "center"
 
 
 def test_motion_primitive_scenefun3d_roundtrip() -> None:
@@ -194,17 +209,20 @@ def test_motion_primitive_scenefun3d_roundtrip() -> None:
 )
 def test_motion_primitive_rejects_bad_input(kwargs, argument) -> None:
     base = {"type": MotionType.TRANSLATION, "axis": [1, 0, 0], "origin": [0, 0, 0]}
-    with pytest.raises(InvalidInputError, match=argument):
+    with pytest.raises(InvalidInputError) as err:
         MotionPrimitive(**{**base, **kwargs})
+    assert err.value.argument == argument
 
 
 def test_scenefun3d_record_errors() -> None:
-    with pytest.raises(InvalidInputError, match="motion_dir"):
+    with pytest.raises(InvalidInputError) as err:
         MotionPrimitive.from_scenefun3d({"motion_type": "rot", "motion_origin": [0, 0, 0]})
-    with pytest.raises(InvalidInputError, match="motion_type"):
+    assert err.value.argument == "record.motion_dir"
+    with pytest.raises(InvalidInputError) as err:
         MotionPrimitive.from_scenefun3d(
             {"motion_type": "slide", "motion_dir": [1, 0, 0], "motion_origin": [0, 0, 0]}
         )
+    assert err.value.argument == "record.motion_type"
 
 
 @pytest.mark.parametrize("bad", [0, -3, 1.0, True, "2", None])

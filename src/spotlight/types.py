@@ -427,11 +427,11 @@ class MotionPrimitive:
         inverse = {v: k for k, v in _SCENEFUN3D_TYPES.items()}
         for key in ("motion_type", "motion_dir", "motion_origin"):
             if key not in record:
-                raise InvalidInputError(f"record: missing key {key!r}", argument="record")
+                raise InvalidInputError(f"record: missing key {key!r}", argument=f"record.{key}")
         if record["motion_type"] not in inverse:
             raise InvalidInputError(
                 f"record: motion_type must be 'trans' or 'rot', got {record['motion_type']!r}",
-                argument="record",
+                argument="record.motion_type",
             )
         return cls(inverse[record["motion_type"]], record["motion_dir"], record["motion_origin"])
 

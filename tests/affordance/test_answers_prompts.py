@@ -85,5 +85,6 @@ def test_default_prompts_list_the_vocabulary() -> None:
 def test_variants() -> None:
     assert affordance_prompt("paper") == PAPER_AFFORDANCE_PROMPT
     assert state_change_prompt() == STATE_CHANGE_PROMPT
-    with pytest.raises(InvalidInputError, match="variant"):
+    with pytest.raises(InvalidInputError) as err:
         affordance_prompt("fancy")  # type: ignore[arg-type]
+    assert err.value.argument == "variant"

@@ -120,8 +120,9 @@ def test_transport_errors_not_reasked(image: np.ndarray) -> None:
 
 
 def test_bad_crop(image: np.ndarray) -> None:
-    with pytest.raises(InvalidInputError, match="crop"):
+    with pytest.raises(InvalidInputError) as err:
         predict_affordance(Scripted(GOOD), image.astype(np.float32))
+    assert err.value.argument == "crop"
     with pytest.raises(ValidationError, match="max_reasks"):
         AffordanceConfig(max_reasks=-1)
 
@@ -189,12 +190,15 @@ def test_photometric_change(rng: np.random.Generator, exposure: float) -> None:
 
 
 def test_photometric_bad_input(image: np.ndarray) -> None:
-    with pytest.raises(InvalidInputError, match="after"):
+    with pytest.raises(InvalidInputError) as err:
         photometric_change(image, image[:10])
-    with pytest.raises(InvalidInputError, match="region"):
+    assert err.value.argument == "after"
+    with pytest.raises(InvalidInputError) as err:
         photometric_change(image, image, (0, 0, 5, 5))  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="bbox"):
+    assert err.value.argument == "region"
+    with pytest.raises(InvalidInputError) as err:
         photometric_change(image, image, BBox(1000, 1000, 1010, 1010))
+    assert err.value.argument == "bbox"
 
 
 def test_query_state_change_with_and_without_precheck(rng: np.random.Generator) -> None:
@@ -302,10 +306,12 @@ def test_cache_ignores_corrupt_record(
 
 
 def test_cache_bad_args(tmp_path: Path) -> None:
-    with pytest.raises(InvalidInputError, match="mode"):
+    with pytest.raises(InvalidInputError) as err:
         CachedVLMClient(Scripted("x"), tmp_path, mode="sometimes")  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="client"):
+    assert err.value.argument == "mode"
+    with pytest.raises(InvalidInputError) as err:
         CachedVLMClient(None, tmp_path)
+    assert err.value.argument == "client"
 
 
 def test_cache_over_http_costs_nothing_on_rerun(

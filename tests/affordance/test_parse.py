@@ -310,8 +310,9 @@ def test_parse_affordance_refuses_to_guess(text: str, fragment: str) -> None:
 
 
 def test_parse_affordance_non_str() -> None:
-    with pytest.raises(InvalidInputError, match="text"):
+    with pytest.raises(InvalidInputError) as err:
         parse_affordance(None)  # type: ignore[arg-type]
+    assert err.value.argument == "text"
 
 
 STATE_CASES: list[tuple[str, str, str]] = [

@@ -155,14 +155,18 @@ def test_unsupported_combinations(a: SwitchAffordance, fragment: str) -> None:
 
 def test_bad_arguments() -> None:
     a = aff("push_button", 1, "single", "none")
-    with pytest.raises(InvalidInputError, match="offset"):
+    with pytest.raises(InvalidInputError) as err:
         motion_primitives(a, WALL, offset=0)
-    with pytest.raises(InvalidInputError, match="up"):
+    assert err.value.argument == "offset"
+    with pytest.raises(InvalidInputError) as err:
         motion_primitives(a, WALL, up=(0, 0, 0))
-    with pytest.raises(InvalidInputError, match="pose"):
+    assert err.value.argument == "up"
+    with pytest.raises(InvalidInputError) as err:
         motion_primitives(a, (0, 0, 0))  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="affordance"):
+    assert err.value.argument == "pose"
+    with pytest.raises(InvalidInputError) as err:
         motion_primitives({"switch_type": "rocker"}, WALL)  # type: ignore[arg-type]
+    assert err.value.argument == "affordance"
 
 
 def test_custom_offset_scales() -> None:

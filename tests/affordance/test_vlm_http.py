@@ -407,17 +407,21 @@ def test_bad_image_is_invalid_input(stub: StubServer, bad: Any) -> None:
 
 
 def test_bad_arguments(stub: StubServer, image: np.ndarray) -> None:
-    with pytest.raises(InvalidInputError, match="base_url"):
+    with pytest.raises(InvalidInputError) as err:
         OpenAICompatibleClient(base_url="localhost:8000", model="m")
+    assert err.value.argument == "base_url"
     with pytest.raises(ValidationError, match="timeout_s"):
         OpenAICompatibleClient(base_url=stub.url, model="m", config=VLMClientConfig(timeout_s=0))
     with make(stub) as c:
-        with pytest.raises(InvalidInputError, match="images"):
+        with pytest.raises(InvalidInputError) as err:
             c.complete("x", image)  # a bare array, not a list
-        with pytest.raises(InvalidInputError, match="prompt"):
+        assert err.value.argument == "images"
+        with pytest.raises(InvalidInputError) as err:
             c.complete("", [image])
-        with pytest.raises(InvalidInputError, match="schema"):
+        assert err.value.argument == "prompt"
+        with pytest.raises(InvalidInputError) as err:
             c.complete("x", [image], schema="json")  # type: ignore[arg-type]
+        assert err.value.argument == "schema"
 
 
 @pytest.mark.parametrize("cls", [OpenAICompatibleClient, AsyncOpenAICompatibleClient])
@@ -448,7 +452,7 @@ def test_bad_constructor_arguments_name_the_argument(
     stub: StubServer, cls: type, kwargs: dict[str, Any], argument: str
 ) -> None:
     args: dict[str, Any] = {"base_url": stub.url, "model": "m", "api_key": "k", **kwargs}
-    with pytest.raises(InvalidInputError, match=argument) as info:
+    with pytest.raises(InvalidInputError) as info:
         cls(**args)
     assert info.value.argument == argument
 
@@ -557,8 +561,9 @@ def test_complete_many_errors(stub: StubServer, image: np.ndarray) -> None:
     stub.reply(Reply(400, {"error": {"message": "bad"}}))
     with make(stub) as c, pytest.raises(VLMError):
         complete_many(c, [("x", [image])], max_concurrency=1)
-    with pytest.raises(InvalidInputError, match="requests"):
+    with pytest.raises(InvalidInputError) as err:
         complete_many(c, ["nope"])  # type: ignore[list-item]
+    assert err.value.argument == "requests"
 
 
 def test_async_client(stub: StubServer, image: np.ndarray) -> None:

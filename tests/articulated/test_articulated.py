@@ -160,16 +160,19 @@ def test_drawer_trajectory_is_a_straight_pull() -> None:
 )
 def test_opening_trajectory_rejects_bad_angles(angle: float) -> None:
     art = estimate_articulation(*_front_scene(-0.3)[:3])
-    with pytest.raises(InvalidInputError, match="angle"):
+    with pytest.raises(InvalidInputError) as err:
         opening_trajectory(art, angle=angle)
-    with pytest.raises(InvalidInputError, match="steps"):
+    assert err.value.argument == "angle"
+    with pytest.raises(InvalidInputError) as err:
         opening_trajectory(art, steps=0)
+    assert err.value.argument == "steps"
 
 
 def test_handle_outside_front_and_missing_points_are_reported() -> None:
     frame, front, _, _ = _front_scene(-0.3)
-    with pytest.raises(InvalidInputError, match="handle_bbox"):
+    with pytest.raises(InvalidInputError) as err:
         estimate_articulation(frame, front, BBox(0, 0, 5, 5))
+    assert err.value.argument == "handle_bbox"
     blank = RGBDFrame(frame.rgb, np.zeros_like(frame.depth), frame.intrinsics, frame.T_world_camera)
     inner = BBox(front.x1 + 10, front.y1 + 10, front.x1 + 20, front.y1 + 20)
     with pytest.raises(PoseError) as failed:
@@ -194,8 +197,9 @@ def test_handle_axis_by_pca(rng: np.random.Generator) -> None:
     with pytest.raises(PoseError) as failed:
         handle_axis(bar[:3])
     assert failed.value.failure is PoseFailure.TOO_FEW_POINTS
-    with pytest.raises(InvalidInputError, match="points"):
+    with pytest.raises(InvalidInputError) as err:
         handle_axis(np.full((20, 3), np.nan))
+    assert err.value.argument == "points"
 
 
 def test_gripper_roll_follows_the_authors_rule() -> None:
@@ -221,8 +225,9 @@ def test_match_handles_pairs_by_containment() -> None:
     assert match_handles([], handles) == []
     # a handle half outside every front is not matched
     assert match_handles([BBox(0, 0, 100, 100)], [BBox(90, 0, 110, 10)]) == []
-    with pytest.raises(InvalidInputError, match="min_ioa"):
+    with pytest.raises(InvalidInputError) as err:
         match_handles(doors, handles, min_ioa=2.0)
+    assert err.value.argument == "min_ioa"
 
 
 def test_include_grasp_prepends_the_grasp_pose() -> None:
@@ -250,10 +255,12 @@ def test_apply_opening_moves_the_handle_with_the_front(lateral: float) -> None:
     assert moved.lever == art.lever
     back = apply_opening(moved, -amount)
     np.testing.assert_allclose(back.handle_center, art.handle_center, atol=1e-9)
-    with pytest.raises(InvalidInputError, match="opened"):
+    with pytest.raises(InvalidInputError) as err:
         apply_opening(art, float("nan"))
-    with pytest.raises(InvalidInputError, match="articulation"):
+    assert err.value.argument == "opened"
+    with pytest.raises(InvalidInputError) as err:
         apply_opening("door", 0.1)  # type: ignore[arg-type]
+    assert err.value.argument == "articulation"
 
 
 @settings(max_examples=30, deadline=None)
@@ -315,7 +322,9 @@ def test_locate_handle_from_the_front_around_the_handle_matches_the_articulation
 def test_locate_handle_reports_a_handle_outside_its_front_and_a_bad_threshold() -> None:
     frame, front, handle, _ = _front_scene(-0.3)
     elsewhere = BBox(0, 0, 10, 10)
-    with pytest.raises(InvalidInputError, match="handle_bbox"):
+    with pytest.raises(InvalidInputError) as err:
         locate_handle(frame, elsewhere, handle)
-    with pytest.raises(InvalidInputError, match="plane_threshold"):
+    assert err.value.argument == "handle_bbox"
+    with pytest.raises(InvalidInputError) as err:
         locate_handle(frame, front, handle, plane_threshold=0.0)
+    assert err.value.argument == "plane_threshold"

@@ -175,8 +175,9 @@ def test_bad_boxes_raise(plate: PlateFactory, bbox: tuple[float, ...]) -> None:
     ids=["float", "two-channels", "4d", "empty", "list"],
 )
 def test_bad_images_raise(image: object) -> None:
-    with pytest.raises(InvalidInputError, match="image"):
+    with pytest.raises(InvalidInputError) as err:
         refine_bbox(image, BBox(5, 5, 20, 20))
+    assert err.value.argument == "image"
 
 
 @pytest.mark.parametrize(

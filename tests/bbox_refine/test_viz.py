@@ -32,8 +32,10 @@ def test_plot_refinement_rejects_bad_input(plate: PlateFactory) -> None:
     from spotlight.viz import plot_refinement
 
     img, truth = plate()
-    with pytest.raises(InvalidInputError, match="result"):
+    with pytest.raises(InvalidInputError) as err:
         plot_refinement(img, object())  # type: ignore[arg-type]
+    assert err.value.argument == "result"
     res = refine_bbox(img, truth)
-    with pytest.raises(InvalidInputError, match="image"):
+    with pytest.raises(InvalidInputError) as err:
         plot_refinement(np.zeros((4, 4), np.float32), res)
+    assert err.value.argument == "image"

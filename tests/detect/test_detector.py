@@ -137,8 +137,9 @@ def test_bad_inputs(detector: YoloDetector, image: Any, kwargs: dict, arg: str) 
 
 
 def test_batch_not_a_sequence(detector: YoloDetector) -> None:
-    with pytest.raises(InvalidInputError, match="images"):
+    with pytest.raises(InvalidInputError) as err:
         detector.detect_batch(np.zeros((64, 64, 3), np.uint8))
+    assert err.value.argument == "images"
 
 
 @pytest.mark.parametrize(
@@ -171,6 +172,7 @@ def test_from_config_for_training() -> None:
     assert det.names == ["a", "b"]
     assert not det.model.fused
     assert torch.equal(det.model.model[0].conv.weight, again.model.model[0].conv.weight)
-    with pytest.raises(InvalidInputError, match="names"):
+    with pytest.raises(InvalidInputError) as err:
         YoloDetector.from_config(scale="n", nc=2, names=["only-one"])
+    assert err.value.argument == "names"
     assert "scale=s" in repr(det)

@@ -129,8 +129,9 @@ def test_runner_cache_is_bounded() -> None:
 
 def test_fast_argument_must_be_bool() -> None:
     det = _tiny()
-    with pytest.raises(InvalidInputError, match="fast"):
+    with pytest.raises(InvalidInputError) as err:
         YoloDetector(det.model, det.names, fast="yes")  # type: ignore[arg-type]
+    assert err.value.argument == "fast"
 
 
 def test_detector_with_frozen_graphs_pickles_and_copies() -> None:

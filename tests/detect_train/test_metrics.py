@@ -135,8 +135,9 @@ def test_bad_input(gt: object, preds: object, arg: str) -> None:
 
 
 def test_bad_conf() -> None:
-    with pytest.raises(InvalidInputError, match="conf"):
+    with pytest.raises(InvalidInputError) as err:
         evaluate_detections({"a": [(0, B)]}, {}, conf=1.5)
+    assert err.value.argument == "conf"
 
 
 def test_pr_curve_figure() -> None:

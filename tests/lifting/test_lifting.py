@@ -85,10 +85,12 @@ def test_single_linkage_property(pts: np.ndarray, t: float) -> None:
 
 
 def test_single_linkage_bad_input() -> None:
-    with pytest.raises(InvalidInputError, match="points"):
+    with pytest.raises(InvalidInputError) as err:
         cluster_single_linkage(np.array([[0.0, np.nan, 0.0]]))
-    with pytest.raises(InvalidInputError, match="distance"):
+    assert err.value.argument == "points"
+    with pytest.raises(InvalidInputError) as err:
         cluster_single_linkage(np.zeros((3, 3)), distance=0)
+    assert err.value.argument == "distance"
     assert cluster_single_linkage(np.zeros((0, 3))).shape == (0,)
 
 
@@ -179,18 +181,24 @@ def test_lift_boxes_array_form_matches() -> None:
 
 def test_bad_inputs() -> None:
     f = _wall_frame((0.8, 0.0, 1.0))
-    with pytest.raises(InvalidInputError, match="detections"):
+    with pytest.raises(InvalidInputError) as err:
         lift_detections([f], [])
-    with pytest.raises(InvalidInputError, match="detections"):
+    assert err.value.argument == "detections"
+    with pytest.raises(InvalidInputError) as err:
         lift_detections([f], [[BBox(0, 0, 1, 1)]])  # type: ignore[list-item]
-    with pytest.raises(InvalidInputError, match="frames"):
+    assert err.value.argument == "detections"
+    with pytest.raises(InvalidInputError) as err:
         lift_detections(["f"], [[]])  # type: ignore[list-item]
-    with pytest.raises(InvalidInputError, match="frame_index"):
+    assert err.value.argument == "frames"
+    with pytest.raises(InvalidInputError) as err:
         lift_boxes([f], [1], [[0, 0, 5, 5]], [0.5])
-    with pytest.raises(InvalidInputError, match="window"):
+    assert err.value.argument == "frame_index"
+    with pytest.raises(InvalidInputError) as err:
         lift_boxes([f], [0], [[0, 0, 5, 5]], [0.5], window=-1)
-    with pytest.raises(InvalidInputError, match="lifted"):
+    assert err.value.argument == "window"
+    with pytest.raises(InvalidInputError) as err:
         cluster_detections("x")  # type: ignore[arg-type]
+    assert err.value.argument == "lifted"
     empty = lift_detections([f], [[]])
     assert isinstance(empty, LiftedDetections)
     assert len(empty) == 0
@@ -237,8 +245,9 @@ def test_dbscan_resists_chaining(rng: np.random.Generator) -> None:
     assert len(set(lab[:1000].tolist())) == 2
     assert lab[0] != lab[500]
     assert cluster_dbscan(pts, min_samples=1).max() == 0
-    with pytest.raises(InvalidInputError, match="min_samples"):
+    with pytest.raises(InvalidInputError) as err:
         cluster_dbscan(pts, min_samples=0)
+    assert err.value.argument == "min_samples"
 
 
 def test_cluster_detections_dbscan_drops_noise() -> None:
@@ -259,8 +268,9 @@ def test_cluster_detections_dbscan_drops_noise() -> None:
     cands = cluster_detections(lifted, method="dbscan", min_samples=3)
     assert len(cands) == 1
     assert cands[0].n_members == 10
-    with pytest.raises(InvalidInputError, match="method"):
+    with pytest.raises(InvalidInputError) as err:
         cluster_detections(lifted, method="kmeans")  # type: ignore[arg-type]
+    assert err.value.argument == "method"
 
 
 @settings(max_examples=40, deadline=None)

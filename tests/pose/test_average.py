@@ -77,14 +77,18 @@ def test_errors() -> None:
     with pytest.raises(PoseError) as failed:
         average_poses([TRUTH, ElementPose(TRUTH.center, -TRUTH.normal)])
     assert failed.value.failure is PoseFailure.DEGENERATE
-    with pytest.raises(InvalidInputError, match="method"):
+    with pytest.raises(InvalidInputError) as err:
         average_poses([TRUTH], method="median")  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="weights"):
+    assert err.value.argument == "method"
+    with pytest.raises(InvalidInputError) as err:
         average_poses([TRUTH, TRUTH], method="robust", weights=[1.0])
-    with pytest.raises(InvalidInputError, match="weights"):
+    assert err.value.argument == "weights"
+    with pytest.raises(InvalidInputError) as err:
         average_poses([TRUTH, TRUTH], method="robust", weights=[1.0, -1.0])
-    with pytest.raises(InvalidInputError, match="poses"):
+    assert err.value.argument == "weights"
+    with pytest.raises(InvalidInputError) as err:
         average_poses([TRUTH.center])  # type: ignore[list-item]
+    assert err.value.argument == "poses"
 
 
 def test_reference_pose_makes_two_views_robust() -> None:
@@ -98,5 +102,6 @@ def test_reference_pose_makes_two_views_robust() -> None:
     # the reference votes but is not averaged in
     three = average_poses([good, _tilted(-0.3)], method="robust", reference=coarse)
     np.testing.assert_allclose(three.center, TRUTH.center)
-    with pytest.raises(InvalidInputError, match="reference"):
+    with pytest.raises(InvalidInputError) as err:
         average_poses([good, bad], method="robust", reference=TRUTH.center)  # type: ignore[arg-type]
+    assert err.value.argument == "reference"

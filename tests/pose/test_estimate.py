@@ -132,8 +132,9 @@ def test_collinear_points(make_wall) -> None:
 def test_non_rigid_transform_is_rejected(intrinsics: CameraIntrinsics) -> None:
     T = np.eye(4)
     T[0, 0] = 2.0
-    with pytest.raises(InvalidInputError, match="T_world_camera"):
+    with pytest.raises(InvalidInputError) as err:
         RGBDFrame(np.zeros((240, 320, 3), np.uint8), np.ones((240, 320), np.float32), intrinsics, T)
+    assert err.value.argument == "T_world_camera"
 
 
 @pytest.mark.parametrize(
@@ -162,12 +163,15 @@ def test_non_config_raises_naming_config(make_wall, config: object) -> None:
 
 def test_bad_frame_and_box(make_wall) -> None:
     frame, box, _ = make_wall()
-    with pytest.raises(InvalidInputError, match="frame"):
+    with pytest.raises(InvalidInputError) as err:
         estimate_pose("frame", box)  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="bbox"):
+    assert err.value.argument == "frame"
+    with pytest.raises(InvalidInputError) as err:
         estimate_pose(frame, (1, 2, 3, 4))  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="bbox"):
+    assert err.value.argument == "bbox"
+    with pytest.raises(InvalidInputError) as err:
         estimate_pose(frame, BBox(1000, 1000, 1100, 1100))
+    assert err.value.argument == "bbox"
 
 
 def test_deterministic(make_wall, rng: np.random.Generator) -> None:

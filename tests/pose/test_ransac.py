@@ -134,8 +134,9 @@ def test_degenerate_sets_fail_with_reason(points: np.ndarray, word: str) -> None
     ids=lambda v: str(v),
 )
 def test_bad_parameters(kwargs: dict[str, float], arg: str) -> None:
-    with pytest.raises(InvalidInputError, match=arg):
+    with pytest.raises(InvalidInputError) as err:
         fit_plane_ransac(np.zeros((10, 3)), **kwargs)  # type: ignore[arg-type]
+    assert err.value.argument == arg
 
 
 @pytest.mark.parametrize(
@@ -144,8 +145,9 @@ def test_bad_parameters(kwargs: dict[str, float], arg: str) -> None:
     ids=["n2", "flat", "str", "ragged"],
 )
 def test_bad_shapes(bad: object) -> None:
-    with pytest.raises(InvalidInputError, match="points"):
+    with pytest.raises(InvalidInputError) as err:
         fit_plane_ransac(bad)
+    assert err.value.argument == "points"
 
 
 _coords = st.one_of(

@@ -101,10 +101,12 @@ def test_any_normal_gives_rigid_views_aimed_at_the_element(
     ids=["n0", "distance", "aim", "bool"],
 )
 def test_bad_arguments(kwargs: dict[str, object], arg: str) -> None:
-    with pytest.raises(InvalidInputError, match=arg):
+    with pytest.raises(InvalidInputError) as err:
         refinement_viewpoints(WALL, **kwargs)  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="pose"):
+    assert err.value.argument == arg
+    with pytest.raises(InvalidInputError) as err:
         refinement_viewpoints("pose", 2)  # type: ignore[arg-type]
+    assert err.value.argument == "pose"
 
 
 def test_gate_accepts_nearest_within_5cm() -> None:
@@ -129,10 +131,12 @@ def test_gate_rejects_view_beyond_5cm() -> None:
     assert not empty.accepted
     assert empty.index == -1
     assert np.isinf(empty.distance)
-    with pytest.raises(InvalidInputError, match="max_distance"):
+    with pytest.raises(InvalidInputError) as err:
         gate_view(WALL, [off], max_distance=-1)
-    with pytest.raises(InvalidInputError, match="candidates"):
+    assert err.value.argument == "max_distance"
+    with pytest.raises(InvalidInputError) as err:
         gate_view(WALL, [WALL.center])  # type: ignore[list-item]
+    assert err.value.argument == "candidates"
 
 
 def _at(*offset: float) -> ElementPose:
@@ -169,11 +173,15 @@ def test_consensus_gate_prefers_the_larger_group_then_the_nearer() -> None:
 
 
 def test_consensus_gate_bad_input() -> None:
-    with pytest.raises(InvalidInputError, match="coarse"):
+    with pytest.raises(InvalidInputError) as err:
         consensus_gate(WALL.center, [])  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="search_radius"):
+    assert err.value.argument == "coarse"
+    with pytest.raises(InvalidInputError) as err:
         consensus_gate(WALL, [], search_radius=0)
-    with pytest.raises(InvalidInputError, match="min_views"):
+    assert err.value.argument == "search_radius"
+    with pytest.raises(InvalidInputError) as err:
         consensus_gate(WALL, [], min_views=0)
-    with pytest.raises(InvalidInputError, match="candidates"):
+    assert err.value.argument == "min_views"
+    with pytest.raises(InvalidInputError) as err:
         consensus_gate(WALL, [[WALL.center]])  # type: ignore[list-item]
+    assert err.value.argument == "candidates"

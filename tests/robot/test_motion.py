@@ -53,8 +53,9 @@ def test_drift_correction_maps_observation_onto_the_map() -> None:
     assert d.updates == 1
     T = np.eye(4)
     np.testing.assert_allclose(d.to_believed(d.to_map(T)), T, atol=1e-12)
-    with pytest.raises(InvalidInputError, match="rotation_gain"):
+    with pytest.raises(InvalidInputError) as err:
         DriftCorrection(rotation_gain=1.5)
+    assert err.value.argument == "rotation_gain"
 
 
 def test_stand_off_pose_faces_the_element() -> None:
@@ -65,10 +66,12 @@ def test_stand_off_pose_faces_the_element() -> None:
     assert (side.x, side.y) == pytest.approx((math.sqrt(0.5), math.sqrt(0.5)))
     facing = np.array([math.cos(side.yaw), math.sin(side.yaw)])
     np.testing.assert_allclose(facing, -np.array([side.x, side.y]) / 1.0, atol=1e-12)
-    with pytest.raises(InvalidInputError, match="vertical"):
+    with pytest.raises(InvalidInputError) as err:
         stand_off_pose(ElementPose([0, 0, 0], [0, 0, 1]), distance=1.0)
-    with pytest.raises(InvalidInputError, match="distance"):
+    assert err.value.argument == "pose"  # a vertical normal
+    with pytest.raises(InvalidInputError) as err:
         stand_off_pose(WALL_SWITCH, distance=0.0)
+    assert err.value.argument == "distance"
 
 
 def test_base_pose_candidates_start_in_front_and_are_distinct() -> None:
@@ -128,8 +131,9 @@ def test_footprint_keeps_bases_off_obstacles_and_the_wall() -> None:
     assert base_pose_candidates(pose, distance=0.75, footprint=Footprint()) == (
         base_pose_candidates(pose, distance=0.75)
     )
-    with pytest.raises(InvalidInputError, match="radius"):
+    with pytest.raises(InvalidInputError) as err:
         Footprint(-0.1)
+    assert err.value.argument == "radius"
 
 
 def test_drive_near_reports_unreachable_when_every_base_is_blocked() -> None:

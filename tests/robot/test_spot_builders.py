@@ -67,10 +67,12 @@ def test_image_requests() -> None:
     raw, _ = build_image_requests("a", "b", quality_percent=90, color_format="raw")
     assert raw.image_format == image_pb2.Image.FORMAT_RAW
     assert raw.quality_percent == 90
-    with pytest.raises(InvalidInputError, match="quality_percent"):
+    with pytest.raises(InvalidInputError) as err:
         build_image_requests("a", "b", quality_percent=0)
-    with pytest.raises(InvalidInputError, match="color_source"):
+    assert err.value.argument == "quality_percent"
+    with pytest.raises(InvalidInputError) as err:
         build_image_requests("", "b")
+    assert err.value.argument == "color_source"
 
 
 def test_se2_trajectory_command() -> None:
@@ -93,10 +95,12 @@ def test_se2_trajectory_command() -> None:
     assert params.vel_limit.max_vel.angular == pytest.approx(0.6)
     assert params.vel_limit.min_vel.angular == pytest.approx(-0.6)
     assert not cmd.synchronized_command.HasField("arm_command")
-    with pytest.raises(InvalidInputError, match="pose"):
+    with pytest.raises(InvalidInputError) as err:
         build_se2_trajectory_command((1.0, 2.0, 0.0))  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="frame_name"):
+    assert err.value.argument == "pose"
+    with pytest.raises(InvalidInputError) as err:
         build_se2_trajectory_command(SE2Pose(0, 0, 0), frame_name="")
+    assert err.value.argument == "frame_name"
 
 
 def test_arm_cartesian_command() -> None:
@@ -115,8 +119,9 @@ def test_arm_cartesian_command() -> None:
     assert pts[0].time_since_reference.nanos == 500_000_000
     assert req.max_linear_velocity.value == pytest.approx(0.3)
     assert req.max_angular_velocity.value == pytest.approx(1.5)
-    with pytest.raises(InvalidInputError, match="T_world_tool"):
+    with pytest.raises(InvalidInputError) as err:
         build_arm_cartesian_command(np.ones((4, 4)))
+    assert err.value.argument == "T_world_tool"
 
 
 def test_hand_camera_command_places_the_camera() -> None:
@@ -187,10 +192,12 @@ def test_impedance_command_rejects_unsafe_values(kwargs: dict, name: str) -> Non
 
 def test_impedance_times_must_increase() -> None:
     poses = [Transform.identity(), Transform.identity()]
-    with pytest.raises(InvalidInputError, match="times_s"):
+    with pytest.raises(InvalidInputError) as err:
         build_impedance_command(poses, [2.0, 1.0])
-    with pytest.raises(InvalidInputError, match="times_s"):
+    assert err.value.argument == "times_s"
+    with pytest.raises(InvalidInputError) as err:
         build_impedance_command(poses, [1.0])
+    assert err.value.argument == "times_s"
 
 
 @pytest.mark.parametrize("fraction", [0.0, 0.4, 1.0], ids=["closed", "partial", "open"])
@@ -205,8 +212,9 @@ def test_gripper_command_matches_the_sdk_builder(fraction: float) -> None:
         fraction, max_vel=0.75, max_torque=5.5
     )
     assert cmd == ref
-    with pytest.raises(InvalidInputError, match="open_fraction"):
+    with pytest.raises(InvalidInputError) as err:
         build_gripper_command(1.5)
+    assert err.value.argument == "open_fraction"
 
 
 def test_stow_and_stop_commands() -> None:

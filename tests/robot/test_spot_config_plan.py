@@ -85,10 +85,12 @@ def test_config_is_frozen_and_loads_from_file(tmp_path) -> None:
     assert (loaded.push_force_n, loaded.world_frame) == (5.0, "odom")
     y = tmp_path / "spot.yaml"
     y.write_text("stiffness: [1, 2, 3, 4, 5, -6]\n")
-    with pytest.raises(InvalidInputError, match="stiffness"):
+    with pytest.raises(InvalidInputError) as err:
         SpotConfig.from_file(y)
-    with pytest.raises(InvalidInputError, match="path"):
+    assert err.value.argument == "stiffness"
+    with pytest.raises(InvalidInputError) as err:
         SpotConfig.from_file(tmp_path / "missing.json")
+    assert err.value.argument == "path"
 
 
 @given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=6, max_size=6))
@@ -213,10 +215,12 @@ def test_pull_is_unsupported_and_types_are_checked() -> None:
     pull = MotionPrimitive(MotionType.TRANSLATION, -WALL.normal, WALL.center)
     with pytest.raises(UnsupportedPrimitiveError, match="pull"):
         plan_primitive(pull, WALL)
-    with pytest.raises(InvalidInputError, match="primitive"):
+    with pytest.raises(InvalidInputError) as err:
         plan_primitive("push", WALL)  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="at"):
+    assert err.value.argument == "primitive"
+    with pytest.raises(InvalidInputError) as err:
         plan_primitive(pull, (0, 0, 1))  # type: ignore[arg-type]
+    assert err.value.argument == "at"
 
 
 @given(

@@ -80,10 +80,12 @@ def test_conforms_to_the_robot_protocol(clock: FakeClock) -> None:
 
 def test_constructor_checks_types() -> None:
     clients = SpotClients(command=None, image=None, state=None)
-    with pytest.raises(InvalidInputError, match="config"):
+    with pytest.raises(InvalidInputError) as err:
         SpotRobot({}, clients)  # type: ignore[arg-type]
-    with pytest.raises(InvalidInputError, match="clients"):
+    assert err.value.argument == "config"
+    with pytest.raises(InvalidInputError) as err:
         SpotRobot(SpotConfig(), object())  # type: ignore[arg-type]
+    assert err.value.argument == "clients"
 
 
 # -- move_base --------------------------------------------------------------------------------
@@ -148,10 +150,12 @@ def test_move_base_never_finishing_times_out_and_stops(clock: FakeClock) -> None
 
 def test_move_base_rejects_bad_arguments(clock: FakeClock) -> None:
     robot, cmd = _robot([[feedback("mobility")]], clock=clock)
-    with pytest.raises(InvalidInputError, match="timeout_s"):
+    with pytest.raises(InvalidInputError) as err:
         robot.move_base(SE2Pose(0, 0, 0), timeout_s=0.0)
-    with pytest.raises(InvalidInputError, match="pose"):
+    assert err.value.argument == "timeout_s"
+    with pytest.raises(InvalidInputError) as err:
         robot.move_base((0, 0, 0))  # type: ignore[arg-type]
+    assert err.value.argument == "pose"
     assert cmd.sent == []
 
 

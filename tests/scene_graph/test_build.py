@@ -173,5 +173,6 @@ def test_read_label_mapping(tmp_path: Path) -> None:
     with pytest.raises(InvalidInputError, match="not an integer"):
         read_label_mapping(p)
     p.write_text("idx,name\n1,lamp\n")
-    with pytest.raises(InvalidInputError, match="columns"):
+    with pytest.raises(InvalidInputError) as err:
         read_label_mapping(p)
+    assert err.value.argument == "path"  # a file without the needed columns

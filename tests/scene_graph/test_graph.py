@@ -62,8 +62,9 @@ def test_explicit_kind_overrides_label() -> None:
     ids=["lamp-dim", "switch-float", "object-on", "door-str", "door-nan"],
 )
 def test_bad_state_rejected(label: str, state: object) -> None:
-    with pytest.raises(InvalidInputError, match="state"):
+    with pytest.raises(InvalidInputError) as err:
         SceneNode("x", label, [0, 0, 0], state=state)  # type: ignore[arg-type]
+    assert err.value.argument == "state"
 
 
 def test_door_angle_state() -> None:
@@ -104,8 +105,9 @@ def test_duplicate_id_rejected() -> None:
     g = _graph()
     with pytest.raises(InvalidInputError, match="duplicate id 'lamp_1'"):
         g.add_node(SceneNode("lamp_1", "lamp", [0, 0, 0]))
-    with pytest.raises(InvalidInputError, match="duplicate"):
+    with pytest.raises(InvalidInputError) as err:
         g.add_nodes([SceneNode("new", "lamp", [0, 0, 0]), SceneNode("new", "lamp", [0, 0, 0])])
+    assert err.value.argument == "nodes"  # a duplicate id
     assert "new" not in g  # the batch is all-or-nothing
 
 
@@ -118,10 +120,12 @@ def test_queries() -> None:
     assert [n.id for n in g.nearest([0, 0, 0], k=2, kind="lamp")] == ["lamp_1", "lamp_2"]
     assert g.nearest([0, 0, 0], kind="door") == []
     assert g.nearest([10, 10, 10], max_distance=1.0) == []
-    with pytest.raises(InvalidInputError, match="k"):
+    with pytest.raises(InvalidInputError) as err:
         g.nearest([0, 0, 0], k=0)
-    with pytest.raises(InvalidInputError, match="node_id"):
+    assert err.value.argument == "k"
+    with pytest.raises(InvalidInputError) as err:
         g.node("missing")
+    assert err.value.argument == "node_id"
 
 
 def test_controls_edges_and_queries() -> None:
@@ -180,8 +184,9 @@ def test_update_node_and_state() -> None:
     assert g.node("sw_a") is new
     assert new.primitives == (prim,)
     assert g.set_state("lamp_1", "on").state == "on"
-    with pytest.raises(InvalidInputError, match="state"):
+    with pytest.raises(InvalidInputError) as err:
         g.set_state("lamp_1", "bright")  # type: ignore[arg-type]
+    assert err.value.argument == "state"
     assert g.node("lamp_1").state == "on"  # unchanged after the failed update
     with pytest.raises(InvalidInputError, match="cannot change"):
         g.update_node("lamp_1", id="other")
@@ -224,12 +229,15 @@ def test_oriented_box(rng: np.random.Generator) -> None:
     free = OrientedBox.from_points(pts, gravity_aligned=False)
     assert box.volume <= free.volume <= 1.25 * box.volume
     assert free.contains(pts, margin=1e-9).all()
-    with pytest.raises(InvalidInputError, match="points"):
+    with pytest.raises(InvalidInputError) as err:
         OrientedBox.from_points(np.zeros((0, 3)))
-    with pytest.raises(InvalidInputError, match="extent"):
+    assert err.value.argument == "points"
+    with pytest.raises(InvalidInputError) as err:
         OrientedBox([0, 0, 0], [-1, 1, 1])
-    with pytest.raises(InvalidInputError, match="rotation"):
+    assert err.value.argument == "extent"
+    with pytest.raises(InvalidInputError) as err:
         OrientedBox([0, 0, 0], [1, 1, 1], np.diag([1.0, 1.0, -1.0]))
+    assert err.value.argument == "R_world_box"
 
 
 def test_spatial_relations() -> None:

@@ -88,10 +88,12 @@ def test_register_with_detector_and_filters(scan) -> None:  # type: ignore[no-un
 
 def test_register_bad_input(scan) -> None:  # type: ignore[no-untyped-def]
     _, frames, dets = scan
-    with pytest.raises(InvalidInputError, match="detector"):
+    with pytest.raises(InvalidInputError) as err:
         register_switches(SceneGraph(), frames, progress=False)
-    with pytest.raises(InvalidInputError, match="detections"):
+    assert err.value.argument == "detector"
+    with pytest.raises(InvalidInputError) as err:
         register_switches(SceneGraph(), frames, detections=dets[:2], progress=False)
+    assert err.value.argument == "detections"
     with pytest.raises(InvalidInputError, match="config") as info:
         register_switches(
             SceneGraph(),
