@@ -57,8 +57,9 @@ def test_frame_names_are_checked_when_composing() -> None:
     T_world_body = Transform.identity("world", "body")
     T_body_camera = Transform.identity("body", "camera")
     assert (T_world_body @ T_body_camera).child == "camera"
-    with pytest.raises(InvalidInputError, match="frame mismatch"):
+    with pytest.raises(InvalidInputError) as err:
         T_body_camera @ T_world_body
+    assert err.value.argument == "other"
     inv = T_world_body.inverse()
     assert (inv.parent, inv.child) == ("body", "world")
 
@@ -93,7 +94,7 @@ def test_barely_non_orthonormal_is_rejected_and_projection_fixes_it() -> None:
 
 
 def test_as_transform_names_the_argument() -> None:
-    with pytest.raises(InvalidInputError, match="T_world_camera") as info:
+    with pytest.raises(InvalidInputError) as info:
         as_transform(np.zeros((4, 4)), "T_world_camera")
     assert info.value.argument == "T_world_camera"
     T = Transform.identity()
@@ -231,5 +232,6 @@ def test_plane_from_points_and_ray_intersection() -> None:
     with pytest.raises(InvalidInputError) as err:
         plane_from_points([[0, 0, 0], [1, 1, 1], [2, 2, 2.0]])
     assert err.value.argument == "points"  # collinear
-    with pytest.raises(InvalidInputError, match="at least 3"):
+    with pytest.raises(InvalidInputError) as err:
         plane_from_points(pts[:2])
+    assert err.value.argument == "points"

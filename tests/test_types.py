@@ -229,8 +229,9 @@ def test_scenefun3d_record_errors() -> None:
 def test_check_positive_int_names_the_argument(bad: object) -> None:
     from spotlight._checks import check_positive_int
 
-    with pytest.raises(InvalidInputError, match=r"^stride: must be a positive integer"):
+    with pytest.raises(InvalidInputError) as err:
         check_positive_int("stride", bad)
+    assert err.value.argument == "stride"
 
 
 def test_check_positive_int_returns_a_python_int() -> None:

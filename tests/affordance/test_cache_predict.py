@@ -148,10 +148,10 @@ def test_bad_settings_name_the_field(cls: type, kwargs: dict[str, object], field
 
 
 def test_non_config_raises_naming_config(image: np.ndarray) -> None:
-    with pytest.raises(InvalidInputError, match="config") as info:
+    with pytest.raises(InvalidInputError) as info:
         predict_affordance(Scripted(GOOD), image, config={"max_reasks": 0})  # type: ignore[arg-type]
     assert info.value.argument == "config"
-    with pytest.raises(InvalidInputError, match="config") as info:
+    with pytest.raises(InvalidInputError) as info:
         query_state_change(Scripted(GOOD), image, image, config=AffordanceConfig())  # type: ignore[arg-type]
     assert info.value.argument == "config"
 

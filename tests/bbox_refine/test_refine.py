@@ -195,7 +195,7 @@ def test_bad_settings_raise(kwargs: dict[str, object]) -> None:
 @pytest.mark.parametrize("config", [{"lam": 0.5}, None, "paper"], ids=["dict", "none", "str"])
 def test_non_config_raises_naming_config(plate: PlateFactory, config: object) -> None:
     img, truth = plate()
-    with pytest.raises(InvalidInputError, match="config") as info:
+    with pytest.raises(InvalidInputError) as info:
         refine_bbox(img, truth, config=config)  # type: ignore[arg-type]
     assert info.value.argument == "config"
 

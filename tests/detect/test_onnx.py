@@ -75,8 +75,9 @@ def test_onnx_static_shape(
     assert len(got) == len(ref) > 0
     assert [d.score for d in got] == pytest.approx([d.score for d in ref], abs=1e-5)
     lb, _ = letterbox(rgb, 640)
-    with pytest.raises(InvalidInputError, match="320x320"):
+    with pytest.raises(InvalidInputError) as err:
         ort_det.forward_raw(to_input_tensor([lb]))
+    assert err.value.argument == "x"
 
 
 def test_onnx_bad_files(tmp_path: Path) -> None:

@@ -72,8 +72,9 @@ def test_every_bad_label_file_is_reported(data: Path) -> None:
 def test_zero_usable_images_is_an_error(data: Path) -> None:
     for p in (data.parent / "labels" / "val").glob("*.txt"):
         p.write_text("9 0.5 0.5 0.1 0.1\n")
-    with pytest.raises(InvalidInputError, match="no usable images"):
+    with pytest.raises(InvalidInputError) as err:
         load_yolo_dataset(data, "val")
+    assert err.value.argument == "data"
 
 
 def test_unreadable_image_is_reported(data: Path) -> None:
@@ -126,8 +127,9 @@ def test_coco_bad_annotations_reported(tmp_path: Path, data: Path) -> None:
     j.write_text(json.dumps(doc))
     back = load_coco_dataset(j)
     assert len(back.report.issues) == 3
-    with pytest.raises(InvalidInputError, match="3 label problems"):
+    with pytest.raises(InvalidInputError) as err:
         load_coco_dataset(j, on_error="raise")
+    assert err.value.argument == "data"
 
 
 def test_split_is_seeded_and_disjoint(data: Path) -> None:

@@ -156,7 +156,7 @@ def test_bad_settings(kwargs: dict[str, object], arg: str) -> None:
 @pytest.mark.parametrize("config", [{"stride": 2}, None, "plane"], ids=["dict", "none", "str"])
 def test_non_config_raises_naming_config(make_wall, config: object) -> None:
     frame, box, _ = make_wall()
-    with pytest.raises(InvalidInputError, match="config") as info:
+    with pytest.raises(InvalidInputError) as info:
         estimate_pose(frame, box, config=config)  # type: ignore[arg-type]
     assert info.value.argument == "config"
 

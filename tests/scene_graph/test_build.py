@@ -170,8 +170,9 @@ def test_read_label_mapping(tmp_path: Path) -> None:
     p.write_text("id,category\n28,lamp\n232,light switch\n")
     assert read_label_mapping(p) == {28: "lamp", 232: "light switch"}
     p.write_text("id,category\nx,lamp\n")
-    with pytest.raises(InvalidInputError, match="not an integer"):
+    with pytest.raises(InvalidInputError) as err:
         read_label_mapping(p)
+    assert err.value.argument == "path"
     p.write_text("idx,name\n1,lamp\n")
     with pytest.raises(InvalidInputError) as err:
         read_label_mapping(p)

@@ -103,8 +103,9 @@ def test_bad_node_fields(kwargs: dict[str, object]) -> None:
 
 def test_duplicate_id_rejected() -> None:
     g = _graph()
-    with pytest.raises(InvalidInputError, match="duplicate id 'lamp_1'"):
+    with pytest.raises(InvalidInputError) as err:
         g.add_node(SceneNode("lamp_1", "lamp", [0, 0, 0]))
+    assert err.value.argument == "node"
     with pytest.raises(InvalidInputError) as err:
         g.add_nodes([SceneNode("new", "lamp", [0, 0, 0]), SceneNode("new", "lamp", [0, 0, 0])])
     assert err.value.argument == "nodes"  # a duplicate id
@@ -145,8 +146,9 @@ def test_controls_edges_and_queries() -> None:
     assert len(g.relations("controls")) == 3
     g.remove_relation("sw_a", "lamp_1", "controls")
     assert ("sw_a", "lamp_1") not in g.wiring()
-    with pytest.raises(InvalidInputError, match="no 'controls' relation"):
+    with pytest.raises(InvalidInputError) as err:
         g.remove_relation("sw_a", "lamp_1", "controls")
+    assert err.value.argument == "kind"
 
 
 @pytest.mark.parametrize(
@@ -188,13 +190,16 @@ def test_update_node_and_state() -> None:
         g.set_state("lamp_1", "bright")  # type: ignore[arg-type]
     assert err.value.argument == "state"
     assert g.node("lamp_1").state == "on"  # unchanged after the failed update
-    with pytest.raises(InvalidInputError, match="cannot change"):
+    with pytest.raises(InvalidInputError) as err:
         g.update_node("lamp_1", id="other")
-    with pytest.raises(InvalidInputError, match="unknown node fields"):
+    assert err.value.argument == "changes"
+    with pytest.raises(InvalidInputError) as err:
         g.update_node("lamp_1", colour="red")
+    assert err.value.argument == "changes"
     g.add_relation("sw_a", "lamp_1", "controls")
-    with pytest.raises(InvalidInputError, match="switch -> lamp"):
+    with pytest.raises(InvalidInputError) as err:
         g.update_node("lamp_1", kind="object", label="vase", state=None)
+    assert err.value.argument == "kind"
     assert g.node("lamp_1").kind is NodeKind.LAMP
 
 

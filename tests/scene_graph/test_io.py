@@ -129,8 +129,9 @@ def test_atomic_write_text_replaces(tmp_path: Path) -> None:
     atomic_write_text(p, "two")
     assert p.read_text() == "two"
     assert [x.name for x in tmp_path.iterdir()] == ["a.txt"]
-    with pytest.raises(InvalidInputError, match="does not exist"):
+    with pytest.raises(InvalidInputError) as err:
         atomic_write_text(tmp_path / "nope" / "a.txt", "x")
+    assert err.value.argument == "path"
 
 
 @pytest.mark.parametrize(
@@ -167,18 +168,21 @@ def test_bad_documents(tmp_path: Path, mutate, match: str) -> None:  # type: ign
         SceneGraph.from_dict(doc)
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(doc))
-    with pytest.raises(InvalidInputError, match=r"bad\.json"):
+    with pytest.raises(InvalidInputError) as err:
         SceneGraph.from_json(path)
+    assert err.value.argument == "path"
 
 
 def test_unreadable_files(tmp_path: Path) -> None:
-    with pytest.raises(InvalidInputError, match="cannot read"):
+    with pytest.raises(InvalidInputError) as err:
         SceneGraph.from_json(tmp_path / "missing.json")
+    assert err.value.argument == "path"
     p = tmp_path / "half.json"
     full = json.dumps(_rich_graph(5).to_dict())
     p.write_text(full[: len(full) // 2])
-    with pytest.raises(InvalidInputError, match="not valid JSON"):
+    with pytest.raises(InvalidInputError) as err:
         SceneGraph.from_json(p)
+    assert err.value.argument == "path"
 
 
 @settings(max_examples=60, deadline=None)

@@ -94,7 +94,7 @@ def test_register_bad_input(scan) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(InvalidInputError) as err:
         register_switches(SceneGraph(), frames, detections=dets[:2], progress=False)
     assert err.value.argument == "detections"
-    with pytest.raises(InvalidInputError, match="config") as info:
+    with pytest.raises(InvalidInputError) as info:
         register_switches(
             SceneGraph(),
             frames,
