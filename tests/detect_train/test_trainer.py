@@ -69,9 +69,10 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path: Path, data: Pat
     bad = _model()
     with torch.no_grad():
         next(bad.parameters()).fill_(float("nan"))
-    with pytest.raises(TrainingError, match=r"epoch 1, step 1") as ei:
+    with pytest.raises(TrainingError) as ei:
         train(data, _cfg(epochs=1), model=bad, out_dir=out, progress=False)
-    assert str(r.last) in str(ei.value)
+    assert (ei.value.epoch, ei.value.step) == (1, 1)
+    assert ei.value.last_checkpoint == r.last
     assert hashlib.sha256(r.last.read_bytes()).hexdigest() == digest
 
 

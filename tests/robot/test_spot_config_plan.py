@@ -213,8 +213,9 @@ def test_toggle_plan_sweeps_about_the_in_plane_axis() -> None:
 
 def test_pull_is_unsupported_and_types_are_checked() -> None:
     pull = MotionPrimitive(MotionType.TRANSLATION, -WALL.normal, WALL.center)
-    with pytest.raises(UnsupportedPrimitiveError, match="pull"):
+    with pytest.raises(UnsupportedPrimitiveError) as err:
         plan_primitive(pull, WALL)
+    assert err.value.argument == "primitive"
     with pytest.raises(InvalidInputError) as err:
         plan_primitive("push", WALL)  # type: ignore[arg-type]
     assert err.value.argument == "primitive"

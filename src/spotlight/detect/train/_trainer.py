@@ -32,7 +32,26 @@ logger = logging.getLogger(__name__)
 
 
 class TrainingError(SpotlightError):
-    """Training could not go on (e.g. the loss became NaN); the message names the step."""
+    """Training could not go on (e.g. the loss became NaN); the message names the step.
+
+    Attributes:
+        epoch: The 1-based epoch it stopped in, when known.
+        step: The 1-based batch in that epoch, when the failure was at one step.
+        last_checkpoint: The last good checkpoint on disk, or ``None`` if none was written yet.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        epoch: int | None = None,
+        step: int | None = None,
+        last_checkpoint: Path | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.epoch = epoch
+        self.step = step
+        self.last_checkpoint = last_checkpoint
 
 
 class TrainConfig(BaseModel):
@@ -482,7 +501,10 @@ def train(
             if not torch.isfinite(loss):
                 raise TrainingError(
                     f"loss is {loss.detach().item()} at epoch {epoch + 1}, step {bi + 1} (global step {ni + 1}); "
-                    f"training stopped; the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}"
+                    f"training stopped; the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}",
+                    epoch=epoch + 1,
+                    step=bi + 1,
+                    last_checkpoint=last_p if last_p.is_file() else None,
                 )
             loss.backward()  # type: ignore[no-untyped-call]
             sums += np.array(parts)
@@ -505,7 +527,9 @@ def train(
         if bad:
             raise TrainingError(
                 f"non-finite weights ({bad[0]}) after epoch {epoch + 1}; training stopped; "
-                f"the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}"
+                f"the last good checkpoint is {last_p if last_p.is_file() else 'none yet'}",
+                epoch=epoch + 1,
+                last_checkpoint=last_p if last_p.is_file() else None,
             )
         last_epoch = epoch == cfg.epochs - 1
         over_time = cfg.time_limit_s is not None and time.monotonic() - t_start > cfg.time_limit_s
