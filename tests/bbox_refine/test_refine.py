@@ -175,8 +175,9 @@ def test_bad_boxes_raise(plate: PlateFactory, bbox: tuple[float, ...]) -> None:
     ids=["float", "two-channels", "4d", "empty", "list"],
 )
 def test_bad_images_raise(image: object) -> None:
-    with pytest.raises(InvalidInputError, match="image"):
+    with pytest.raises(InvalidInputError) as err:
         refine_bbox(image, BBox(5, 5, 20, 20))
+    assert err.value.argument == "image"
 
 
 @pytest.mark.parametrize(
@@ -194,7 +195,7 @@ def test_bad_settings_raise(kwargs: dict[str, object]) -> None:
 @pytest.mark.parametrize("config", [{"lam": 0.5}, None, "paper"], ids=["dict", "none", "str"])
 def test_non_config_raises_naming_config(plate: PlateFactory, config: object) -> None:
     img, truth = plate()
-    with pytest.raises(InvalidInputError, match="config") as info:
+    with pytest.raises(InvalidInputError) as info:
         refine_bbox(img, truth, config=config)  # type: ignore[arg-type]
     assert info.value.argument == "config"
 

@@ -8,7 +8,7 @@ import torch
 
 from spotlight.detect import OnnxDetector, YoloDetector
 from spotlight.detect._preprocess import letterbox, to_input_tensor
-from spotlight.errors import CheckpointError, InvalidInputError
+from spotlight.errors import CheckpointError, CheckpointFailure, InvalidInputError
 
 from .conftest import match_one_to_one, read_rgb
 
@@ -75,17 +75,20 @@ def test_onnx_static_shape(
     assert len(got) == len(ref) > 0
     assert [d.score for d in got] == pytest.approx([d.score for d in ref], abs=1e-5)
     lb, _ = letterbox(rgb, 640)
-    with pytest.raises(InvalidInputError, match="320x320"):
+    with pytest.raises(InvalidInputError) as err:
         ort_det.forward_raw(to_input_tensor([lb]))
+    assert err.value.argument == "x"
 
 
 def test_onnx_bad_files(tmp_path: Path) -> None:
-    with pytest.raises(CheckpointError):
+    with pytest.raises(CheckpointError) as err:
         OnnxDetector(tmp_path / "missing.onnx")
+    assert err.value.failure is CheckpointFailure.NOT_FOUND
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"not a model")
-    with pytest.raises(CheckpointError):
+    with pytest.raises(CheckpointError) as err:
         OnnxDetector(bad)
+    assert err.value.failure is CheckpointFailure.FORMAT
 
 
 def test_onnx_ultralytics_style_metadata(onnx_path: Path, tmp_path: Path) -> None:
