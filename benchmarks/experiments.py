@@ -116,22 +116,22 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
     from spotlight.detect import YoloDetector
     from spotlight.pipeline import Candidate, Pipeline
     from spotlight.robot.motion import drive_near
-    from spotlight.sim import SimulatedRobot, SimulatedVLM, make_world
+    from spotlight.sim import SimulatedRobot, SimulatedRobotConfig, SimulatedVLM, make_world
 
     torch.set_num_threads(1)
     world = make_world("test_rig", seed=seed)
     pipe = Pipeline(PipelineConfig(), YoloDetector.default(), SimulatedVLM(world, seed=seed))
-    ideal: dict[str, Any] = {
-        "localization_noise": 0.0,
-        "heading_noise_deg": 0.0,
-        "arm_position_noise": 0.0,
-        "arm_rotation_noise_deg": 0.0,
-        "gripper_noise": 0.0,
-    }
+    ideal = SimulatedRobotConfig(
+        localization_noise=0.0,
+        heading_noise_deg=0.0,
+        arm_position_noise=0.0,
+        arm_rotation_noise_deg=0.0,
+        gripper_noise=0.0,
+    )
 
     rows: list[dict[str, Any]] = []
     for i, el in enumerate(e for e in world.elements if e.kind == "switch"):
-        robot = SimulatedRobot(world, seed=i, **ideal)
+        robot = SimulatedRobot(world, ideal, seed=i)
         drive_near(robot, el.pose, distance=pipe.config.stand_off)
         cand = Candidate(None, None, el.pose, max(el.plate_size), horizontal_fov(robot.intrinsics))  # type: ignore[arg-type]
         for T in pipe._viewpoints(cand):
@@ -218,10 +218,8 @@ def box_noise_sweep(
 
 
 def robot_error_model() -> dict[str, float]:
-    """The SimulatedRobot's error defaults the experiments ran with (its constructor's)."""
-    import inspect
-
-    from spotlight.sim import SimulatedRobot
+    """The SimulatedRobot's error defaults the experiments ran with (its config's)."""
+    from spotlight.sim import SimulatedRobotConfig
 
     names = (
         "localization_noise",
@@ -231,8 +229,8 @@ def robot_error_model() -> dict[str, float]:
         "arm_rotation_noise_deg",
         "gripper_noise",
     )
-    params = inspect.signature(SimulatedRobot).parameters
-    return {n: params[n].default for n in names}
+    defaults = SimulatedRobotConfig()
+    return {n: getattr(defaults, n) for n in names}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -186,7 +186,7 @@ def bench_explore(
         for seed in seeds:
             world = sim.make_world("apartment", seed=seed)
             graph = sim.initial_scene_graph(world, seed=seed)
-            robot = sim.SimulatedRobot(world, seed=seed, **_robot_kwargs(resolution))
+            robot = sim.SimulatedRobot(world, _robot_config(resolution), seed=seed)
             vlm = sim.SimulatedVLM(world, error_rate=error_rate, seed=seed)
             cfg = WiringConfig(strategy=strategy, progress=False)  # type: ignore[arg-type]
             rep = discover_wiring(robot, graph, vlm, cfg)
@@ -233,20 +233,11 @@ def _torch_threads() -> int:
     return int(torch.get_num_threads())
 
 
-def _robot_kwargs(resolution: tuple[int, int]) -> dict[str, Any]:
-    import inspect
-
+def _robot_config(resolution: tuple[int, int]) -> Any:
+    """The default robot with a ``resolution`` (width, height) hand camera."""
     from spotlight import sim
 
-    params = inspect.signature(sim.SimulatedRobot).parameters
-    out: dict[str, Any] = {}
-    if "image_size" in params:
-        out["image_size"] = resolution
-    elif "intrinsics" in params:
-        out["intrinsics"] = sim.default_intrinsics(*resolution)
-    elif "resolution" in params:
-        out["resolution"] = resolution
-    return out
+    return sim.SimulatedRobotConfig(image_size=resolution)
 
 
 def main(argv: list[str] | None = None) -> int:

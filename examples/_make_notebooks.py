@@ -60,7 +60,7 @@ NOTEBOOKS: dict[str, list[tuple[str, str]]] = {
         ),
         (
             "code",
-            "import spotlight as sl\n\nworld = sl.sim.make_world('apartment', seed=0)\nrobot = sl.sim.SimulatedRobot(world, seed=0, localization_noise=0.0, image_size=(320, 240))\nvlm = sl.sim.SimulatedVLM(world, seed=0)\ngraph = sl.sim.initial_scene_graph(world, seed=0)\nlen(graph.switches()), len(graph.lamps())",
+            "import spotlight as sl\n\nworld = sl.sim.make_world('apartment', seed=0)\nrobot_config = sl.sim.SimulatedRobotConfig(localization_noise=0.0, image_size=(320, 240))\nrobot = sl.sim.SimulatedRobot(world, robot_config, seed=0)\nvlm = sl.sim.SimulatedVLM(world, seed=0)\ngraph = sl.sim.initial_scene_graph(world, seed=0)\nlen(graph.switches()), len(graph.lamps())",
         ),
         (
             "code",

@@ -307,7 +307,9 @@ def test_scene_graph_drawer_node_follows_the_opening(world: sim.World) -> None:
 
 
 def test_simulated_robot_follows_a_trajectory_within_reach(world: sim.World) -> None:
-    robot = sim.SimulatedRobot(world, seed=0, localization_noise=0.0, heading_noise_deg=0.0)
+    robot = sim.SimulatedRobot(
+        world, sim.SimulatedRobotConfig(localization_noise=0.0, heading_noise_deg=0.0), seed=0
+    )
     assert robot.move_base(SE2Pose(3.6, 1.7, 0.0)).ok
     art = true_articulation(world, "door_kitchen")
     out = robot.follow_trajectory(opening_trajectory(art, include_grasp=True))

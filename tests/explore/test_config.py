@@ -53,6 +53,6 @@ def test_impossible_values_name_the_field(fields: dict[str, object], name: str) 
 def test_discover_wiring_rejects_bad_precheck() -> None:
     world = sim.make_world("apartment", seed=0)
     graph = sim.initial_scene_graph(world, seed=0)
-    robot = sim.SimulatedRobot(world, seed=0, image_size=(160, 120))
+    robot = sim.SimulatedRobot(world, sim.SimulatedRobotConfig(image_size=(160, 120)), seed=0)
     with pytest.raises(InvalidInputError, match="precheck_threshold"):
         discover_wiring(robot, graph, sim.SimulatedVLM(world), WiringConfig(precheck_threshold=2.0))

@@ -26,7 +26,7 @@ def test_operate_relocalises_under_drift(pipe: Pipeline) -> None:
     for relocalize in (False, True):
         world = sim.make_world("apartment", seed=0)
         graph = sim.initial_scene_graph(world, seed=0)
-        robot = sim.SimulatedRobot(world, seed=3, localization_noise=0.04)
+        robot = sim.SimulatedRobot(world, sim.SimulatedRobotConfig(localization_noise=0.04), seed=3)
         for k in range(6):  # drive around: the error accumulates
             robot.move_base(SE2Pose(1.5 + 0.2 * k, 2.0, 0.3 * k))
         sw = graph.node("sw_kitchen")
@@ -44,7 +44,7 @@ def test_operate_relocalises_under_drift(pipe: Pipeline) -> None:
 def test_unreachable_switch_is_remembered(pipe: Pipeline) -> None:
     world = sim.make_world("apartment", seed=0)
     graph = sim.initial_scene_graph(world, seed=0)
-    robot = sim.SimulatedRobot(world, seed=0, image_size=(160, 120))
+    robot = sim.SimulatedRobot(world, sim.SimulatedRobotConfig(image_size=(160, 120)), seed=0)
     sw = graph.node("sw_kitchen")
     assert sw.pose is not None
     wall = OrientedBox(sw.pose.center + 1.0 * sw.pose.normal, np.array([1.8, 8.0, 1.0]))

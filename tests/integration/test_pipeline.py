@@ -31,7 +31,7 @@ from spotlight.types import BBox, Detection, ElementPose
 def rig(truth_detector):
     TruthDetector = truth_detector
     world = sim.make_world("test_rig", seed=0)
-    robot = sim.SimulatedRobot(world, seed=3, image_size=(640, 480))
+    robot = sim.SimulatedRobot(world, sim.SimulatedRobotConfig(image_size=(640, 480)), seed=3)
     pipe = Pipeline(PipelineConfig(), TruthDetector(robot), sim.SimulatedVLM(world, seed=0))
     base, T = robot_placement(world, 1.5, 0.0)
     assert robot.move_base(base).ok and robot.move_camera(T).ok

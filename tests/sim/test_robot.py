@@ -15,17 +15,17 @@ from spotlight.types import MotionPrimitive, MotionType
 PUSH, TURN = MotionType.TRANSLATION, MotionType.ROTATION
 
 # every error source off: the tests of the physics rules push at exact offsets
-IDEAL = {
-    "localization_noise": 0.0,
-    "heading_noise_deg": 0.0,
-    "arm_position_noise": 0.0,
-    "arm_rotation_noise_deg": 0.0,
-    "gripper_noise": 0.0,
-}
+IDEAL = sim.SimulatedRobotConfig(
+    localization_noise=0.0,
+    heading_noise_deg=0.0,
+    arm_position_noise=0.0,
+    arm_rotation_noise_deg=0.0,
+    gripper_noise=0.0,
+)
 
 
 def _robot_at(world: sim.World, element_id: str, distance: float = 0.8) -> sim.SimulatedRobot:
-    robot = sim.SimulatedRobot(world, **IDEAL)
+    robot = sim.SimulatedRobot(world, IDEAL)
     e = world.element(element_id)
     n = np.asarray(e.normal)
     x, y = np.asarray(e.center)[:2] + distance * n[:2]
@@ -209,7 +209,7 @@ def test_unreachable_timeout_and_facing_away_change_nothing() -> None:
 
 def test_move_base_and_camera_limits() -> None:
     world = sim.make_world("apartment")
-    robot = sim.SimulatedRobot(world, **IDEAL)
+    robot = sim.SimulatedRobot(world, IDEAL)
     out = robot.move_base(SE2Pose(20.0, 2.0, 0.0))
     assert out.status is OutcomeStatus.UNREACHABLE
     assert "floor map" in out.reason
@@ -232,7 +232,9 @@ def test_move_base_and_camera_limits() -> None:
 
 def test_localization_error_in_reported_pose() -> None:
     world = sim.make_world("test_rig")
-    robot = sim.SimulatedRobot(world, seed=3, localization_noise=0.02, heading_noise_deg=1.0)
+    robot = sim.SimulatedRobot(
+        world, sim.SimulatedRobotConfig(localization_noise=0.02, heading_noise_deg=1.0), seed=3
+    )
     assert robot.move_base(SE2Pose(1.0, 0.1, math.pi)).ok
     frame = robot.capture("hand_camera")
     err = np.linalg.norm(frame.T_world_camera.translation - robot.true_T_world_camera.translation)
@@ -244,9 +246,10 @@ def test_localization_error_in_reported_pose() -> None:
 def test_localization_error_cancels_while_base_stays() -> None:
     # perceive in the believed frame, act in the believed frame: the push lands
     world = sim.make_world("test_rig")
-    robot = sim.SimulatedRobot(
-        world, seed=5, localization_noise=0.03, heading_noise_deg=2.0, gripper_noise=0.0
+    config = sim.SimulatedRobotConfig(
+        localization_noise=0.03, heading_noise_deg=2.0, gripper_noise=0.0
     )
+    robot = sim.SimulatedRobot(world, config, seed=5)
     e = world.element("s1_push_single")
     assert robot.move_base(SE2Pose(0.8, e.center[1], math.pi)).ok
     M = robot._to_true()
@@ -271,7 +274,7 @@ def test_drawer_and_door() -> None:
 
 
 def _door_robot(world: sim.World) -> sim.SimulatedRobot:
-    robot = sim.SimulatedRobot(world, **IDEAL)
+    robot = sim.SimulatedRobot(world, IDEAL)
     assert robot.move_base(SE2Pose(3.6, 1.7, 0.0)).ok  # the kitchen door's whole arc in reach
     return robot
 

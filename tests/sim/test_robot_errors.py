@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from spotlight import sim
 from spotlight.errors import InvalidInputError
@@ -29,8 +30,7 @@ def rig() -> sim.World:
 
 
 def _robot(world: sim.World, seed: int = 0, **errors: Any) -> sim.SimulatedRobot:
-    kwargs: dict[str, Any] = OFF | errors
-    return sim.SimulatedRobot(world, seed=seed, **kwargs)
+    return sim.SimulatedRobot(world, sim.SimulatedRobotConfig(**(OFF | errors)), seed=seed)
 
 
 def _base_error(robot: sim.SimulatedRobot) -> np.ndarray:
@@ -175,11 +175,49 @@ def test_gripper_error_moves_the_contact_point() -> None:
         "gripper_noise",
     ],
 )
-def test_negative_error_is_rejected(rig: sim.World, argument: str) -> None:
-    with pytest.raises(InvalidInputError, match=argument):
-        sim.SimulatedRobot(rig, **{argument: -0.001})  # type: ignore[arg-type]
+def test_negative_error_is_rejected(argument: str) -> None:
+    with pytest.raises(ValidationError, match=argument) as info:
+        sim.SimulatedRobotConfig(**{argument: -0.001})
+    assert info.value.errors()[0]["loc"] == (argument,)
 
 
-def test_drift_length_must_be_positive(rig: sim.World) -> None:
-    with pytest.raises(InvalidInputError, match="drift_length"):
-        sim.SimulatedRobot(rig, drift_length=0.0)
+def test_drift_length_must_be_positive() -> None:
+    with pytest.raises(ValidationError, match="drift_length"):
+        sim.SimulatedRobotConfig(drift_length=0.0)
+
+
+@pytest.mark.parametrize(
+    ("argument", "value"),
+    [
+        ("reach", 0.0),
+        ("push_tolerance_deg", 0.0),
+        ("turn_tolerance_deg", -1.0),
+        ("center_tolerance", 0.0),
+        ("gripper_noise", float("nan")),
+        ("localization_noise", float("inf")),
+        ("image_size", (0, 480)),
+        ("image_size", (640, 5000)),
+        ("image_size", (True, 480)),
+        ("reach", True),
+        ("reach", "far"),
+    ],
+)
+def test_impossible_setting_names_its_field(argument: str, value: Any) -> None:
+    with pytest.raises(ValidationError, match=argument) as info:
+        sim.SimulatedRobotConfig(**{argument: value})
+    assert info.value.errors()[0]["loc"][0] == argument
+
+
+def test_config_is_frozen_and_rejects_unknown_fields() -> None:
+    cfg = sim.SimulatedRobotConfig()
+    with pytest.raises(ValidationError, match="frozen"):
+        cfg.reach = 2.0  # type: ignore[misc]
+    with pytest.raises(ValidationError, match="reach_m"):
+        sim.SimulatedRobotConfig(reach_m=2.0)  # type: ignore[call-arg]
+
+
+def test_robot_rejects_a_config_of_the_wrong_type(rig: sim.World) -> None:
+    with pytest.raises(InvalidInputError, match="config"):
+        sim.SimulatedRobot(rig, {"reach": 1.0})  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="world"):
+        sim.SimulatedRobot("apartment")  # type: ignore[arg-type]

@@ -42,6 +42,7 @@ from spotlight.sim._render import (
     render,
 )
 from spotlight.sim._robot import SimulatedRobot
+from spotlight.sim._robot_config import SimulatedRobotConfig
 from spotlight.sim._scene_graph import initial_scene_graph
 from spotlight.sim._views import look_at_element, random_camera_pose
 from spotlight.sim._vlm import SimulatedVLM
@@ -63,6 +64,7 @@ __all__ = [
     "RenderedFrame",
     "SensorModel",
     "SimulatedRobot",
+    "SimulatedRobotConfig",
     "SimulatedVLM",
     "StaticBox",
     "SwingDoor",

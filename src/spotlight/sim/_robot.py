@@ -1,4 +1,25 @@
-"""A simulated mobile manipulator with a hand RGB-D camera, implementing :class:`spotlight.robot.Robot`."""
+"""A simulated mobile manipulator with a hand RGB-D camera, implementing :class:`spotlight.robot.Robot`.
+
+Its error model (base drift, hand-camera pose error, gripper error) and the reasons for its
+defaults are described in :mod:`spotlight.sim._robot_config` (:class:`SimulatedRobotConfig`).
+
+Physical rules of :meth:`SimulatedRobot.execute` (tolerances are config fields):
+
+* a push (``TRANSLATION``; the gripper moves along ``-axis`` through ``origin``) must move
+  within ``push_tolerance_deg`` of a button's press direction and land on a pressable part:
+  a push button toggles; a rocker's upper half switches on and its lower half off; a knob
+  or a lever does not react to a push; the casing alone does nothing;
+* a turn (``ROTATION`` about ``axis`` through ``origin``) works on a rotary knob when the
+  axis is within ``turn_tolerance_deg`` of the knob axis and ``origin`` within
+  ``center_tolerance`` of it, and on a toggle lever when the axis is horizontal in the
+  plate (within ``turn_tolerance_deg``) and ``origin`` near the pivot;
+* a drawer opens (closes) with a push whose motion is along (against) its pull axis on its
+  handle; a door opens (closes) with a rotation about its hinge axis with the gripper at
+  its handle (the one door/drawer path of :func:`spotlight.sim.execute_opening`).
+
+Every failure returns an :class:`~spotlight.robot.InteractionOutcome` with a reason.
+Targets beyond ``reach`` metres of the shoulder give ``UNREACHABLE`` and change nothing.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from spotlight._checks import check_positive
+from spotlight._checks import check_config, check_positive
 from spotlight.articulated import gripper_frame
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import HAND_CAMERA, Transform, as_transform
@@ -26,6 +47,12 @@ from spotlight.sim._physics import (
     turn_waypoints,
 )
 from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics, render
+from spotlight.sim._robot_config import (
+    SimulatedRobotConfig,
+    draw_arm_error,
+    draw_base_error,
+    draw_gripper_error,
+)
 from spotlight.types import ElementPose, MotionPrimitive, MotionType, RGBDFrame
 
 __all__ = ["SimulatedRobot"]
@@ -37,162 +64,181 @@ _TURN_PATH = 0.5  # m of path per radian turned: the feet of a turning base trav
 _CAM_FROM_LOOK = np.array(
     [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
 )  # cols: cam x,y,z in body
+_DEFAULT = SimulatedRobotConfig()
+_HEIGHTS = ", height 0.05-2.0 m"
 
 
-def _small_rigid(rotvec: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """4x4 rigid transform from a rotation vector (rad) and a translation (m)."""
+def _stow_pose() -> np.ndarray:
+    """``T_body_camera`` of the stowed arm: 10° below the forward horizontal, 1.1 m high."""
     T = np.eye(4)
-    theta = float(np.linalg.norm(rotvec))
-    if theta > 0.0:
-        k = rotvec / theta
-        K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-        T[:3, :3] = np.eye(3) + math.sin(theta) * K + (1.0 - math.cos(theta)) * K @ K
-    T[:3, 3] = translation
+    pitch = math.radians(10.0)  # looking slightly down
+    c, s = math.cos(pitch), math.sin(pitch)
+    Rp = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    T[:3, :3] = Rp @ _CAM_FROM_LOOK
+    T[:3, 3] = (0.45, 0.0, 1.1)
     return T
 
 
-def _outcome(status: OutcomeStatus, reason: str, duration: float) -> InteractionOutcome:
-    return InteractionOutcome(status, reason, duration)
+def _reach_problem(
+    points: Sequence[tuple[str, np.ndarray]],
+    shoulder: np.ndarray,
+    reach: float,
+    *,
+    inner: str = "",
+    outer: str = "",
+) -> str | None:
+    """Why the first of the named world ``points`` is beyond ``reach`` m of ``shoulder`` or outside heights 0.05-2 m; None if none is."""
+    for name, p in points:
+        d = float(np.linalg.norm(p - shoulder))
+        if d > reach or not 0.05 <= p[2] <= 2.0:
+            return f"{name} {d:.2f} m from the shoulder at height {p[2]:.2f} m (reach {reach:.2f} m{inner}){outer}"
+    return None
+
+
+def _to_true_frame(
+    M: np.ndarray, slip: np.ndarray, primitive: MotionPrimitive, at: ElementPose
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(origin, axis, centre, normal)`` of ``primitive`` and ``at`` mapped by ``M`` (``T_true_believed``), points offset by ``slip``."""
+    origin = M[:3, :3] @ primitive.origin + M[:3, 3] + slip
+    axis = M[:3, :3] @ primitive.axis
+    at_c = M[:3, :3] @ at.center + M[:3, 3] + slip
+    at_n = M[:3, :3] @ at.normal
+    return origin, axis, at_c, at_n
+
+
+def _switch_problem(
+    origin: np.ndarray,
+    at_c: np.ndarray,
+    at_n: np.ndarray,
+    shoulder: np.ndarray,
+    reach: float,
+    *,
+    rotation: bool,
+) -> str | None:
+    """Why a switch action at true ``at_c`` (normal ``at_n``) cannot be made from ``shoulder``; None if it can."""
+    contact = at_c if rotation and np.linalg.norm(origin - at_c) > 0.1 else origin
+    why = _reach_problem((("contact point", contact), ("target", at_c)), shoulder, reach)
+    if why is None and float(np.dot(at_n, shoulder - at_c)) <= 0:
+        why = "the target faces away from the robot"
+    return why
+
+
+def _actuate(
+    world: World,
+    config: SimulatedRobotConfig,
+    kind: MotionType,
+    origin: np.ndarray,
+    axis: np.ndarray,
+) -> tuple[OutcomeStatus, str]:
+    """Push (``TRANSLATION``, gripper along ``-axis``) or turn at true ``origin``: the switch physics."""
+    if kind is MotionType.ROTATION:
+        status, reason = turn(
+            world,
+            origin,
+            axis,
+            tolerance_deg=config.turn_tolerance_deg,
+            center_tolerance=config.center_tolerance,
+        )
+    else:
+        status, reason = push(world, origin, -axis, tolerance_deg=config.push_tolerance_deg)
+    logger.debug("execute %s at %s: %s %s", kind.value, np.round(origin, 3), status.value, reason)
+    return status, reason
+
+
+def _se2_error(true: SE2Pose, believed: SE2Pose) -> np.ndarray:
+    """(3,) error (dx m, dy m, dyaw rad) of the ``true`` base pose against the ``believed`` one."""
+    t, b = true, believed
+    return np.array([t.x - b.x, t.y - b.y, math.remainder(t.yaw - b.yaw, 2 * math.pi)])
+
+
+def _T_true_believed(true: SE2Pose, believed: SE2Pose) -> np.ndarray:
+    """(4, 4) ``T_true_believed``: maps believed world coordinates to true world coordinates."""
+    Tt = true.to_transform().matrix
+    Tb = believed.to_transform().matrix
+    out: np.ndarray = Tt @ np.linalg.inv(Tb)
+    return out
+
+
+def _plan_drive(true: SE2Pose, believed: SE2Pose, pose: SE2Pose) -> tuple[SE2Pose, float, float]:
+    """(true target, path m, duration s) of a drive from ``believed`` to ``pose`` (believed frame).
+
+    The path counts metres driven plus ``_TURN_PATH`` m per radian turned.
+    """
+    p_true = _T_true_believed(true, believed) @ np.array([pose.x, pose.y, 0.0, 1.0])
+    target_true = SE2Pose(float(p_true[0]), float(p_true[1]), pose.yaw + (true.yaw - believed.yaw))
+    dist = math.hypot(pose.x - believed.x, pose.y - believed.y)
+    dyaw = abs(math.remainder(pose.yaw - believed.yaw, 2 * math.pi))
+    duration = 0.5 + dist / 0.5 + dyaw / 1.0
+    return target_true, dist + _TURN_PATH * dyaw, duration
+
+
+def _path_length(path: Sequence[Transform]) -> float:
+    """Length (m) of the polyline through the translations of ``path``."""
+    return sum(
+        float(np.linalg.norm(path[k].translation - path[k - 1].translation))
+        for k in range(1, len(path))
+    )
+
+
+def _check_camera(camera: str) -> None:
+    if camera != HAND_CAMERA:
+        raise InvalidInputError(
+            f"camera: unknown {camera!r}; this robot has {HAND_CAMERA!r}", argument="camera"
+        )
+
+
+def _check_waypoints(waypoints: Any) -> None:
+    if isinstance(waypoints, (str, bytes)) or not isinstance(waypoints, Sequence):
+        raise InvalidInputError("waypoints: expected a sequence of poses", argument="waypoints")
+
+
+def _check_type(name: str, value: Any, cls: type, what: str) -> None:
+    """Raise :class:`InvalidInputError` naming ``name`` unless ``value`` is a ``cls`` (``what``: "a World")."""
+    if not isinstance(value, cls):
+        raise InvalidInputError(
+            f"{name}: expected {what}, got {type(value).__name__}", argument=name
+        )
 
 
 class SimulatedRobot:
     """A mobile base with an arm-mounted RGB-D hand camera and a gripper, in a :class:`World`.
 
-    The robot keeps a *true* state and a *believed* one (what its odometry and arm kinematics
-    report); the pipeline only ever sees the believed one. Four error sources of a real legged
-    manipulator (a Boston Dynamics Spot with its arm) separate the two, each a constructor
-    argument (standard deviations; all 0 gives the ideal robot):
-
-    * **Base localisation** (:meth:`move_base`): the robot believes it stands exactly at the
-      commanded pose; the true pose misses it by an SE(2) error that is *correlated along the
-      path*, as the estimate of an on-board localisation against a map (Spot's) is: odometry
-      drift builds up over a drive, the map bounds it. The error follows an Ornstein-Uhlenbeck
-      process in the path length ``s`` (metres driven plus 0.5 m per radian turned):
-      ``e' = a·e + sqrt(1 - a²)·σ·ξ``, ``a = exp(-s / drift_length)``, with stationary σ
-      ``localization_noise`` per axis and ``heading_noise_deg``. So the error is neither fresh
-      per move nor compounding without bound: it carries over from move to move, a short drive
-      changes it by about ``σ·sqrt(2 s / drift_length)`` (drift that grows with the distance),
-      a long tour forgets it, and it never exceeds its stationary spread. While the base stays
-      put the error is constant, so what the camera sees and what the gripper does agree; a
-      drive between perceiving and acting (a coarse look from afar, then close-ups) shifts
-      one against the other by that drive's change.
-    * **Hand-camera pose** (:meth:`move_camera`, :meth:`stow`): every arm move lands with a
-      fresh rigid error of the camera in its own frame — position σ ``arm_position_noise`` per
-      axis, rotation σ ``arm_rotation_noise_deg`` per axis about the camera centre — from the
-      arm's kinematics and the body's sway on its legs. Frames from :meth:`capture` are
-      rendered from the true camera pose but report the commanded one, so views from
-      different arm poses are independently wrong: averaging N views shrinks the error about
-      1/√N, a single view keeps all of it.
-    * **Gripper execution** (:meth:`execute`, :meth:`follow_trajectory`): the gripper lands
-      with a fresh position error of σ ``gripper_noise`` per axis (the arm's tracking error and
-      the body's compliance while it reaches out). It does not average over views.
-    * **Sensor**: depth and image noise of the hand camera (:class:`SensorModel`).
-
-    The defaults are assumptions about a legged mobile manipulator of Spot's class, not
-    measurements of a particular robot:
-
-    * base: bounded at 2 cm per axis and 0.75° (the few-centimetre accuracy of map-based
-      localisation of a legged robot), decorrelating over 5 m of path; a 0.6 m drive then
-      changes the error by about 1 cm and 0.35°, a 1.2 m drive that turns 22.5° by about
-      1.4 cm and 0.5° — in line with the 1–3 % of the distance that legged kinematic-inertial
-      odometry is commonly reported to drift;
-    * hand camera: 4 mm and 0.4° per axis per arm move. Joint encoders and a factory hand-eye
-      calibration are good to about a millimetre, but the arm's joints deflect under its own
-      weight at up to 1 m reach and the body, standing on compliant legs, shifts and tilts by
-      a few tenths of a degree when the arm moves (0.2° at a 1 m lever is 3.5 mm); the state
-      estimate does not see all of it;
-    * gripper: 2 mm per axis (the arm's Cartesian tracking error at contact).
-
-    Every σ 0 (and ``SensorModel.ideal()``) gives the ideal robot of the tests.
-
-    Physical rules of :meth:`execute` (tolerances are constructor arguments):
-
-    * a push (``TRANSLATION``; the gripper moves along ``-axis`` through ``origin``) must move
-      within ``push_tolerance_deg`` of a button's press direction and land on a pressable part:
-      a push button toggles; a rocker's upper half switches on and its lower half off; a knob
-      or a lever does not react to a push; the casing alone does nothing;
-    * a turn (``ROTATION`` about ``axis`` through ``origin``) works on a rotary knob when the
-      axis is within ``turn_tolerance_deg`` of the knob axis and ``origin`` within
-      ``center_tolerance`` of it, and on a toggle lever when the axis is horizontal in the
-      plate (within ``turn_tolerance_deg``) and ``origin`` near the pivot;
-    * a drawer opens (closes) with a push whose motion is along (against) its pull axis on its
-      handle; a door opens (closes) with a rotation about its hinge axis with the gripper at
-      its handle.
-
-    Every failure returns an :class:`~spotlight.robot.InteractionOutcome` with a reason.
-    Targets beyond ``reach`` metres of the shoulder give ``UNREACHABLE`` and change nothing.
+    Its *true* state (what renders and acts) and *believed* one (what it reports) differ by the
+    error model of :class:`SimulatedRobotConfig`; the physical rules are in the module docstring.
 
     Args:
         world: The world to act in (modified by successful actions).
-        seed: Seed of every error above and of the sensor noise.
-        localization_noise: Bound (stationary σ) of the base position error, m per axis.
-        heading_noise_deg: Bound (stationary σ) of the base heading error, degrees.
-        drift_length: Path length over which the base error decorrelates, m.
-        arm_position_noise: Hand-camera position error σ per arm move, m per axis.
-        arm_rotation_noise_deg: Hand-camera rotation error σ per arm move, degrees per axis.
-        gripper_noise: Gripper position error σ per execution, m per axis.
-        reach: Arm reach from the shoulder, m.
-        image_size: (width, height) of the hand camera.
-        sensor: Sensor model of the hand camera.
-        push_tolerance_deg: Largest angle between push motion and press direction.
-        turn_tolerance_deg: Largest angle between rotation axis and the knob/lever axis.
-        center_tolerance: Largest distance of a turn's origin from the knob axis, m.
+        config: Error model, reach, camera size and physics tolerances.
+        seed: Seed of every error and of the sensor noise.
+        sensor: Sensor model of the hand camera (default ``SensorModel()``).
+
+    Raises:
+        InvalidInputError: For a ``world`` or ``config`` of the wrong type.
     """
 
     def __init__(
         self,
         world: World,
+        config: SimulatedRobotConfig = _DEFAULT,
         *,
         seed: int = 0,
-        localization_noise: float = 0.02,
-        heading_noise_deg: float = 0.75,
-        drift_length: float = 5.0,
-        arm_position_noise: float = 0.004,
-        arm_rotation_noise_deg: float = 0.4,
-        gripper_noise: float = 0.002,
-        reach: float = 1.0,
-        image_size: tuple[int, int] = (640, 480),
         sensor: SensorModel | None = None,
-        push_tolerance_deg: float = 20.0,
-        turn_tolerance_deg: float = 15.0,
-        center_tolerance: float = 0.008,
     ) -> None:
-        if not isinstance(world, World):
-            raise InvalidInputError(
-                f"world: expected a World, got {type(world).__name__}", argument="world"
-            )
+        _check_type("world", world, World, "a World")
         self.world = world
-        self.localization_noise = check_positive(
-            "localization_noise", localization_noise, allow_zero=True
-        )
-        self.heading_noise_deg = check_positive(
-            "heading_noise_deg", heading_noise_deg, allow_zero=True
-        )
-        self.drift_length = check_positive("drift_length", drift_length)
-        self.arm_position_noise = check_positive(
-            "arm_position_noise", arm_position_noise, allow_zero=True
-        )
-        self.arm_rotation_noise_deg = check_positive(
-            "arm_rotation_noise_deg", arm_rotation_noise_deg, allow_zero=True
-        )
-        self.gripper_noise = check_positive("gripper_noise", gripper_noise, allow_zero=True)
-        self.reach = check_positive("reach", reach)
-        self.push_tolerance_deg = check_positive("push_tolerance_deg", push_tolerance_deg)
-        self.turn_tolerance_deg = check_positive("turn_tolerance_deg", turn_tolerance_deg)
-        self.center_tolerance = check_positive("center_tolerance", center_tolerance)
-        self.intrinsics = default_intrinsics(*image_size)
+        self.config = check_config(config, SimulatedRobotConfig)
+        self.intrinsics = default_intrinsics(*self.config.image_size)
         self.sensor = sensor if sensor is not None else SensorModel()
         self._rng = np.random.default_rng(seed)
         x, y, yaw = world.robot_start
         self._believed = SE2Pose(x, y, yaw)
         self._true = self._perturb(self._believed)
-        self._T_body_camera = self._stow_pose()
-        self._T_camera_error = self._arm_error()
+        self._T_body_camera = _stow_pose()
+        self._T_camera_error = draw_arm_error(self._rng, self.config)
         self.counters: Counter[str] = Counter()
         self.sim_time_s = 0.0
         self.last_render: RenderedFrame | None = None
 
-    # -- state ----------------------------------------------------------------------------------
     @property
     def base_pose(self) -> SE2Pose:
         """The base pose the robot believes it has (world frame)."""
@@ -206,90 +252,53 @@ class SimulatedRobot:
     @property
     def T_world_camera(self) -> Transform:
         """The hand camera pose the robot reports (believed)."""
-        return Transform(
-            self._believed.to_transform().matrix @ self._T_body_camera, "world", HAND_CAMERA
-        )
+        T = self._believed.to_transform().matrix @ self._T_body_camera
+        return Transform(T, "world", HAND_CAMERA)
 
     @property
     def true_T_world_camera(self) -> Transform:
         """The true hand camera pose (ground truth)."""
-        return Transform(
-            self._true.to_transform().matrix @ self._T_body_camera @ self._T_camera_error,
-            "world",
-            HAND_CAMERA,
-        )
+        T = self._true.to_transform().matrix @ self._T_body_camera @ self._T_camera_error
+        return Transform(T, "world", HAND_CAMERA)
 
     @property
     def action_count(self) -> int:
         """Number of motion commands (base, arm, execute, stow) issued so far."""
         return sum(self.counters[k] for k in ("move_base", "move_camera", "execute", "stow"))
 
-    def _base_error(self) -> np.ndarray:
-        """Current (dx, dy, dyaw) of the true base pose against the believed one (m, m, rad)."""
-        t, b = self._true, self._believed
-        return np.array([t.x - b.x, t.y - b.y, math.remainder(t.yaw - b.yaw, 2 * math.pi)])
-
     def _perturb(self, pose: SE2Pose, path: float | None = None) -> SE2Pose:
-        """The true pose for a believed ``pose`` reached after ``path`` m (None: a fresh, stationary error).
-
-        The error follows an Ornstein-Uhlenbeck process in the path length:
-        ``e' = a·e + sqrt(1 - a²)·σ·ξ`` with ``a = exp(-path / drift_length)``.
-        """
-        sigma = np.array(
-            [self.localization_noise, self.localization_noise, math.radians(self.heading_noise_deg)]
-        )
-        xi = self._rng.normal(0.0, 1.0, 3)
-        if path is None:
-            e = sigma * xi
-        else:
-            a = math.exp(-path / self.drift_length)
-            e = a * self._base_error() + math.sqrt(max(0.0, 1.0 - a * a)) * sigma * xi
+        """The true pose for a believed ``pose`` reached after ``path`` m (None: a fresh, stationary error)."""
+        previous = np.zeros(3) if path is None else _se2_error(self._true, self._believed)
+        e = draw_base_error(self._rng, self.config, previous, path)
         return SE2Pose(pose.x + float(e[0]), pose.y + float(e[1]), pose.yaw + float(e[2]))
-
-    def _arm_error(self) -> np.ndarray:
-        """A fresh rigid error ``T_commanded_true`` of the hand camera, in the camera frame."""
-        e = self._rng.normal(0.0, 1.0, 6)
-        return _small_rigid(
-            e[:3] * math.radians(self.arm_rotation_noise_deg), e[3:] * self.arm_position_noise
-        )
-
-    def _gripper_error(self) -> np.ndarray:
-        """A fresh (3,) position error of the gripper, world frame, m."""
-        out: np.ndarray = self._rng.normal(0.0, 1.0, 3) * self.gripper_noise
-        return out
-
-    @staticmethod
-    def _stow_pose() -> np.ndarray:
-        T = np.eye(4)
-        pitch = math.radians(10.0)  # looking slightly down
-        c, s = math.cos(pitch), math.sin(pitch)
-        Rp = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-        T[:3, :3] = Rp @ _CAM_FROM_LOOK
-        T[:3, 3] = (0.45, 0.0, 1.1)
-        return T
 
     def _to_true(self) -> np.ndarray:
         """``T_true_believed``: maps believed world coordinates to true world coordinates."""
-        Tt = self._true.to_transform().matrix
-        Tb = self._believed.to_transform().matrix
-        out: np.ndarray = Tt @ np.linalg.inv(Tb)
-        return out
+        return _T_true_believed(self._true, self._believed)
 
     def _shoulder_true(self) -> np.ndarray:
         out: np.ndarray = self._true.to_transform().apply(_SHOULDER)
         return out
 
-    # -- Robot protocol -------------------------------------------------------------------------
+    def _spend(self, seconds: float, status: OutcomeStatus, reason: str = "") -> InteractionOutcome:
+        """Advance the clock by ``seconds`` and report ``status`` (taking that long)."""
+        self.sim_time_s += seconds
+        return InteractionOutcome(status, reason, seconds)
+
+    def _timeout(
+        self, timeout: float, what: str, needed: float, note: str = ""
+    ) -> InteractionOutcome:
+        """A ``TIMEOUT`` after ``timeout`` s for ``what`` that needs ``needed`` s (nothing moved)."""
+        reason = f"{what} needs {needed:.1f} s > timeout {timeout:.1f} s{note}"
+        return self._spend(timeout, OutcomeStatus.TIMEOUT, reason)
+
     def capture(self, camera: str) -> RGBDFrame:
-        """Render the hand camera. Only ``"hand_camera"`` exists.
+        """Render the hand camera (from its true pose; the frame reports the believed one).
 
         Raises:
-            InvalidInputError: For another camera name.
+            InvalidInputError: For a camera name other than ``"hand_camera"``.
         """
-        if camera != HAND_CAMERA:
-            raise InvalidInputError(
-                f"camera: unknown {camera!r}; this robot has {HAND_CAMERA!r}", argument="camera"
-            )
+        _check_camera(camera)
         self.counters["capture"] += 1
         self.sim_time_s += 0.2
         out = render(
@@ -307,42 +316,22 @@ class SimulatedRobot:
     def move_base(self, pose: SE2Pose, *, timeout_s: float = 30.0) -> InteractionOutcome:
         """Drive to ``pose`` (believed world frame); the true pose misses it by the localisation error.
 
-        The robot then believes it stands exactly at ``pose``. The error carries over from the
-        previous pose and changes with the path driven (metres plus 0.5 m per radian turned):
-        a short drive changes it little, a long one draws it afresh from its bounded spread
-        (see the class docstring). A zero-length move keeps it.
-
+        The robot then believes it stands exactly at ``pose``; the error carries over and changes
+        with the path driven (:class:`SimulatedRobotConfig`); a zero-length move keeps it.
         Returns ``UNREACHABLE`` (nothing moved) off the floor map or when the footprint would hit
         geometry, ``TIMEOUT`` when the drive would take longer than ``timeout_s``.
         """
-        if not isinstance(pose, SE2Pose):
-            raise InvalidInputError(
-                f"pose: expected an SE2Pose, got {type(pose).__name__}", argument="pose"
-            )
+        _check_type("pose", pose, SE2Pose, "an SE2Pose")
         timeout = check_positive("timeout_s", timeout_s)
         self.counters["move_base"] += 1
-        p_true = self._to_true() @ np.array([pose.x, pose.y, 0.0, 1.0])
-        target_true = SE2Pose(
-            float(p_true[0]), float(p_true[1]), pose.yaw + (self._true.yaw - self._believed.yaw)
-        )
-        why = base_blocked(self.world, target_true.x, target_true.y)
-        if why:
-            self.sim_time_s += 0.1
-            return _outcome(OutcomeStatus.UNREACHABLE, why, 0.1)
-        dist = math.hypot(pose.x - self._believed.x, pose.y - self._believed.y)
-        dyaw = abs(math.remainder(pose.yaw - self._believed.yaw, 2 * math.pi))
-        duration = 0.5 + dist / 0.5 + dyaw / 1.0
+        target, path, duration = _plan_drive(self._true, self._believed, pose)
+        if why := base_blocked(self.world, target.x, target.y):
+            return self._spend(0.1, OutcomeStatus.UNREACHABLE, why)
         if duration > timeout:
-            self.sim_time_s += timeout
-            return _outcome(
-                OutcomeStatus.TIMEOUT,
-                f"the drive needs {duration:.1f} s > timeout {timeout:.1f} s; not started",
-                timeout,
-            )
-        self._true = self._perturb(pose, dist + _TURN_PATH * dyaw)
+            return self._timeout(timeout, "the drive", duration, "; not started")
+        self._true = self._perturb(pose, path)
         self._believed = pose
-        self.sim_time_s += duration
-        return _outcome(OutcomeStatus.SUCCESS, "", duration)
+        return self._spend(duration, OutcomeStatus.SUCCESS)
 
     def move_camera(
         self, T_world_camera: Transform | Any, *, timeout_s: float = 10.0
@@ -351,7 +340,6 @@ class SimulatedRobot:
 
         The robot reports the commanded pose from now on (:attr:`T_world_camera`); the camera
         truly lands with a fresh rigid error (``arm_position_noise``, ``arm_rotation_noise_deg``).
-
         Returns ``UNREACHABLE`` (nothing moved) beyond the arm's reach or below 5 cm / above
         2 m, ``TIMEOUT`` when the motion would take longer than ``timeout_s``.
 
@@ -363,143 +351,83 @@ class SimulatedRobot:
         self.counters["move_camera"] += 1
         T_true = self._to_true() @ T
         p = T_true[:3, 3]
-        d = float(np.linalg.norm(p - self._shoulder_true()))
-        if d > self.reach or not 0.05 <= p[2] <= 2.0:
-            self.sim_time_s += 0.1
-            return _outcome(
-                OutcomeStatus.UNREACHABLE,
-                f"camera target {d:.2f} m from the shoulder at height {p[2]:.2f} m (reach {self.reach:.2f} m, height 0.05-2.0 m)",
-                0.1,
-            )
+        target = (("camera target", p),)
+        if why := _reach_problem(target, self._shoulder_true(), self.config.reach, inner=_HEIGHTS):
+            return self._spend(0.1, OutcomeStatus.UNREACHABLE, why)
         cur = self.true_T_world_camera.matrix[:3, 3]
         duration = 0.5 + float(np.linalg.norm(p - cur)) / 0.5
         if duration > timeout:
-            self.sim_time_s += timeout
-            return _outcome(
-                OutcomeStatus.TIMEOUT,
-                f"the arm motion needs {duration:.1f} s > timeout {timeout:.1f} s",
-                timeout,
-            )
+            return self._timeout(timeout, "the arm motion", duration)
         self._T_body_camera = np.linalg.inv(self._believed.to_transform().matrix) @ T
-        self._T_camera_error = self._arm_error()
-        self.sim_time_s += duration
-        return _outcome(OutcomeStatus.SUCCESS, "", duration)
+        self._T_camera_error = draw_arm_error(self._rng, self.config)
+        return self._spend(duration, OutcomeStatus.SUCCESS)
 
     def stow(self) -> InteractionOutcome:
         """Return the arm to its stowed, forward-looking posture (with a fresh arm error)."""
         self.counters["stow"] += 1
-        self._T_body_camera = self._stow_pose()
-        self._T_camera_error = self._arm_error()
-        self.sim_time_s += 1.5
-        return _outcome(OutcomeStatus.SUCCESS, "", 1.5)
+        self._T_body_camera = _stow_pose()
+        self._T_camera_error = draw_arm_error(self._rng, self.config)
+        return self._spend(1.5, OutcomeStatus.SUCCESS)
 
     def execute(
         self, primitive: MotionPrimitive, *, at: ElementPose, timeout_s: float = 15.0
     ) -> InteractionOutcome:
         """Perform ``primitive`` on the element at ``at`` (both in the believed world frame).
 
-        The primitive is mapped into the true frame through the base error, and the gripper
-        lands with a fresh position error of σ ``gripper_noise`` per axis.
+        Both map into the true frame through the base error; the gripper lands with a fresh
+        position error (``gripper_noise``). A turn at a door handle drags the door as
+        :meth:`follow_trajectory` does; the rules are in the module docstring.
 
         Returns:
-            ``SUCCESS`` when the element actuated (its state and wired lamps changed);
-            otherwise ``UNREACHABLE``, ``CONTACT_LOST``, ``NO_EFFECT`` or ``TIMEOUT`` with the
-            reason. Nothing in the world changes unless the status is ``SUCCESS``.
+            ``SUCCESS`` when the element actuated (the world changes only then), else
+            ``UNREACHABLE``, ``CONTACT_LOST``, ``NO_EFFECT`` or ``TIMEOUT`` with the reason.
 
         Raises:
             InvalidInputError: For arguments of the wrong type.
         """
-        if not isinstance(primitive, MotionPrimitive):
-            raise InvalidInputError(
-                f"primitive: expected a MotionPrimitive, got {type(primitive).__name__}",
-                argument="primitive",
-            )
-        if not isinstance(at, ElementPose):
-            raise InvalidInputError(
-                f"at: expected an ElementPose, got {type(at).__name__}", argument="at"
-            )
+        _check_type("primitive", primitive, MotionPrimitive, "a MotionPrimitive")
+        _check_type("at", at, ElementPose, "an ElementPose")
         timeout = check_positive("timeout_s", timeout_s)
         self.counters["execute"] += 1
         M = self._to_true()
-        slip = self._gripper_error()
-        origin = M[:3, :3] @ primitive.origin + M[:3, 3] + slip
-        axis = M[:3, :3] @ primitive.axis
-        at_c = M[:3, :3] @ at.center + M[:3, 3] + slip
-        at_n = M[:3, :3] @ at.normal
-        if primitive.type is MotionType.ROTATION and door_handle_at(self.world, at_c) is not None:
+        slip = draw_gripper_error(self._rng, self.config)
+        origin, axis, at_c, at_n = _to_true_frame(M, slip, primitive, at)
+        rotation = primitive.type is MotionType.ROTATION
+        if rotation and door_handle_at(self.world, at_c) is not None:
             grasp = gripper_frame(ElementPose(at_c, at_n))
             return self._drag(turn_waypoints(grasp, axis, origin), timeout, "execute")
-        shoulder = self._shoulder_true()
-        contact = (
-            at_c
-            if primitive.type is MotionType.ROTATION and np.linalg.norm(origin - at_c) > 0.1
-            else origin
-        )
-        for name, pt in (("contact point", contact), ("target", at_c)):
-            d = float(np.linalg.norm(pt - shoulder))
-            if d > self.reach or not 0.05 <= pt[2] <= 2.0:
-                self.sim_time_s += 0.1
-                return _outcome(
-                    OutcomeStatus.UNREACHABLE,
-                    f"{name} {d:.2f} m from the shoulder at height {pt[2]:.2f} m (reach {self.reach:.2f} m)",
-                    0.1,
-                )
-        if float(np.dot(at_n, shoulder - at_c)) <= 0:
-            self.sim_time_s += 0.1
-            return _outcome(OutcomeStatus.UNREACHABLE, "the target faces away from the robot", 0.1)
-        duration = 3.0 if primitive.type is MotionType.TRANSLATION else 4.0
+        shoulder, reach = self._shoulder_true(), self.config.reach
+        if why := _switch_problem(origin, at_c, at_n, shoulder, reach, rotation=rotation):
+            return self._spend(0.1, OutcomeStatus.UNREACHABLE, why)
+        duration = 4.0 if rotation else 3.0
         if duration > timeout:
-            self.sim_time_s += timeout
-            return _outcome(
-                OutcomeStatus.TIMEOUT,
-                f"the motion needs {duration:.1f} s > timeout {timeout:.1f} s",
-                timeout,
-            )
-        self.sim_time_s += duration
-        if primitive.type is MotionType.TRANSLATION:
-            status, reason = push(self.world, origin, -axis, tolerance_deg=self.push_tolerance_deg)
-        else:
-            status, reason = turn(
-                self.world,
-                origin,
-                axis,
-                tolerance_deg=self.turn_tolerance_deg,
-                center_tolerance=self.center_tolerance,
-            )
+            return self._timeout(timeout, "the motion", duration)
+        status, reason = _actuate(self.world, self.config, primitive.type, origin, axis)
         if status is OutcomeStatus.SUCCESS:
             self.counters["execute_success"] += 1
-        logger.debug(
-            "execute %s at %s: %s %s",
-            primitive.type.value,
-            np.round(origin, 3),
-            status.value,
-            reason,
-        )
-        return _outcome(status, reason, duration)
+        return self._spend(duration, status, reason)
 
     def follow_trajectory(
         self, waypoints: Sequence[Transform | Any], *, timeout_s: float = 30.0
     ) -> InteractionOutcome:
         """Grasp the handle at ``waypoints[0]`` and drag it along the gripper ``waypoints``.
 
-        ``waypoints`` are ``T_world_gripper`` in the believed world frame, the grasp first (e.g.
-        ``spotlight.articulated.opening_trajectory(art, include_grasp=True)``); the whole path is
-        offset by one fresh gripper error (``gripper_noise``); the door or drawer follows its true hinge / rail as in :func:`spotlight.sim.execute_opening`.
+        ``waypoints`` are ``T_world_gripper`` (believed world frame), the grasp first, e.g.
+        ``opening_trajectory(art, include_grasp=True)``; the path is offset by one fresh gripper
+        error (``gripper_noise``) and the door or drawer follows its true hinge / rail.
 
         Returns:
-            ``UNREACHABLE`` (nothing moved) when a waypoint is beyond ``reach`` or outside
-            heights 0.05-2 m, ``TIMEOUT`` (nothing moved) when the path takes longer than
-            ``timeout_s``, else the outcome of :func:`spotlight.sim.execute_opening`.
+            ``UNREACHABLE`` or ``TIMEOUT`` (nothing moved) for a waypoint out of reach or a path
+            longer than ``timeout_s``, else the outcome of :func:`spotlight.sim.execute_opening`.
 
         Raises:
             InvalidInputError: For fewer than 2 waypoints or a non-rigid one.
         """
         timeout = check_positive("timeout_s", timeout_s)
-        if isinstance(waypoints, (str, bytes)) or not isinstance(waypoints, Sequence):
-            raise InvalidInputError("waypoints: expected a sequence of poses", argument="waypoints")
+        _check_waypoints(waypoints)
         self.counters["follow_trajectory"] += 1
         M = self._to_true()
-        M[:3, 3] += self._gripper_error()
+        M[:3, 3] += draw_gripper_error(self._rng, self.config)
         true = [
             Transform(M @ as_transform(w, f"waypoints[{k}]").matrix, "world", "gripper")
             for k, w in enumerate(waypoints)
@@ -508,29 +436,13 @@ class SimulatedRobot:
 
     def _drag(self, true: list[Transform], timeout: float, command: str) -> InteractionOutcome:
         """Grasp at ``true[0]`` and drag along ``true`` (true world frame): the one door/drawer path."""
-        shoulder = self._shoulder_true()
-        for k, T in enumerate(true):
-            p = T.translation
-            d = float(np.linalg.norm(p - shoulder))
-            if d > self.reach or not 0.05 <= p[2] <= 2.0:
-                self.sim_time_s += 0.1
-                return _outcome(
-                    OutcomeStatus.UNREACHABLE,
-                    f"waypoint {k} {d:.2f} m from the shoulder at height {p[2]:.2f} m (reach {self.reach:.2f} m); nothing moved",
-                    0.1,
-                )
-        length = sum(
-            float(np.linalg.norm(true[k].translation - true[k - 1].translation))
-            for k in range(1, len(true))
-        )
-        duration = length / SPEED
+        points = [(f"waypoint {k}", T.translation) for k, T in enumerate(true)]
+        shoulder, reach = self._shoulder_true(), self.config.reach
+        if why := _reach_problem(points, shoulder, reach, outer="; nothing moved"):
+            return self._spend(0.1, OutcomeStatus.UNREACHABLE, why)
+        duration = _path_length(true) / SPEED
         if duration > timeout:
-            self.sim_time_s += timeout
-            return _outcome(
-                OutcomeStatus.TIMEOUT,
-                f"the path needs {duration:.1f} s > timeout {timeout:.1f} s; not started",
-                timeout,
-            )
+            return self._timeout(timeout, "the path", duration, "; not started")
         result = execute_opening(self.world, true)
         self.sim_time_s += result.outcome.duration_s
         if result.outcome.ok:
