@@ -7,16 +7,27 @@ work on :class:`SceneGraphCore`, and the public :class:`~spotlight.scene_graph.S
 
 from __future__ import annotations
 
-import dataclasses
 import logging
+from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, TypeVar
 
 import networkx as nx
-import numpy as np
 
-from spotlight._checks import as_array, check_positive, check_positive_int
+from spotlight._checks import as_array, check_positive_int
 from spotlight.errors import InvalidInputError
+from spotlight.scene_graph._graph_ops import (
+    as_node_kind,
+    as_relation_kind,
+    check_controls,
+    check_new_nodes,
+    check_relation,
+    controls_neighbours,
+    incident,
+    merge_relations,
+    nearest_nodes,
+    replaced_node,
+)
 from spotlight.scene_graph._records import (
     AttributeValue,
     ControlEvidence,
@@ -31,7 +42,6 @@ __all__ = ["SceneGraphCore"]
 
 logger = logging.getLogger(__name__)
 
-_NODE_FIELDS = frozenset(f.name for f in dataclasses.fields(SceneNode))
 _G = TypeVar("_G", bound="SceneGraphCore")
 
 
@@ -64,9 +74,7 @@ class SceneGraphCore:
             yield data
 
     def __repr__(self) -> str:
-        kinds: dict[str, int] = {}
-        for n in self:
-            kinds[n.kind.value] = kinds.get(n.kind.value, 0) + 1
+        kinds = dict(Counter(n.kind.value for n in self))
         return f"{type(self).__name__}({len(self)} nodes {kinds}, {self._g.number_of_edges()} relations)"
 
     def copy(self: _G) -> _G:
@@ -120,13 +128,7 @@ class SceneGraphCore:
             InvalidInputError: For a duplicate id (in the graph or among ``nodes``).
         """
         batch = list(nodes)
-        seen: set[str] = set()
-        for n in batch:
-            if not isinstance(n, SceneNode):
-                raise InvalidInputError("nodes: expected SceneNode items", argument="nodes")
-            if n.id in self._g or n.id in seen:
-                raise InvalidInputError(f"nodes: duplicate id {n.id!r}", argument="nodes")
-            seen.add(n.id)
+        check_new_nodes(batch, self._g)
         self._g.add_nodes_from((n.id, {"record": n}) for n in batch)
 
     def update_node(self, node_id: str, **changes: Any) -> SceneNode:
@@ -137,21 +139,12 @@ class SceneGraphCore:
                 if the new kind breaks a ``controls`` edge.
         """
         old = self.node(node_id)
-        unknown = set(changes) - _NODE_FIELDS
-        if unknown:
-            raise InvalidInputError(
-                f"changes: unknown node fields {sorted(unknown)}", argument="changes"
-            )
-        if "id" in changes and changes["id"] != node_id:
-            raise InvalidInputError("changes: a node's id cannot change", argument="changes")
-        new = dataclasses.replace(old, **changes)
+        new = replaced_node(old, changes)
         if new.kind != old.kind:
-            for r in self._incident(node_id, RelationKind.CONTROLS):
-                self._check_controls(
-                    r.source,
-                    r.target,
-                    new if r.source == node_id else None,
-                    new if r.target == node_id else None,
+            for r in incident(self._g, node_id, RelationKind.CONTROLS):
+                check_controls(
+                    new if r.source == node_id else self.node(r.source),
+                    new if r.target == node_id else self.node(r.target),
                 )
         self._g.nodes[node_id]["record"] = new
         return new
@@ -170,7 +163,7 @@ class SceneGraphCore:
         self, *, kind: NodeKind | str | None = None, label: str | None = None
     ) -> list[SceneNode]:
         """Nodes in insertion order, optionally of one ``kind`` and/or ``label`` (any case)."""
-        k = None if kind is None else _kind(kind)
+        k = None if kind is None else as_node_kind(kind)
         lab = None if label is None else label.strip().lower()
         return [
             n
@@ -209,16 +202,7 @@ class SceneGraphCore:
         """
         p = as_array("point", point, (3,))
         check_positive_int("k", k)
-        cands = self.nodes(kind=kind, label=label)
-        if not cands:
-            return []
-        pos = np.stack([n.position for n in cands])
-        d = np.linalg.norm(pos - p, axis=1)
-        order = np.argsort(d, kind="stable")[:k]
-        if max_distance is not None:
-            r = check_positive("max_distance", max_distance, allow_zero=True)
-            order = order[d[order] <= r]
-        return [cands[int(i)] for i in order]
+        return nearest_nodes(self.nodes(kind=kind, label=label), p, k, max_distance)
 
     # ------------------------------------------------------------------ relations
     def add_relation(
@@ -240,51 +224,23 @@ class SceneGraphCore:
                 not run from a switch to a lamp.
         """
         rel = Relation(
-            source, target, _rel_kind(kind), tuple(evidence), confidence, attributes or {}
+            source, target, as_relation_kind(kind), tuple(evidence), confidence, attributes or {}
         )
         old = self.relation(source, target, rel.kind) if source in self and target in self else None
-        if old is not None:
-            rel = dataclasses.replace(
-                rel,
-                evidence=old.evidence + rel.evidence,
-                confidence=max(old.confidence, rel.confidence),
-                attributes={**old.attributes, **rel.attributes},
-            )
+        rel = merge_relations(old, rel)
         self._add_relation_record(rel)
         return rel
 
     def _add_relation_record(self, rel: Relation) -> None:
-        if not isinstance(rel, Relation):
-            raise InvalidInputError("relations: expected Relation items", argument="relations")
-        for end in ("source", "target"):
-            nid = getattr(rel, end)
-            if nid not in self._g:
-                raise InvalidInputError(
-                    f"{end}: no node {nid!r} in the graph (add the node first)", argument=end
-                )
-        if rel.source == rel.target:
-            raise InvalidInputError(
-                f"target: a relation cannot join {rel.source!r} to itself", argument="target"
-            )
+        """Add a validated relation record (a ``controls`` edge must run switch -> lamp)."""
+        rel = check_relation(rel, self._g)
         if rel.kind is RelationKind.CONTROLS:
-            self._check_controls(rel.source, rel.target)
+            check_controls(self.node(rel.source), self.node(rel.target))
         self._g.add_edge(rel.source, rel.target, key=rel.kind.value, record=rel)
-
-    def _check_controls(
-        self, source: str, target: str, src: SceneNode | None = None, dst: SceneNode | None = None
-    ) -> None:
-        s = src or self.node(source)
-        t = dst or self.node(target)
-        if s.kind is not NodeKind.SWITCH or t.kind is not NodeKind.LAMP:
-            raise InvalidInputError(
-                f"kind: 'controls' runs switch -> lamp, got {s.kind.value} {source!r} -> "
-                f"{t.kind.value} {target!r}",
-                argument="kind",
-            )
 
     def relation(self, source: str, target: str, kind: RelationKind | str) -> Relation | None:
         """The relation ``source --kind--> target``, or ``None`` when there is none."""
-        data = self._g.get_edge_data(source, target, key=_rel_kind(kind).value)
+        data = self._g.get_edge_data(source, target, key=as_relation_kind(kind).value)
         return None if data is None else data["record"]
 
     def remove_relation(self, source: str, target: str, kind: RelationKind | str) -> Relation:
@@ -296,7 +252,7 @@ class SceneGraphCore:
         rel = self.relation(source, target, kind)
         if rel is None:
             raise InvalidInputError(
-                f"kind: no {_rel_kind(kind).value!r} relation {source!r} -> {target!r}",
+                f"kind: no {as_relation_kind(kind).value!r} relation {source!r} -> {target!r}",
                 argument="kind",
             )
         self._g.remove_edge(source, target, key=rel.kind.value)
@@ -304,41 +260,18 @@ class SceneGraphCore:
 
     def relations(self, kind: RelationKind | str | None = None) -> list[Relation]:
         """All relations, optionally of one kind."""
-        k = None if kind is None else _rel_kind(kind)
+        k = None if kind is None else as_relation_kind(kind)
         return [r for _, _, r in self._g.edges(data="record") if k is None or r.kind is k]
-
-    def _incident(self, node_id: str, kind: RelationKind) -> list[Relation]:
-        out = [
-            r
-            for _, _, key, r in self._g.out_edges(node_id, keys=True, data="record")
-            if key == kind.value
-        ]
-        out += [
-            r
-            for _, _, key, r in self._g.in_edges(node_id, keys=True, data="record")
-            if key == kind.value
-        ]
-        return out
 
     def lamps_controlled_by(self, switch_id: str) -> list[SceneNode]:
         """Lamps with a ``controls`` edge from ``switch_id`` (sorted by id)."""
         self.node(switch_id)
-        ids = sorted(
-            t
-            for _, t, key in self._g.out_edges(switch_id, keys=True)
-            if key == RelationKind.CONTROLS.value
-        )
-        return [self.node(i) for i in ids]
+        return [self.node(i) for i in controls_neighbours(self._g, switch_id, outgoing=True)]
 
     def switches_controlling(self, lamp_id: str) -> list[SceneNode]:
         """Switches with a ``controls`` edge to ``lamp_id`` (sorted by id)."""
         self.node(lamp_id)
-        ids = sorted(
-            s
-            for s, _, key in self._g.in_edges(lamp_id, keys=True)
-            if key == RelationKind.CONTROLS.value
-        )
-        return [self.node(i) for i in ids]
+        return [self.node(i) for i in controls_neighbours(self._g, lamp_id, outgoing=False)]
 
     def wiring(self) -> set[tuple[str, str]]:
         """All ``controls`` edges as ``(switch_id, lamp_id)`` pairs."""
@@ -350,22 +283,3 @@ class SceneGraphCore:
         for r in rels:
             self._g.remove_edge(r.source, r.target, key=r.kind.value)
         return len(rels)
-
-
-def _kind(kind: NodeKind | str) -> NodeKind:
-    try:
-        return NodeKind(kind)
-    except ValueError as exc:
-        raise InvalidInputError(
-            f"kind: expected one of {[k.value for k in NodeKind]}, got {kind!r}", argument="kind"
-        ) from exc
-
-
-def _rel_kind(kind: RelationKind | str) -> RelationKind:
-    try:
-        return RelationKind(kind)
-    except ValueError as exc:
-        raise InvalidInputError(
-            f"kind: expected one of {[k.value for k in RelationKind]}, got {kind!r}",
-            argument="kind",
-        ) from exc
