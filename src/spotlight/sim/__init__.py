@@ -18,6 +18,7 @@ from spotlight.sim._models import World
 from spotlight.sim._oracle import OracleArticulatedDetector
 from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics, render
 from spotlight.sim._robot import SimulatedRobot
+from spotlight.sim._robot_config import SimulatedRobotConfig
 from spotlight.sim._scene_graph import initial_scene_graph
 from spotlight.sim._views import look_at_element
 from spotlight.sim._vlm import SimulatedVLM
@@ -28,6 +29,7 @@ __all__ = [
     "RenderedFrame",
     "SensorModel",
     "SimulatedRobot",
+    "SimulatedRobotConfig",
     "SimulatedVLM",
     "World",
     "default_intrinsics",
