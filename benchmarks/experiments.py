@@ -111,7 +111,8 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
     from spotlight import bbox_refine
     from spotlight._steps import horizontal_fov
     from spotlight.detect import YoloDetector
-    from spotlight.pipeline import Candidate, Pipeline
+    from spotlight.pipeline import Pipeline
+    from spotlight.pipeline._results import Candidate
     from spotlight.robot.motion import drive_near
     from spotlight.sim import SimulatedRobot, SimulatedRobotConfig, SimulatedVLM, make_world
 

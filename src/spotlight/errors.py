@@ -22,6 +22,7 @@ message text, which is for people.
 from __future__ import annotations
 
 import enum
+from pathlib import Path
 from typing import Any
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "RobotError",
     "RobotFailure",
     "SpotlightError",
+    "TrainingError",
     "UnsafeCheckpointError",
     "VLMError",
     "VLMResponseError",
@@ -213,3 +215,26 @@ class RobotError(SpotlightError):
     def __init__(self, message: str, *, failure: RobotFailure | None = None) -> None:
         super().__init__(message)
         self.failure = failure
+
+
+class TrainingError(SpotlightError):
+    """Training could not go on (e.g. the loss became NaN); the message names the step.
+
+    Attributes:
+        epoch: The 1-based epoch it stopped in, when known.
+        step: The 1-based batch in that epoch, when the failure was at one step.
+        last_checkpoint: The last good checkpoint on disk, or ``None`` if none was written yet.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        epoch: int | None = None,
+        step: int | None = None,
+        last_checkpoint: Path | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.epoch = epoch
+        self.step = step
+        self.last_checkpoint = last_checkpoint

@@ -22,7 +22,6 @@ __all__ = [
     "Transform",
     "as_transform",
     "look_at",
-    "orthonormal_basis",
     "rotation_about_axis",
 ]
 

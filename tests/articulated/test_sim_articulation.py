@@ -21,8 +21,12 @@ from spotlight.articulated import (
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, look_at, rotation_about_axis
 from spotlight.robot import OutcomeStatus, SE2Pose
-from spotlight.sim import update_articulated_node
-from spotlight.sim._articulation import front_bbox, front_corners, true_articulation
+from spotlight.sim._articulation import (
+    front_bbox,
+    front_corners,
+    true_articulation,
+    update_articulated_node,
+)
 from spotlight.sim._physics import execute_opening, follow_trajectory
 from spotlight.types import MotionPrimitive
 

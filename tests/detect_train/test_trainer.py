@@ -10,8 +10,7 @@ from pydantic import ValidationError
 
 from spotlight.detect import YoloDetector, build_model
 from spotlight.detect.train import TrainConfig, load_yolo_dataset, train
-from spotlight.detect.train._trainer import TrainingError
-from spotlight.errors import InvalidInputError
+from spotlight.errors import InvalidInputError, TrainingError
 
 from ._helpers import write_dataset
 

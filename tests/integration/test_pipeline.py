@@ -15,8 +15,8 @@ from spotlight import sim
 from spotlight.detect import DetectConfig
 from spotlight.errors import InvalidInputError, RobotError
 from spotlight.eval import robot_placement
-from spotlight.pipeline import Candidate, InteractionResult, Pipeline, PipelineConfig, Stage
-from spotlight.pipeline._results import LocateResult
+from spotlight.pipeline import InteractionResult, Pipeline, PipelineConfig, Stage
+from spotlight.pipeline._results import Candidate, LocateResult
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot
 from spotlight.types import BBox, Detection, ElementPose
 

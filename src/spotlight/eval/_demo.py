@@ -52,7 +52,7 @@ def _operate_switches(
 
 def _open_door(pipe: Pipeline, robot: Any, world: Any, graph: Any, door_id: str) -> dict[str, Any]:
     """Open a door with :meth:`Pipeline.open`, aimed at its handle as the scene graph maps it."""
-    from spotlight.sim import update_articulated_node
+    from spotlight.sim._articulation import update_articulated_node
 
     handle = graph.node(world.door(door_id).handle_id)
     result = pipe.open(robot, handle.pose)

@@ -12,12 +12,11 @@ from __future__ import annotations
 
 from spotlight.pipeline._config import ActuateConfig, OpenConfig, PipelineConfig
 from spotlight.pipeline._pipeline import Pipeline
-from spotlight.pipeline._results import ActuateResult, Candidate, InteractionResult, Stage
+from spotlight.pipeline._results import ActuateResult, InteractionResult, Stage
 
 __all__ = [
     "ActuateConfig",
     "ActuateResult",
-    "Candidate",
     "InteractionResult",
     "OpenConfig",
     "Pipeline",

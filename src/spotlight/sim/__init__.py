@@ -12,7 +12,6 @@ Examples:
 
 from __future__ import annotations
 
-from spotlight.sim._articulation import update_articulated_node
 from spotlight.sim._dataset import random_wall_world, write_yolo_dataset
 from spotlight.sim._models import World
 from spotlight.sim._oracle import OracleArticulatedDetector
@@ -38,6 +37,5 @@ __all__ = [
     "make_world",
     "random_wall_world",
     "render",
-    "update_articulated_node",
     "write_yolo_dataset",
 ]

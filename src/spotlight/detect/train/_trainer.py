@@ -24,34 +24,11 @@ from spotlight.detect.train._data import AugmentParams, BatchSource, collate
 from spotlight.detect.train._dataset import DetectionDataset, load_yolo_dataset
 from spotlight.detect.train._loss import DetectionLoss
 from spotlight.detect.train._validate import validate_model
-from spotlight.errors import InvalidInputError, SpotlightError
+from spotlight.errors import InvalidInputError, TrainingError
 
 __all__ = ["TrainConfig", "TrainResult", "TrainingError", "train"]
 
 logger = logging.getLogger(__name__)
-
-
-class TrainingError(SpotlightError):
-    """Training could not go on (e.g. the loss became NaN); the message names the step.
-
-    Attributes:
-        epoch: The 1-based epoch it stopped in, when known.
-        step: The 1-based batch in that epoch, when the failure was at one step.
-        last_checkpoint: The last good checkpoint on disk, or ``None`` if none was written yet.
-    """
-
-    def __init__(
-        self,
-        message: str,
-        *,
-        epoch: int | None = None,
-        step: int | None = None,
-        last_checkpoint: Path | None = None,
-    ) -> None:
-        super().__init__(message)
-        self.epoch = epoch
-        self.step = step
-        self.last_checkpoint = last_checkpoint
 
 
 class TrainConfig(BaseModel):
