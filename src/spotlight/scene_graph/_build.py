@@ -212,7 +212,7 @@ def nodes_from_instances(
     id_prefix: str = "instance_",
     gravity_aligned: bool = True,
 ) -> list[SceneNode]:
-    """The nodes of :func:`~spotlight.scene_graph.graph_from_instances` (arguments and errors there).
+    """The nodes of :meth:`SceneGraph.from_instances <spotlight.scene_graph.SceneGraph.from_instances>` (arguments and errors there).
 
     Returns:
         One node per kept instance, in instance order.

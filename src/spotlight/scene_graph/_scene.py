@@ -22,7 +22,7 @@ from spotlight.scene_graph._io import (
     write_json,
 )
 
-__all__ = ["SceneGraph", "graph_from_instances"]
+__all__ = ["SceneGraph"]
 
 
 class SceneGraph(SceneGraphCore):
@@ -101,9 +101,32 @@ class SceneGraph(SceneGraphCore):
         id_prefix: str = "instance_",
         gravity_aligned: bool = True,
     ) -> SceneGraph:
-        """Build a graph from an instance-segmented point cloud (Mask3D / OpenMask3D style).
+        """Build a scene graph from per-instance point masks (Mask3D / OpenMask3D output).
 
-        See :func:`spotlight.scene_graph.graph_from_instances` for the arguments.
+        Each kept instance becomes a node with its class label, the centroid of its points, an
+        oriented box, its score as confidence, the mean colour (``attributes["color_r/g/b"]``, 0-255)
+        and the point count (``attributes["n_points"]``). Lamps and switches start with state
+        ``None`` (unknown). No pose is set: small elements get theirs from
+        :func:`register_switches` or from interaction.
+
+        Args:
+            points: (N, 3) float world-frame scan points, metres.
+            colors: (N, 3) colours (uint8 0-255 or float 0-1), or ``None``.
+            instance_masks: (M, N) bool, or a sequence of M (N,) bool/0-1 masks.
+            labels: (M,) integer class ids.
+            scores: (M,) scores in [0, 1].
+            label_names: ``class id -> name`` mapping, or a sequence indexed by class id.
+            min_score: Instances scoring below this are skipped.
+            id_prefix: Node ids are ``f"{id_prefix}{i:04d}"`` with ``i`` the instance's index.
+            gravity_aligned: Boxes keep world z up (only yaw is fitted).
+
+        Returns:
+            A :class:`SceneGraph` without relations.
+
+        Raises:
+            InvalidInputError: For a mask whose length differs from the point count, an unknown
+                class id or an empty instance (the message names the instance), or mismatched
+                ``labels``/``scores`` lengths.
         """
         nodes = nodes_from_instances(
             points,
@@ -117,55 +140,3 @@ class SceneGraph(SceneGraphCore):
             gravity_aligned=gravity_aligned,
         )
         return cls(nodes)
-
-
-def graph_from_instances(
-    points: Any,
-    colors: Any,
-    instance_masks: Any,
-    labels: Any,
-    scores: Any,
-    label_names: Mapping[int, str] | Sequence[str],
-    *,
-    min_score: float = 0.0,
-    id_prefix: str = "instance_",
-    gravity_aligned: bool = True,
-) -> SceneGraph:
-    """Build a scene graph from per-instance point masks (Mask3D / OpenMask3D output).
-
-    Each kept instance becomes a node with its class label, the centroid of its points, an
-    oriented box, its score as confidence, the mean colour (``attributes["color_r/g/b"]``, 0-255)
-    and the point count (``attributes["n_points"]``). Lamps and switches start with state
-    ``None`` (unknown). No pose is set: small elements get theirs from
-    :func:`register_switches` or from interaction.
-
-    Args:
-        points: (N, 3) float world-frame scan points, metres.
-        colors: (N, 3) colours (uint8 0-255 or float 0-1), or ``None``.
-        instance_masks: (M, N) bool, or a sequence of M (N,) bool/0-1 masks.
-        labels: (M,) integer class ids.
-        scores: (M,) scores in [0, 1].
-        label_names: ``class id -> name`` mapping, or a sequence indexed by class id.
-        min_score: Instances scoring below this are skipped.
-        id_prefix: Node ids are ``f"{id_prefix}{i:04d}"`` with ``i`` the instance's index.
-        gravity_aligned: Boxes keep world z up (only yaw is fitted).
-
-    Returns:
-        A :class:`SceneGraph` without relations.
-
-    Raises:
-        InvalidInputError: For a mask whose length differs from the point count, an unknown
-            class id or an empty instance (the message names the instance), or mismatched
-            ``labels``/``scores`` lengths.
-    """
-    return SceneGraph.from_instances(
-        points,
-        colors,
-        instance_masks,
-        labels,
-        scores,
-        label_names,
-        min_score=min_score,
-        id_prefix=id_prefix,
-        gravity_aligned=gravity_aligned,
-    )
