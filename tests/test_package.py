@@ -26,6 +26,14 @@ def test_import_is_light() -> None:
     assert out.stderr == ""
 
 
+@pytest.mark.parametrize("module", ["spotlight.pipeline", "spotlight.explore", "spotlight.detect"])
+def test_pipeline_and_configs_import_without_torch(module: str) -> None:
+    """Configs and the composition load without torch; the detector brings it on first use."""
+    code = f"import sys, {module}; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stdout + out.stderr
+
+
 def test_version_is_exposed() -> None:
     out = subprocess.run(
         [sys.executable, "-c", "import spotlight; print(spotlight.__version__)"],
