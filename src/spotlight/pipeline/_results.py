@@ -90,7 +90,14 @@ class AffordResult:
 
 @dataclass(frozen=True, slots=True)
 class InteractionResult:
-    """Everything one ``operate`` call did. ``failed_stage`` is ``None`` on success."""
+    """Everything one ``operate`` or ``open`` call did. ``failed_stage`` is ``None`` on success.
+
+    The intermediates are frozen records of their stage: ``locate`` (the coarse view's frame,
+    detections and posed candidates), ``candidate`` (the one picked), ``refine`` (every close-up
+    view, accepted or not, and the averaged pose), ``afford`` (the VLM crop, its answer and the
+    primitives), ``outcomes`` (one per primitive executed) and, for ``open``, ``articulation``.
+    Each is ``None`` (or empty) when the flow stopped before its stage.
+    """
 
     target: Any
     locate: LocateResult | None = None

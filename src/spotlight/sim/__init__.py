@@ -12,6 +12,7 @@ Examples:
 
 from __future__ import annotations
 
+from spotlight.sim._articulation import front_bbox, true_articulation, update_articulated_node
 from spotlight.sim._dataset import random_wall_world, write_yolo_dataset
 from spotlight.sim._models import World
 from spotlight.sim._oracle import OracleArticulatedDetector
@@ -32,10 +33,13 @@ __all__ = [
     "SimulatedVLM",
     "World",
     "default_intrinsics",
+    "front_bbox",
     "initial_scene_graph",
     "look_at_element",
     "make_world",
     "random_wall_world",
     "render",
+    "true_articulation",
+    "update_articulated_node",
     "write_yolo_dataset",
 ]
