@@ -547,7 +547,7 @@ def opening_trajectory(
     the orientation turns with the leaf (rotation composed about the hinge, no Euler angles).
     Drawer: ``steps`` equal pulls along the axis to ``distance`` metres. With ``include_grasp``
     the grasp pose itself (:func:`gripper_frame` at the handle, α = 0) comes first, as
-    :func:`spotlight.sim.follow_trajectory` expects.
+    ``Robot.follow_trajectory`` (:class:`spotlight.robot.SupportsTrajectory`) expects.
 
     Raises:
         InvalidInputError: ``angle`` outside (0, π], ``steps`` < 1 or a non-positive ``distance``.

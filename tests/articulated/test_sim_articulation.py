@@ -27,7 +27,7 @@ from spotlight.sim._articulation import (
     true_articulation,
     update_articulated_node,
 )
-from spotlight.sim._physics import execute_opening, follow_trajectory
+from spotlight.sim._physics import execute_opening
 from spotlight.types import MotionPrimitive
 
 DOORS = ["door_kitchen", "door_bedroom"]
@@ -78,7 +78,7 @@ def test_true_door_trajectory_opens_the_door_and_moves_its_handle(
 def test_true_drawer_pull_extends_the_drawer(world: sim.World, drawer_id: str) -> None:
     art = true_articulation(world, drawer_id)
     assert art.kind is ArticulationKind.DRAWER
-    out = follow_trajectory(world, opening_trajectory(art, distance=0.25, include_grasp=True))
+    out = execute_opening(world, opening_trajectory(art, distance=0.25, include_grasp=True)).outcome
     assert out.ok, out.reason
     assert world.drawer(drawer_id).extension == pytest.approx(0.25, abs=1e-9)
 

@@ -40,7 +40,6 @@ __all__ = [
     "base_blocked",
     "door_handle_at",
     "execute_opening",
-    "follow_trajectory",
     "push",
     "turn",
     "turn_waypoints",
@@ -430,7 +429,7 @@ def execute_opening(
         speed: Gripper speed for ``duration_s``, m/s.
 
     Returns:
-        An :class:`OpeningResult` (its ``outcome`` is what :func:`follow_trajectory` returns).
+        An :class:`OpeningResult` (its ``outcome`` is what ``SimulatedRobot.follow_trajectory`` returns).
 
     Raises:
         InvalidInputError: Fewer than 2 waypoints, a non-rigid waypoint, a bad tolerance.
@@ -564,37 +563,3 @@ def execute_opening(
     else:
         world.set_drawer_extension(aid, state)
     return OpeningResult(outcome, aid, h.element_id, name, start, state, max_dev, max_twist)
-
-
-def follow_trajectory(
-    world: World,
-    waypoints: Sequence[Transform | Any],
-    *,
-    tolerance: float = TOLERANCE,
-    twist_tolerance_deg: float = TWIST_TOLERANCE_DEG,
-    grasp_tolerance: float = GRASP_TOLERANCE,
-    approach_tolerance_deg: float = APPROACH_TOLERANCE_DEG,
-    max_step: float = MAX_STEP,
-    speed: float = SPEED,
-) -> InteractionOutcome:
-    """Execute an opening trajectory in ``world``; the outcome of :func:`execute_opening`.
-
-    Examples:
-        >>> from spotlight import sim
-        >>> from spotlight.articulated import opening_trajectory
-        >>> world = sim.make_world("apartment")
-        >>> art = sim.true_articulation(world, "door_kitchen")
-        >>> out = sim.follow_trajectory(world, opening_trajectory(art, include_grasp=True))
-        >>> out.ok, round(world.door("door_kitchen").angle, 3)
-        (True, 1.571)
-    """
-    return execute_opening(
-        world,
-        waypoints,
-        tolerance=tolerance,
-        twist_tolerance_deg=twist_tolerance_deg,
-        grasp_tolerance=grasp_tolerance,
-        approach_tolerance_deg=approach_tolerance_deg,
-        max_step=max_step,
-        speed=speed,
-    ).outcome
