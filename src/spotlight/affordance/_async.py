@@ -29,7 +29,7 @@ from spotlight.affordance._core import (
     _Settings,
     logger,
 )
-from spotlight.errors import VLMError, VLMTimeoutError
+from spotlight.errors import VLMError
 
 __all__ = ["AsyncOpenAICompatibleClient", "acomplete_many"]
 
@@ -129,15 +129,8 @@ class AsyncOpenAICompatibleClient(_ClientBase):
             headers: Mapping[str, str] | None = None
             try:
                 status, text, headers = await self._attempt(body)
-            except (httpx.TimeoutException, _DeadlineError) as exc:
-                last = VLMTimeoutError(
-                    f"{self._s.base_url} did not answer within {cfg.timeout_s:g} s "
-                    f"(attempt {attempt + 1} of {cfg.max_retries + 1})"
-                )
-                last.__cause__ = exc
-            except httpx.TransportError as exc:
-                last = VLMError(f"could not reach {self._s.base_url}: {type(exc).__name__}: {exc}")
-                last.__cause__ = exc
+            except (httpx.TimeoutException, httpx.TransportError, _DeadlineError) as exc:
+                last = self._s.transport_error(exc, attempt)
             else:
                 if status < 400 or not proto.should_retry(status, headers):
                     return status, text, headers

@@ -23,7 +23,7 @@ from spotlight.affordance._images import (
     encode_image,
     resize_long_side,
 )
-from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
+from spotlight.errors import InvalidInputError, VLMError, VLMResponseError, VLMTimeoutError
 
 __all__: list[str] = []
 
@@ -237,6 +237,19 @@ class _Settings:
             api_key_env=self.cfg.api_key_env,
             request_id=headers.get("x-request-id"),
         )
+
+    def transport_error(self, exc: Exception, attempt: int) -> VLMError:
+        """The error for a request that got no HTTP answer (timed out or never connected)."""
+        err: VLMError
+        if isinstance(exc, (httpx.TimeoutException, _DeadlineError)):
+            err = VLMTimeoutError(
+                f"{self.base_url} did not answer within {self.cfg.timeout_s:g} s "
+                f"(attempt {attempt + 1} of {self.cfg.max_retries + 1})"
+            )
+        else:
+            err = VLMError(f"could not reach {self.base_url}: {type(exc).__name__}: {exc}")
+        err.__cause__ = exc
+        return err
 
     def delay(self, attempt: int, headers: Mapping[str, str] | None, jitter: float) -> float:
         c = self.cfg
