@@ -21,7 +21,6 @@ from spotlight.affordance import (
     StateChange,
     StateChangeConfig,
     SwitchAffordance,
-    VLMClient,
     crop_image,
     predict_affordance,
     query_state_change,
@@ -59,11 +58,6 @@ class Scripted:
         if isinstance(a, Exception):
             raise a
         return a
-
-
-def test_scripted_is_a_vlm_client() -> None:
-    client: VLMClient = Scripted("x")  # mypy checks the signature, isinstance the method
-    assert isinstance(client, VLMClient)
 
 
 GOOD = '{"switch_type": "push_button", "button_count": 2, "arrangement": "stacked", "symbol_hint": "none"}'

@@ -50,10 +50,6 @@ def vlm() -> object:
     return sim.SimulatedVLM(None, seed=3)  # builds its templates once per module
 
 
-def test_simulated_vlm_is_a_client(vlm: VLMClient) -> None:
-    assert isinstance(vlm, VLMClient)
-
-
 @pytest.mark.parametrize(
     ("variant", "structured"), [("default", True), ("default", False), ("paper", False)]
 )

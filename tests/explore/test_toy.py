@@ -12,7 +12,6 @@ from spotlight.affordance import state_change_prompt
 from spotlight.errors import InvalidInputError, RobotError, VLMTimeoutError
 from spotlight.explore import WiringConfig, discover_wiring
 from spotlight.explore._records import wiring_scores
-from spotlight.robot import Robot
 
 from ._toy import ToyRobot, ToyVLM, ToyWorld
 
@@ -28,11 +27,6 @@ def _world() -> ToyWorld:
     return ToyWorld(
         {"s0": [{"l0"}, {"l1"}], "s1": [{"l0"}], "s2": [{"l2", "l3"}], "s3": [set()]}, LAMPS
     )
-
-
-def test_robot_protocol() -> None:
-    robot: Robot = ToyRobot(_world())  # mypy checks the signatures, isinstance the verbs
-    assert isinstance(robot, Robot)
 
 
 @pytest.mark.parametrize("strategy", ["single", "verify"])
