@@ -13,16 +13,21 @@ Accepted forms, tried in this order:
    as "not a toggle" are ignored); a field must end up with exactly one value.
 
 A field the text does not determine raises :class:`~spotlight.errors.VLMResponseError` carrying
-the raw text. The only values filled in without being stated are those that cannot change the
+the raw text. An answer longer than :data:`MAX_ANSWER_CHARS` (65,536 characters) is refused with a
+``VLMResponseError`` before any parsing; below it both parsers take time linear in the answer's
+length (no regular expression backtracks over unbounded runs, no scan is repeated per match;
+``benchmarks/reliability.py`` measures it). The only values filled in without being stated are those that cannot change the
 motion mapping: one button implies ``single``; ``symbol_hint`` of a rotary knob, a toggle or
 "not a switch" defaults to ``none``; the remaining fields of ``not_a_switch`` are fixed.
 """
 
 from __future__ import annotations
 
+import bisect
 import json
 import logging
 import re
+import reprlib
 from collections.abc import Iterator
 from typing import Any
 
@@ -32,13 +37,22 @@ from spotlight.affordance import _vocab as vocab
 from spotlight.affordance._answers import StateChange, SwitchAffordance
 from spotlight.errors import InvalidInputError, VLMResponseError
 
-__all__ = ["parse_affordance", "parse_state_change"]
+__all__ = ["MAX_ANSWER_CHARS", "parse_affordance", "parse_state_change"]
 
 logger = logging.getLogger(__name__)
 
-_FENCE = re.compile(r"```[a-zA-Z0-9_-]*\s*(.*?)```", re.S)
+#: The longest answer (in characters) the parsers read; a longer one is refused before parsing
+#: with a :class:`~spotlight.errors.VLMResponseError`. Answers to the prompts here are well under
+#: 2,000 characters; 64 Ki leaves room for verbose models while bounding the parse (about 0.1 s
+#: for adversarial text of that length, see ``benchmarks/reliability.py``).
+MAX_ANSWER_CHARS = 65_536
+
 _MAX_JSON_STARTS = 64
+_MAX_KEY_CHARS = 256  # longer keys are never one of the recognised names
 _EXCERPT = 300
+_TAG_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
+_brief = reprlib.Repr()
+_brief.maxstring = _brief.maxother = 80
 
 _GENERIC_BUTTON = re.compile(r"(?<![\w-])buttons?(?![\w-])")
 _FIELDS = ("switch_type", "button_count", "arrangement", "symbol_hint")
@@ -215,25 +229,64 @@ def _check_text(text: Any) -> str:
         raise InvalidInputError(
             f"text: expected the VLM answer as str, got {type(text).__name__}", argument="text"
         )
+    if len(text) > MAX_ANSWER_CHARS:
+        raise VLMResponseError(
+            f"answer too long: {len(text)} characters, more than MAX_ANSWER_CHARS = "
+            f"{MAX_ANSWER_CHARS}; refused without parsing",
+            raw=text,
+        )
     return text
 
 
+def _repr(value: Any) -> str:
+    """A short repr of a JSON value for messages (bounded length and depth)."""
+    return _brief.repr(value)
+
+
 # -- JSON ------------------------------------------------------------------------------------------
+def _fenced_blocks(text: str) -> Iterator[str]:
+    """Bodies of the code fences (three backticks, an optional language tag, the body, three
+    backticks), as ``re.finditer`` of ``FENCE [a-zA-Z0-9_-]* \\s* (.*?) FENCE`` with ``re.S`` gives
+    them, in one linear scan (that regex backtracks through the tag of an unclosed fence).
+    """
+    pos = 0
+    while True:
+        start = text.find("```", pos)
+        if start < 0:
+            return
+        i = start + 3
+        while i < len(text) and text[i] in _TAG_CHARS:
+            i += 1
+        while i < len(text) and text[i].isspace():
+            i += 1
+        end = text.find("```", i)
+        if end < 0:
+            return
+        yield text[i:end]
+        pos = end + 3
+
+
 def _json_candidates(text: str) -> Iterator[Any]:
     decoder = json.JSONDecoder()
-    blocks = [m.group(1) for m in _FENCE.finditer(text)] + [text]
+    blocks = [*_fenced_blocks(text), text]
     for block in blocks:
         stripped = block.strip()
-        starts = [i for i, ch in enumerate(stripped) if ch == "{"][:_MAX_JSON_STARTS]
-        for i in starts:
+        i = stripped.find("{")
+        for _ in range(_MAX_JSON_STARTS):
+            if i < 0:
+                break
             try:
-                obj, _ = decoder.raw_decode(stripped, i)
+                obj, _end = decoder.raw_decode(stripped, i)
             except (ValueError, RecursionError):
-                continue
-            yield obj
+                pass
+            else:
+                yield obj
+            i = stripped.find("{", i + 1)
 
 
 def _norm_key(key: str) -> str:
+    if len(key) > _MAX_KEY_CHARS:
+        return ""
     k = re.sub(r"\([^)]*\)", " ", key.lower())
     k = re.sub(r"[_\-]+", " ", k)
     k = re.sub(r"[^a-z0-9./ ]+", " ", k)
@@ -260,36 +313,67 @@ def _find_dict(obj: Any, keys: set[str] | dict[str, str], depth: int = 0) -> dic
 
 
 # -- value normalisation ----------------------------------------------------------------------------
+_TRAILING_PUNCT = ".;:!\"'"
+_LEADING_PUNCT = "\"'([-"
+
+
 def _clean_value(value: str) -> str:
     v = vocab.normalise(value).strip()
-    v = re.sub(r"[\s.;:!\"']+$", "", v)
-    v = re.sub(r"^[\s\"'(\[-]+", "", v)
+    # strip trailing [\s.;:!"']+ and leading [\s"'(\[-]+ (str methods: a regex anchored at
+    # "$" retries every start of a long run and goes quadratic)
+    while v and (v[-1].isspace() or v[-1] in _TRAILING_PUNCT):
+        v = v.rstrip().rstrip(_TRAILING_PUNCT)
+    while v and (v[0].isspace() or v[0] in _LEADING_PUNCT):
+        v = v.lstrip().lstrip(_LEADING_PUNCT)
     return re.sub(r"\s+", " ", v.replace("-", " ")).strip()
 
 
-def _matches(text: str, table: dict[str, list[re.Pattern[str]]]) -> list[tuple[int, int, str]]:
+Table = dict[str, list[vocab.WordPattern]]
+
+
+def _negated(text: str, start: int, floor: int = 0) -> bool:
+    """Whether a negator ends right before ``start`` (looking back 40 characters, not before ``floor``)."""
+    return vocab.NEGATION_BEFORE.search(text[max(floor, start - 40) : start]) is not None
+
+
+def _raw_matches(text: str, table: Table) -> list[tuple[int, int, str]]:
+    """Every ``(start, end, value)`` match of ``table`` in normalised ``text``, negated or not."""
+    return [(m.start(), m.end(), v) for v, pats in table.items() for p in pats for m in p.finditer(text)]
+
+
+def _matches(text: str, table: Table) -> list[tuple[int, int, str]]:
     """Non-negated ``(start, end, value)`` matches of ``table`` in normalised ``text``."""
-    out: list[tuple[int, int, str]] = []
-    for value, patterns in table.items():
-        for pat in patterns:
-            for m in pat.finditer(text):
-                if vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
-                    continue
-                out.append((m.start(), m.end(), value))
-    return out
+    return [(s, e, v) for s, e, v in _raw_matches(text, table) if not _negated(text, s)]
 
 
 def _drop_contained(matches: list[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
-    """Drop matches strictly inside a longer match of another value ("not a switch" ⊃ "switch")."""
-    keep = []
-    for s, e, v in matches:
-        if any((s2 <= s and e <= e2) and (e2 - s2) > (e - s) and v2 != v for s2, e2, v2 in matches):
-            continue
-        keep.append((s, e, v))
+    """Drop matches strictly inside a longer match of another value ("not a switch" ⊃ "switch").
+
+    One sweep by start (ties: longer first), keeping the two largest ends seen so far under
+    different values: O(M log M) for M matches instead of comparing every pair.
+    """
+    order = sorted(set(matches), key=lambda m: (m[0], -m[1], m[2]))
+    keep: list[tuple[int, int, str]] = []
+    best: list[tuple[int, str]] = []  # ≤ 2 (end, value) with distinct values, largest end first
+    i = 0
+    while i < len(order):
+        j = i
+        while j < len(order) and order[j][:2] == order[i][:2]:
+            j += 1
+        group = order[i:j]  # same span: they do not contain one another
+        for s, e, v in group:
+            end = next((e2 for e2, v2 in best if v2 != v), None)
+            if end is None or end < e:
+                keep.append((s, e, v))
+        for _, e, v in group:
+            cand = {v2: e2 for e2, v2 in best}
+            cand[v] = max(e, cand.get(v, e))
+            best = sorted(((e2, v2) for v2, e2 in cand.items()), reverse=True)[:2]
+        i = j
     return keep
 
 
-def _values(text: str, table: dict[str, list[re.Pattern[str]]]) -> set[str]:
+def _values(text: str, table: Table) -> set[str]:
     return {v for _, _, v in _drop_contained(_matches(text, table))}
 
 
@@ -442,14 +526,14 @@ def _from_mapping(obj: dict[str, Any], raw: str, source: str) -> SwitchAffordanc
             continue
         got = _field_value(field, value, raw)
         if got is _UNSET:
-            raise _fail(f"{field}: cannot read the value {value!r}", raw)
+            raise _fail(f"{field}: cannot read the value {_repr(value)}", raw)
         fields[field] = got
     return _build(fields, raw, source)
 
 
-_KV_LINE = re.compile(
-    r"^\s*(?:[-*•]\s*|\d+[.)]\s*)?([A-Za-z][A-Za-z _.()!-]{1,60}?)\s*[:=]\s*(.+?)\s*$"
-)
+# the value is ``(.+)`` stripped in Python: ``(.+?)\s*$`` retries ``\s*$`` at every character
+# of a long blank run and goes quadratic
+_KV_LINE = re.compile(r"^\s*(?:[-*•]\s*|\d+[.)]\s*)?([A-Za-z][A-Za-z _.()!-]{1,60}?)\s*[:=](.+)$")
 
 
 def _key_value_lines(text: str) -> dict[str, str]:
@@ -457,7 +541,7 @@ def _key_value_lines(text: str) -> dict[str, str]:
     for line in text.splitlines():
         m = _KV_LINE.match(line.replace("*", "").replace("`", "").replace("__", ""))
         if m and _norm_key(m.group(1)) in _KEY_ALIASES:
-            out.setdefault(m.group(1), m.group(2))
+            out.setdefault(m.group(1), m.group(2).strip())
     return out
 
 
@@ -484,7 +568,8 @@ def parse_affordance(text: str) -> SwitchAffordance:
         The typed affordance.
 
     Raises:
-        VLMResponseError: If a field is missing, ambiguous or outside the vocabulary; ``raw``
+        VLMResponseError: If a field is missing, ambiguous or outside the vocabulary, or the
+            answer is longer than :data:`MAX_ANSWER_CHARS` (refused before parsing); ``raw``
             holds the text.
         InvalidInputError: If ``text`` is not a ``str``.
 
@@ -531,20 +616,45 @@ def _from_prose(raw: str) -> SwitchAffordance:
 
 
 # -- state change ------------------------------------------------------------------------------------
+# Leading/trailing blanks are ``[^\S\n]`` (not ``\s``): ``^\s*`` would run on across every following
+# blank line from each line start, quadratic in a run of newlines.
 _VERDICT_LINE = re.compile(
-    r"^[\s>#-]*(?:final (?:answer|verdict|option)|verdict|answer|conclusion|result|most fitting option|option)\b.*$",
+    r"^(?:[^\S\n]|[>#-])*(?:final (?:answer|verdict|option)|verdict|answer|conclusion|result|most fitting option|option)\b.*$",
     re.M,
 )
-_BARE_OPTION = re.compile(r"^[\s(\[]*([123])[\s.):\]]*$|^[\s(\[]*([123])[.):\]]\s", re.M)
+_BARE_OPTION = re.compile(
+    r"^(?:[^\S\n]|[(\[])*([123])(?:[^\S\n]|[.):\]])*$|^(?:[^\S\n]|[(\[])*([123])[.):\]]\s", re.M
+)
 _SENTENCE = re.compile(r"[^.!?\n]+(?:[.!?]+|$)", re.M)
 _OPTION_CHANGE = {"1": "off_to_on", "2": "on_to_off", "3": "no_change"}
 
 
+def _bare_options(segment: str) -> set[str]:
+    return {_OPTION_CHANGE[m.group(1) or m.group(2)] for m in _BARE_OPTION.finditer(segment)}
+
+
 def _change_values(segment: str) -> set[str]:
-    found = _values(segment, vocab.CHANGE_PATTERNS)
-    for m in _BARE_OPTION.finditer(segment):
-        found.add(_OPTION_CHANGE[m.group(1) or m.group(2)])
-    return found
+    return _values(segment, vocab.CHANGE_PATTERNS) | _bare_options(segment)
+
+
+def _change_values_in(text: str, spans: list[tuple[int, int]]) -> list[set[str]]:
+    """``_change_values(text[a:b])`` for every span, in one pass of each pattern over ``text``.
+
+    The spans are lines or sentences: no change pattern matches across a newline or ``.!?``, and a
+    span starts after a non-word character, so a match of the whole text that lies inside a span
+    is exactly a match of the span (its negation window is cut at the span's start).
+    """
+    starts = [a for a, _ in spans]
+    buckets: list[list[tuple[int, int, str]]] = [[] for _ in spans]
+    for s, e, v in _raw_matches(text, vocab.CHANGE_PATTERNS):
+        k = bisect.bisect_right(starts, s) - 1
+        if k >= 0 and e <= spans[k][1] and not _negated(text, s, spans[k][0]):
+            buckets[k].append((s, e, v))
+    out: list[set[str]] = []
+    for (a, b), matches in zip(spans, buckets, strict=True):
+        found = {v for _, _, v in _drop_contained(matches)} if matches else set()
+        out.append(found | _bare_options(text[a:b]))
+    return out
 
 
 def _decide(found: set[str], raw: str, where: str) -> StateChange | None:
@@ -573,7 +683,8 @@ def parse_state_change(text: str) -> StateChange:
         The single verdict; ``uncertain`` when the deciding sentence says so.
 
     Raises:
-        VLMResponseError: If no verdict is named or the deciding part names two.
+        VLMResponseError: If no verdict is named or the deciding part names two, or the answer is
+            longer than :data:`MAX_ANSWER_CHARS` (refused before parsing).
         InvalidInputError: If ``text`` is not a ``str``.
 
     Examples:
@@ -590,7 +701,7 @@ def parse_state_change(text: str) -> StateChange:
         for key, value in found.items():
             if isinstance(key, str) and _norm_key(key) in _STATE_KEYS:
                 if isinstance(value, bool) or not isinstance(value, (str, int)):
-                    raise _fail(f"state change: cannot read {value!r}", raw)
+                    raise _fail(f"state change: cannot read {_repr(value)}", raw)
                 v = _clean_value(str(value))
                 if v in _VALUE_ALIASES["change"]:
                     return StateChange(change=_VALUE_ALIASES["change"][v])
@@ -598,20 +709,20 @@ def parse_state_change(text: str) -> StateChange:
                     _change_values(vocab.normalise(str(value))), raw, "the JSON value"
                 )
                 if decided is None:
-                    raise _fail(f"state change: cannot read {value!r}", raw)
+                    raise _fail(f"state change: cannot read {_repr(value)}", raw)
                 return decided
     text_n = vocab.normalise(raw)
-    lines = _VERDICT_LINE.findall(text_n)
-    for line in reversed(lines):
-        decided = _decide(_change_values(line), raw, "the verdict line")
+    lines = [m.span() for m in _VERDICT_LINE.finditer(text_n)]
+    for found in reversed(_change_values_in(text_n, lines)):
+        decided = _decide(found, raw, "the verdict line")
         if decided is not None:
             return decided
     single = _clean_value(raw)
     if single in _VALUE_ALIASES["change"] and single not in ("on", "off", "none"):
         return StateChange(change=_VALUE_ALIASES["change"][single])
-    sentences = [m.group(0) for m in _SENTENCE.finditer(text_n) if m.group(0).strip()]
-    for sentence in reversed(sentences):
-        decided = _decide(_change_values(sentence), raw, "the final statement")
+    sentences = [m.span() for m in _SENTENCE.finditer(text_n) if m.group(0).strip()]
+    for found in reversed(_change_values_in(text_n, sentences)):
+        decided = _decide(found, raw, "the final statement")
         if decided is not None:
             return decided
     raise _fail("state change: the answer names no verdict", raw)

@@ -1,14 +1,66 @@
-"""Phrase tables for the parsers: regular expressions per field value, and exact value aliases.
+r"""Phrase tables for the parsers: regular expressions per field value, and exact value aliases.
 
 All patterns run on *normalised* text (see :func:`normalise`): lower case, ``_`` and dashes
 turned into spaces or ``-``, curly quotes straightened, markdown emphasis removed.
+
+Every pattern must start at a word start. That check is a lookbehind in meaning, but it is done in
+Python by :class:`WordPattern` rather than as ``(?<!\w)`` in the regex: a leading lookbehind turns
+off the regex engine's literal-prefix scan and makes every pattern ~50× slower on long text (the
+parsers run about 150 patterns over answers of up to 64 Ki characters). No pattern here matches
+across ``.``, ``!``, ``?`` or a newline, and none is nested-quantified, so a scan is linear.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 
 __all__: list[str] = []
+
+
+class WordPattern:
+    r"""A compiled pattern that matches only where the preceding character is not a word character.
+
+    Equivalent to ``re.compile(rf"(?<![\w{not_after}]){body}")`` (same matches, same order, same
+    spans) but fast: the body keeps its literal prefix, and a candidate that starts inside a word
+    is rejected in Python and the search resumes one character later.
+
+    Args:
+        body: The regular expression (a trailing boundary, if wanted, is part of it).
+        not_after: Characters besides word characters that must not precede a match.
+    """
+
+    __slots__ = ("_not_after", "regex")
+
+    def __init__(self, body: str, *, not_after: str = "") -> None:
+        self.regex = re.compile(body)
+        self._not_after = not_after
+
+    @property
+    def pattern(self) -> str:
+        """The body's source."""
+        return self.regex.pattern
+
+    def _blocked(self, ch: str) -> bool:
+        return ch.isalnum() or ch == "_" or ch in self._not_after
+
+    def finditer(self, text: str) -> Iterator[re.Match[str]]:
+        """Non-overlapping matches, left to right (as :meth:`re.Pattern.finditer`)."""
+        pos, n, search = 0, len(text), self.regex.search
+        while pos <= n:
+            m = search(text, pos)
+            if m is None:
+                return
+            s = m.start()
+            if s and self._blocked(text[s - 1]):
+                pos = s + 1
+                continue
+            yield m
+            pos = m.end() if m.end() > s else s + 1
+
+    def search(self, text: str) -> re.Match[str] | None:
+        """The leftmost match, or None."""
+        return next(self.finditer(text), None)
 
 _WS = re.compile(r"[ \t\f\v]+")
 
@@ -40,9 +92,9 @@ def normalise(text: str) -> str:
     return _WS.sub(" ", t)
 
 
-def compile_table(table: dict[str, list[str]]) -> dict[str, list[re.Pattern[str]]]:
+def compile_table(table: dict[str, list[str]]) -> dict[str, list[WordPattern]]:
     """Compile every pattern with word boundaries at both ends."""
-    return {k: [re.compile(rf"(?<![\w]){p}(?![\w])") for p in v] for k, v in table.items()}
+    return {k: [WordPattern(rf"(?:{p})(?![\w])") for p in v] for k, v in table.items()}
 
 
 # Numbers -----------------------------------------------------------------------------------------
@@ -72,19 +124,22 @@ _BUTTON_NOUN = (
     r"(?:gang|gangs|push ?buttons?|push-buttons?|buttons?|paddles?|rockers?|keys?|knobs?|dials?|"
     r"levers?|toggles?|switch(?:es)?|rocker switch(?:es)?|panels?|pads?|controls?)"
 )
-COUNT_PATTERN = re.compile(
-    rf"(?<![\w.]){_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?[- ]{_BUTTON_NOUN}(?![\w])"
+COUNT_PATTERN = WordPattern(
+    rf"{_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?[- ]{_BUTTON_NOUN}(?![\w])", not_after="."
 )
 # "a push button", "a knob" (the button itself, not "a ... switch"): one button.
-SINGULAR_PATTERN = re.compile(
-    r"(?<![\w])(?:a|an|one|single)(?: [a-z]+){0,2}? "
+SINGULAR_PATTERN = WordPattern(
+    r"(?:a|an|one|single)(?: [a-z]+){0,2}? "
     r"(?:push ?button|push-button|button|knob|dial|lever|paddle|rocker|toggle)(?! ?switch| ?plate| ?panel|s)(?![\w])"
 )
 
-BARE_SINGLE = re.compile(
-    r"(?<![\w-])single(?![\w-])(?! (?:row|line|column|plate|frame|gang plate|image|photo|picture))"
+BARE_SINGLE = WordPattern(
+    r"single(?![\w-])(?! (?:row|line|column|plate|frame|gang plate|image|photo|picture))",
+    not_after="-",
 )
-BARE_DOUBLE = re.compile(r"(?<![\w-])double(?![\w-])(?! (?:check|click|sided|plate|frame))")
+BARE_DOUBLE = WordPattern(
+    r"double(?![\w-])(?! (?:check|click|sided|plate|frame))", not_after="-"
+)
 
 # Switch type ------------------------------------------------------------------------------------
 TYPE_PATTERNS = compile_table(
