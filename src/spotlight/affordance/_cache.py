@@ -5,6 +5,15 @@ written atomically (temporary file in the same folder, then :func:`os.replace`),
 writers (threads or processes) never leave a partial file and readers see either nothing or a
 whole record. A re-run costs no requests; a recorded folder replays a session offline
 (``mode="replay"`` fails loudly on a request that was never recorded).
+
+A record is re-validated when read: it must be a JSON object for this very request (its ``key``),
+with a string ``answer``, and when the request carried a structured-output schema the answer must
+satisfy it (a JSON object with the schema's required keys, no others when
+``additionalProperties`` is false, each value of the declared ``type``/``enum``/range). A record
+that fails — unreadable, not UTF-8, nested too deeply, a folder in place of the file, another
+request's answer, an answer off the schema — is logged and treated as a miss (replay mode then
+raises :class:`~spotlight.errors.VLMError`); it is never served. A cache folder that cannot be
+created or written raises :class:`~spotlight.errors.InvalidInputError` naming ``directory``.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ from typing import Any, Literal, TypeAlias
 
 from spotlight._typing import ImageU8
 from spotlight.affordance._images import check_rgb, image_digest_bytes
+from spotlight.affordance._parse import MAX_ANSWER_CHARS, fenced_blocks
 from spotlight.affordance._vlm import VLMClient
 from spotlight.errors import InvalidInputError, VLMError
 
@@ -93,7 +103,13 @@ class CachedVLMClient:
             raise InvalidInputError("client: needed unless mode='replay'", argument="client")
         self._client = client
         self._dir = Path(directory)
-        self._dir.mkdir(parents=True, exist_ok=True)
+        try:
+            self._dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InvalidInputError(
+                f"directory: cannot use {str(self._dir)!r} as the cache folder: {exc}",
+                argument="directory",
+            ) from exc
         self._mode = mode
         name = model if model is not None else getattr(client, "model", None)
         self.model: str = name if isinstance(name, str) else type(client).__name__
@@ -115,17 +131,22 @@ class CachedVLMClient:
     def lookup(
         self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
     ) -> str | None:
-        """The stored answer for this request, or None."""
-        path = self._path(cache_key(self.model, prompt, images, schema))
+        """The stored answer for this request, or None (also for a record that fails validation)."""
+        key = cache_key(self.model, prompt, images, schema)
+        path = self._path(key)
         try:
             record = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             return None
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, RecursionError) as exc:
             logger.warning("ignoring unreadable cache record %s: %s", path, exc)
             return None
-        answer = record.get("answer") if isinstance(record, dict) else None
-        return answer if isinstance(answer, str) else None
+        problem = _record_problem(record, key, schema)
+        if problem is not None:
+            logger.warning("ignoring invalid cache record %s: %s", path, problem)
+            return None
+        answer: str = record["answer"]
+        return answer
 
     def store(
         self,
@@ -135,9 +156,32 @@ class CachedVLMClient:
         *,
         schema: Mapping[str, Any] | None = None,
     ) -> Path:
-        """Write one answer atomically; returns its file."""
+        """Write one answer atomically; returns its file.
+
+        Raises:
+            InvalidInputError: Naming ``directory`` when the record cannot be written there (a
+                file or folder in the way, no permission).
+        """
         key = cache_key(self.model, prompt, images, schema)
         path = self._path(key)
+        try:
+            self._write(path, key, prompt, images, answer, schema)
+        except OSError as exc:
+            raise InvalidInputError(
+                f"directory: cannot write the cache record {str(path)!r}: {exc}",
+                argument="directory",
+            ) from exc
+        return path
+
+    def _write(
+        self,
+        path: Path,
+        key: str,
+        prompt: str,
+        images: Sequence[ImageU8],
+        answer: str,
+        schema: Mapping[str, Any] | None,
+    ) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         record = {
             "key": key,
@@ -152,14 +196,14 @@ class CachedVLMClient:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:8]}.", suffix=".tmp")
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                json.dump(record, fh, ensure_ascii=False, default=str)
+                # ASCII escapes: any str (lone surrogates included) round-trips
+                json.dump(record, fh, ensure_ascii=True, default=str)
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
-        return path
 
     def complete(
         self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
@@ -167,8 +211,10 @@ class CachedVLMClient:
         """Answer from the cache, or ask the wrapped client (depending on ``mode``).
 
         Raises:
-            VLMError: In ``"replay"`` mode, for a request that was never recorded; otherwise
-                whatever the wrapped client raises (failures are not cached).
+            VLMError: In ``"replay"`` mode, for a request that was never recorded (or whose record
+                failed validation); otherwise whatever the wrapped client raises (failures are not
+                cached).
+            InvalidInputError: Naming ``directory`` when the answer cannot be stored.
         """
         if self._mode != "record":
             hit = self.lookup(prompt, images, schema=schema)
@@ -178,7 +224,7 @@ class CachedVLMClient:
                 return hit
             if self._mode == "replay" or self._client is None:
                 raise VLMError(
-                    f"replay: no recorded answer for this request in {self._dir} "
+                    f"replay: no recorded answer (none that passes validation) for this request in {self._dir} "
                     f"(model {self.model!r}, prompt {prompt[:60]!r}…); record it first with mode='read_write'"
                 )
         answer = self._client.complete(prompt, images, schema=schema)  # type: ignore[union-attr]
@@ -186,3 +232,86 @@ class CachedVLMClient:
             self.misses += 1
         self.store(prompt, images, answer, schema=schema)
         return answer
+
+
+_JSON_TYPES: dict[str, tuple[type, ...]] = {
+    "string": (str,),
+    "integer": (int,),
+    "number": (int, float),
+    "boolean": (bool,),
+    "object": (dict,),
+    "array": (list,),
+    "null": (type(None),),
+}
+
+
+def _record_problem(record: Any, key: str, schema: Mapping[str, Any] | None) -> str | None:
+    """Why a cache record may not be served for request ``key``, or None when it may."""
+    if not isinstance(record, dict):
+        return f"expected a JSON object, got {type(record).__name__}"
+    if record.get("key", key) != key:
+        return "it holds the answer to another request (key mismatch)"
+    answer = record.get("answer")
+    if not isinstance(answer, str):
+        return f"answer: expected a string, got {type(answer).__name__}"
+    if len(answer) > MAX_ANSWER_CHARS:
+        return f"answer: {len(answer)} characters, more than MAX_ANSWER_CHARS = {MAX_ANSWER_CHARS}"
+    return None if schema is None else _schema_problem(answer, schema)
+
+
+def _schema_problem(answer: str, schema: Mapping[str, Any]) -> str | None:
+    """Why ``answer`` does not satisfy a flat object schema (the subset structured output uses).
+
+    Checks ``required``, ``additionalProperties: false`` and each property's ``type``, ``enum``,
+    ``minimum`` and ``maximum``; other keywords are not checked. An OpenAI-style wrapper
+    ``{"name": ..., "schema": {...}}`` is unwrapped; a schema that is not an object schema with
+    ``properties`` is not checked.
+    """
+    inner = schema.get("schema") if isinstance(schema.get("schema"), Mapping) else schema
+    props = inner.get("properties") if isinstance(inner, Mapping) else None
+    if inner is None or inner.get("type") != "object" or not isinstance(props, Mapping):
+        return None
+    text = answer.strip()
+    if text.startswith("```"):
+        text = next(fenced_blocks(text), text).strip()
+    try:
+        doc = json.loads(text)
+    except (ValueError, RecursionError):
+        return "answer: not JSON although the request asked for structured output"
+    if not isinstance(doc, dict):
+        return f"answer: expected a JSON object, got {type(doc).__name__}"
+    required = inner.get("required", [])
+    missing = [k for k in required if isinstance(k, str) and k not in doc]
+    if missing:
+        return f"answer: missing {missing} required by the schema"
+    if inner.get("additionalProperties") is False:
+        extra = sorted(set(doc) - set(props))
+        if extra:
+            return f"answer: keys {extra} are not in the schema"
+    for name, value in doc.items():
+        spec = props.get(name)
+        if isinstance(spec, Mapping):
+            problem = _value_problem(value, spec)
+            if problem is not None:
+                return f"answer: {name}: {problem}"
+    return None
+
+
+def _value_problem(value: Any, spec: Mapping[str, Any]) -> str | None:
+    kind = spec.get("type")
+    if isinstance(kind, str) and kind in _JSON_TYPES:
+        ok = isinstance(value, _JSON_TYPES[kind]) and not (
+            kind in ("integer", "number") and isinstance(value, bool)
+        )
+        if not ok:
+            return f"expected {kind}, got {type(value).__name__}"
+    enum = spec.get("enum")
+    if isinstance(enum, list) and value not in enum:
+        return f"{str(value)[:40]!r} is not one of {enum}"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        low, high = spec.get("minimum"), spec.get("maximum")
+        if isinstance(low, (int, float)) and value < low:
+            return f"{value} is below the minimum {low}"
+        if isinstance(high, (int, float)) and value > high:
+            return f"{value} is above the maximum {high}"
+    return None

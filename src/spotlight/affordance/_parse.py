@@ -37,7 +37,7 @@ from spotlight.affordance import _vocab as vocab
 from spotlight.affordance._answers import StateChange, SwitchAffordance
 from spotlight.errors import InvalidInputError, VLMResponseError
 
-__all__ = ["MAX_ANSWER_CHARS", "parse_affordance", "parse_state_change"]
+__all__ = ["MAX_ANSWER_CHARS", "fenced_blocks", "parse_affordance", "parse_state_change"]
 
 logger = logging.getLogger(__name__)
 
@@ -244,7 +244,7 @@ def _repr(value: Any) -> str:
 
 
 # -- JSON ------------------------------------------------------------------------------------------
-def _fenced_blocks(text: str) -> Iterator[str]:
+def fenced_blocks(text: str) -> Iterator[str]:
     """Bodies of the code fences (three backticks, an optional language tag, the body, three
     backticks), as ``re.finditer`` of ``FENCE [a-zA-Z0-9_-]* \\s* (.*?) FENCE`` with ``re.S`` gives
     them, in one linear scan (that regex backtracks through the tag of an unclosed fence).
@@ -268,7 +268,7 @@ def _fenced_blocks(text: str) -> Iterator[str]:
 
 def _json_candidates(text: str) -> Iterator[Any]:
     decoder = json.JSONDecoder()
-    blocks = [*_fenced_blocks(text), text]
+    blocks = [*fenced_blocks(text), text]
     for block in blocks:
         stripped = block.strip()
         i = stripped.find("{")
@@ -644,6 +644,8 @@ def _change_values_in(text: str, spans: list[tuple[int, int]]) -> list[set[str]]
     span starts after a non-word character, so a match of the whole text that lies inside a span
     is exactly a match of the span (its negation window is cut at the span's start).
     """
+    if not spans:
+        return []
     starts = [a for a, _ in spans]
     buckets: list[list[tuple[int, int, str]]] = [[] for _ in spans]
     for s, e, v in _raw_matches(text, vocab.CHANGE_PATTERNS):
