@@ -115,8 +115,9 @@ def test_crash_during_write_leaves_old_graph(
         raise OSError("simulated power cut")
 
     monkeypatch.setattr("spotlight.scene_graph._io.os.replace", crash)
-    with pytest.raises(OSError, match="power cut"):
+    with pytest.raises(InvalidInputError, match="power cut") as err:  # typed, cause kept
         _rich_graph(30).to_json(path)
+    assert isinstance(err.value.__cause__, OSError)
     monkeypatch.undo()
     assert path.read_text() == before
     assert len(SceneGraph.from_json(path)) == 5

@@ -29,6 +29,10 @@ logger = logging.getLogger(__name__)
 
 CenterMode = Literal["depth", "plane", "surface"]
 
+#: Default valid depth range ``(0, MAX_DEPTH]`` in metres (:attr:`PoseConfig.max_depth`): RGB-D
+#: sensors measure a few metres; a larger value (e.g. a corrupt 3e38) is no measurement.
+MAX_DEPTH = 100.0
+
 
 class PoseConfig(BaseModel):
     """Settings of :func:`estimate_pose` (pydantic, frozen; an impossible value names its field).
@@ -36,7 +40,7 @@ class PoseConfig(BaseModel):
     Use as ``estimate_pose(frame, box, config=PoseConfig(center_mode="plane"))``.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     ransac_threshold: float = Field(0.004, gt=0, description="Plane inlier distance, metres.")
     ransac_iterations: int = Field(300, ge=1, description="Most RANSAC hypotheses.")
@@ -45,7 +49,10 @@ class PoseConfig(BaseModel):
         0.999, gt=0, lt=1, description="Early-stop confidence; None runs every iteration."
     )
     plane_bbox_scale: float = Field(
-        1.5, gt=0, description="The plane is fitted on the box scaled by this about its centre."
+        1.5,
+        gt=0,
+        le=100,
+        description="The plane is fitted on the box scaled by this about its centre.",
     )
     stride: int = Field(1, ge=1, description="Use every stride-th pixel for the plane fit.")
     max_points: int = Field(
@@ -63,7 +70,10 @@ class PoseConfig(BaseModel):
         "back-most well-supported surface parallel to that plane (the casing face, not a knob).",
     )
     surface_bbox_scale: float = Field(
-        0.8, gt=0, description="'surface' mode looks at the box scaled by this (avoids the wall)."
+        0.8,
+        gt=0,
+        le=100,
+        description="'surface' mode looks at the box scaled by this (avoids the wall).",
     )
     surface_min_support: float = Field(
         0.15, gt=0, le=1, description="'surface' mode: least share of points a surface needs."
@@ -72,6 +82,13 @@ class PoseConfig(BaseModel):
         0.0, ge=0, le=1, description="Raise PoseError below this plane inlier share."
     )
     seed: int = Field(0, ge=0, description="RANSAC seed (the estimate is deterministic).")
+    max_depth: float = Field(
+        MAX_DEPTH,
+        gt=0,
+        le=1e4,
+        description="Depths beyond this many metres are no measurement (counted in n_far), and "
+        "a centre farther than this from the camera raises PoseError.",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,6 +101,7 @@ class EstimateQuality:
         n_nan: Pixels with NaN depth (ignored).
         n_inf: Pixels with ±inf depth (ignored).
         n_nonpositive: Pixels with depth 0 or below (ignored).
+        n_far: Pixels with a finite depth beyond ``max_depth`` (ignored).
         valid_fraction: ``n_valid / n_pixels`` in [0, 1].
         n_inliers: Plane inliers.
         inlier_ratio: ``n_inliers / n_valid``.
@@ -104,11 +122,12 @@ class EstimateQuality:
     rms: float
     center_source: CenterMode
     center_depth: float
+    n_far: int = 0
 
     @property
     def n_invalid(self) -> int:
-        """Ignored pixels (NaN, inf or non-positive depth)."""
-        return self.n_nan + self.n_inf + self.n_nonpositive
+        """Ignored pixels (NaN, inf, non-positive or beyond ``max_depth``)."""
+        return self.n_nan + self.n_inf + self.n_nonpositive + self.n_far
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,15 +150,28 @@ def _crop_bounds(bbox: BBox, width: int, height: int) -> tuple[int, int, int, in
     return u0, v0, u1, v1
 
 
-def _window_depth(frame: RGBDFrame, u: float, v: float, half: int) -> float:
+def _window_depth(frame: RGBDFrame, u: float, v: float, half: int, max_depth: float) -> float:
     """Median valid depth in the (2·half+1)² window around pixel (u, v); NaN when none is valid."""
     H, W = frame.shape
     i, j = round(u), round(v)
     if not (0 <= i < W and 0 <= j < H):
         return float("nan")
     win = frame.depth[max(0, j - half) : j + half + 1, max(0, i - half) : i + half + 1]
-    z = win[np.isfinite(win) & (win > 0)]
+    z = win[np.isfinite(win) & (win > 0) & (win <= max_depth)]
     return float(np.median(z)) if z.size else float("nan")
+
+
+def _scaled(bbox: BBox, scale: float, field: str) -> BBox:
+    """``bbox`` scaled about its centre, an error naming the user's ``bbox`` and ``field``."""
+    if scale == 1.0:
+        return bbox
+    try:
+        return bbox.expand(scale)
+    except InvalidInputError as exc:
+        raise InvalidInputError(
+            f"bbox: {bbox} scaled by config.{field} = {scale:g} is not a usable box: {exc}",
+            argument="bbox",
+        ) from exc
 
 
 def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT) -> PoseEstimate:
@@ -158,7 +190,9 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
 
     When the chosen source has no data (no valid depth in the window, too few points) the
     fitted plane is used.
-    Pixels with NaN, inf, 0 or negative depth are ignored and counted in the quality.
+    Pixels with NaN, inf, 0 or negative depth, or a depth beyond ``config.max_depth`` (100 m by
+    default), are ignored and counted in the quality; a centre farther than ``max_depth`` from
+    the camera (a ray that grazes the plane, a box centre far outside the image) raises.
 
     Args:
         frame: The posed RGB-D frame (its ``T_world_camera`` gives the world frame).
@@ -171,7 +205,7 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
 
     Raises:
         PoseError: If the box has no valid depth, fewer than 3 valid points, only collinear
-            points, or a plane with too little support.
+            points, a plane with too little support, or a centre beyond ``max_depth``.
         InvalidInputError: For a bad argument (e.g. a box outside the image, a ``config`` that
             is not a :class:`PoseConfig`).
 
@@ -196,7 +230,7 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     stride = cfg.stride
     max_points = cfg.max_points
     H, W = frame.shape
-    fit_box = bbox if cfg.plane_bbox_scale == 1.0 else bbox.expand(cfg.plane_bbox_scale)
+    fit_box = _scaled(bbox, cfg.plane_bbox_scale, "plane_bbox_scale")
     u0, v0, u1, v1 = _crop_bounds(fit_box, W, H)
     w_px, h_px = max(u1 - u0, 0), max(v1 - v0, 0)
     if w_px * h_px > max_points:
@@ -208,14 +242,18 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     n_nan = int(np.count_nonzero(np.isnan(raw)))
     n_inf = int(np.count_nonzero(np.isinf(raw)))
     n_nonpos = int(np.count_nonzero(raw <= 0))
+    n_far = int(np.count_nonzero(np.isfinite(raw) & (raw > cfg.max_depth)))
     fp = frame.points(bbox=fit_box, stride=stride)
-    pts = fp.points_world
+    T = frame.T_world_camera
+    near = T.inverse().apply(fp.points_world)[:, 2] <= cfg.max_depth
+    pts = fp.points_world[near]
+    uv_pts = fp.uv[near]
     n_valid = len(pts)
     where = f"bbox {bbox}"
     if n_valid == 0:
         raise PoseError(
-            f"no valid depth in {where}: all {n_pixels} pixels are NaN ({n_nan}), inf ({n_inf}) "
-            f"or <= 0 ({n_nonpos})",
+            f"no valid depth in {where}: all {n_pixels} pixels are NaN ({n_nan}), inf ({n_inf}), "
+            f"<= 0 ({n_nonpos}) or beyond max_depth = {cfg.max_depth:g} m ({n_far})",
             failure=PoseFailure.NO_DEPTH,
         )
     if n_valid < 3:
@@ -241,7 +279,6 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         raise PoseError(
             f"plane fit failed in {where}: {plane.reason}", failure=PoseFailure.DEGENERATE
         )
-    T = frame.T_world_camera
     cam = T.translation
     normal: Vec3 = np.array(plane.normal, dtype=np.float64)
     # orient out of the surface, towards the camera that sees it
@@ -254,13 +291,13 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
     source: CenterMode = cfg.center_mode
     z = (
-        _window_depth(frame, u, v, cfg.center_window)
+        _window_depth(frame, u, v, cfg.center_window, cfg.max_depth)
         if cfg.center_mode == "depth"
         else float("nan")
     )
     if cfg.center_mode == "surface":
-        inner = bbox if cfg.surface_bbox_scale == 1.0 else bbox.expand(cfg.surface_bbox_scale)
-        uv = fp.uv
+        inner = _scaled(bbox, cfg.surface_bbox_scale, "surface_bbox_scale")
+        uv = uv_pts
         sel = (
             (uv[:, 0] >= inner.x1)
             & (uv[:, 0] <= inner.x2)
@@ -274,19 +311,29 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
             source = "plane"
         else:
             offset = -s_off
-    if math.isfinite(z):
-        center = T.apply(ray_cam * z)
-    else:
-        if source == "depth":
-            source = "plane"
-        hit = intersect_ray_plane(cam, T.rotate(ray_cam), normal, offset)
-        if hit is None:
-            raise PoseError(
-                f"the centre ray of {where} does not meet the fitted plane",
-                failure=PoseFailure.MISSES_PLANE,
-            )
-        center = hit
-        z = float((T.inverse().apply(hit))[2])
+    # a box centre far outside the image or a grazing ray can overflow: checked below, not warned
+    with np.errstate(over="ignore", invalid="ignore"):
+        if math.isfinite(z):
+            center = T.apply(ray_cam * z)
+        else:
+            if source == "depth":
+                source = "plane"
+            hit = intersect_ray_plane(cam, T.rotate(ray_cam), normal, offset)
+            if hit is None:
+                raise PoseError(
+                    f"the centre ray of {where} does not meet the fitted plane",
+                    failure=PoseFailure.MISSES_PLANE,
+                )
+            center = hit
+            z = float((T.inverse().apply(hit))[2])
+        distance = float(np.linalg.norm(center - cam))
+    if not (math.isfinite(distance) and distance <= cfg.max_depth):
+        raise PoseError(
+            f"the centre of {where} would be {distance:.3g} m from the camera, beyond "
+            f"max_depth = {cfg.max_depth:g} m (a ray grazing the plane or a box centre far "
+            "outside the image)",
+            failure=PoseFailure.MISSES_PLANE,
+        )
     quality = EstimateQuality(
         n_pixels=n_pixels,
         n_valid=n_valid,
@@ -299,6 +346,7 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         rms=plane.rms,
         center_source=source,
         center_depth=z,
+        n_far=n_far,
     )
     logger.debug(
         "pose from %s: %d/%d valid, inliers %.2f, centre from %s",

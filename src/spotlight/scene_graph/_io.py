@@ -229,6 +229,10 @@ def graph_from_document(document: Any, cls: type[_G]) -> _G:
     doc = _migrate(document)
     try:
         parsed = _GraphDoc.model_validate(doc)
+    except RecursionError as exc:
+        raise InvalidInputError(
+            "document: invalid scene graph: nested too deeply", argument="document"
+        ) from exc
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
@@ -314,29 +318,94 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return p
 
 
+def _write_file(path: str | os.PathLike[str], text: str) -> None:
+    """:func:`atomic_write_text` with every OS failure (a folder at ``path``...) typed."""
+    p = Path(path)
+    if p.is_dir():
+        raise InvalidInputError(f"path: {str(p)!r} is a folder, not a file", argument="path")
+    try:
+        atomic_write_text(p, text)
+    except OSError as exc:
+        raise InvalidInputError(f"path: cannot write {str(p)!r}: {exc}", argument="path") from exc
+
+
 def write_json(
     graph: SceneGraphCore, path: str | os.PathLike[str], *, indent: int | None = None
 ) -> None:
-    """Write ``graph`` as versioned JSON, atomically."""
-    text = json.dumps(graph_to_document(graph), indent=indent, allow_nan=False)
-    atomic_write_text(path, text)
+    """Write ``graph`` as versioned JSON, atomically.
+
+    Raises:
+        InvalidInputError: Naming ``path`` if it is a folder, its folder does not exist or cannot
+            be written; naming ``graph`` if it holds a value JSON cannot carry (NaN, inf).
+    """
+    try:
+        text = json.dumps(graph_to_document(graph), indent=indent, allow_nan=False)
+    except (ValueError, TypeError, RecursionError) as exc:
+        raise InvalidInputError(
+            f"graph: cannot be written as JSON: {exc}", argument="graph"
+        ) from exc
+    _write_file(path, text)
     logger.debug("wrote scene graph (%d nodes) to %s", len(graph), path)
+
+
+#: Byte-order marks of encodings a scene-graph file is not in (it is UTF-8).
+_FOREIGN_BOMS = (
+    (b"\x00\x00\xfe\xff", "UTF-32-BE"),
+    (b"\xff\xfe\x00\x00", "UTF-32-LE"),
+    (b"\xfe\xff", "UTF-16-BE"),
+    (b"\xff\xfe", "UTF-16-LE"),
+)
+
+
+def _decode(data: bytes, p: Path) -> str:
+    """UTF-8 text of a scene-graph file (a UTF-8 byte-order mark is skipped)."""
+    for bom, name in _FOREIGN_BOMS:
+        if data.startswith(bom):
+            raise InvalidInputError(
+                f"path: {str(p)!r} is {name} (byte-order mark); scene-graph files are UTF-8",
+                argument="path",
+            )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"path: {str(p)!r} is not UTF-8: {exc}", argument="path") from exc
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not np.isfinite(value):
+        raise ValueError(f"number {text[:40]!r} is out of the float range")
+    return value
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
 
 
 def read_json(path: str | os.PathLike[str], cls: type[_G]) -> _G:
     """Read a graph written by :func:`write_json` as a ``cls``.
 
+    The file must be UTF-8 JSON (a UTF-8 byte-order mark is allowed); ``NaN``, ``Infinity`` and
+    numbers beyond the float range are refused, as are integers of more than 4,300 digits and
+    documents nested deeper than Python's recursion limit.
+
     Raises:
-        InvalidInputError: For a missing file, invalid JSON or an invalid document.
+        InvalidInputError: Naming ``path`` for a missing or unreadable file, a folder, another
+            encoding, invalid JSON or an invalid document.
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        data = p.read_bytes()
     except OSError as exc:
         raise InvalidInputError(f"path: cannot read {str(p)!r}: {exc}", argument="path") from exc
+    text = _decode(data, p)
     try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
+        doc = json.loads(text, parse_float=_finite_float, parse_constant=_no_constant)
+    except RecursionError as exc:
+        raise InvalidInputError(
+            f"path: {str(p)!r} is not valid JSON: nested too deeply", argument="path"
+        ) from exc
+    except ValueError as exc:  # JSONDecodeError, an integer of too many digits, inf / NaN
         raise InvalidInputError(
             f"path: {str(p)!r} is not valid JSON: {exc}", argument="path"
         ) from exc
@@ -392,7 +461,7 @@ def write_graphml(graph: SceneGraphCore, path: str | os.PathLike[str]) -> None:
             attributes=json.dumps(doc["attributes"]),
         )
     text = "\n".join(nx.generate_graphml(out))
-    atomic_write_text(path, text)
+    _write_file(path, text)
 
 
 def scenefun3d_records(graph: SceneGraphCore, *, visit_id: str = "") -> dict[str, Any]:
