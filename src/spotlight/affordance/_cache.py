@@ -49,7 +49,7 @@ def cache_key(
     """Hex SHA-256 of the model name, prompt, schema (canonical JSON) and raw image pixels."""
     h = hashlib.sha256()
     for part in (model, prompt, json.dumps(schema, sort_keys=True, default=str)):
-        data = part.encode("utf-8")
+        data = part.encode("utf-8", "surrogatepass")  # same bytes for any valid str
         h.update(len(data).to_bytes(8, "little"))
         h.update(data)
     for i, img in enumerate(images):

@@ -245,9 +245,10 @@ def _repr(value: Any) -> str:
 
 # -- JSON ------------------------------------------------------------------------------------------
 def fenced_blocks(text: str) -> Iterator[str]:
-    """Bodies of the code fences (three backticks, an optional language tag, the body, three
-    backticks), as ``re.finditer`` of ``FENCE [a-zA-Z0-9_-]* \\s* (.*?) FENCE`` with ``re.S`` gives
-    them, in one linear scan (that regex backtracks through the tag of an unclosed fence).
+    r"""Bodies of the code fences (three backticks, an optional language tag, the body, three more).
+
+    As ``re.finditer`` of ``FENCE [a-zA-Z0-9_-]* \s* (.*?) FENCE`` with ``re.S`` gives them, in
+    one linear scan (that regex backtracks through the tag of an unclosed fence).
     """
     pos = 0
     while True:
@@ -338,7 +339,9 @@ def _negated(text: str, start: int, floor: int = 0) -> bool:
 
 def _raw_matches(text: str, table: Table) -> list[tuple[int, int, str]]:
     """Every ``(start, end, value)`` match of ``table`` in normalised ``text``, negated or not."""
-    return [(m.start(), m.end(), v) for v, pats in table.items() for p in pats for m in p.finditer(text)]
+    return [
+        (m.start(), m.end(), v) for v, pats in table.items() for p in pats for m in p.finditer(text)
+    ]
 
 
 def _matches(text: str, table: Table) -> list[tuple[int, int, str]]:
@@ -715,16 +718,16 @@ def parse_state_change(text: str) -> StateChange:
                 return decided
     text_n = vocab.normalise(raw)
     lines = [m.span() for m in _VERDICT_LINE.finditer(text_n)]
-    for found in reversed(_change_values_in(text_n, lines)):
-        decided = _decide(found, raw, "the verdict line")
+    for named in reversed(_change_values_in(text_n, lines)):
+        decided = _decide(named, raw, "the verdict line")
         if decided is not None:
             return decided
     single = _clean_value(raw)
     if single in _VALUE_ALIASES["change"] and single not in ("on", "off", "none"):
         return StateChange(change=_VALUE_ALIASES["change"][single])
     sentences = [m.span() for m in _SENTENCE.finditer(text_n) if m.group(0).strip()]
-    for found in reversed(_change_values_in(text_n, sentences)):
-        decided = _decide(found, raw, "the final statement")
+    for named in reversed(_change_values_in(text_n, sentences)):
+        decided = _decide(named, raw, "the final statement")
         if decided is not None:
             return decided
     raise _fail("state change: the answer names no verdict", raw)

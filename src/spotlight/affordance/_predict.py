@@ -348,12 +348,18 @@ def crop_image(rgb: ImageU8, bbox: BBox, *, margin: float = 0.1) -> ImageU8:
         )
     m = check_in_range("margin", margin, 0.0, 10.0)
     H, W = img.shape[:2]
-    b = BBox(
-        bbox.x1 - m * bbox.width,
-        bbox.y1 - m * bbox.height,
-        bbox.x2 + m * bbox.width,
-        bbox.y2 + m * bbox.height,
-    ).clip(W, H)
+    try:
+        grown = BBox(
+            bbox.x1 - m * bbox.width,
+            bbox.y1 - m * bbox.height,
+            bbox.x2 + m * bbox.width,
+            bbox.y2 + m * bbox.height,
+        )
+    except InvalidInputError as exc:  # overflow of a huge box: name the caller's argument
+        raise InvalidInputError(
+            f"bbox: {bbox} grown by margin {m:g} is not a usable box: {exc}", argument="bbox"
+        ) from exc
+    b = grown.clip(W, H)
     x1, y1 = int(np.floor(b.x1)), int(np.floor(b.y1))
     x2, y2 = max(x1 + 1, int(np.ceil(b.x2))), max(y1 + 1, int(np.ceil(b.y2)))
     return img[y1:y2, x1:x2].copy()

@@ -62,6 +62,7 @@ class WordPattern:
         """The leftmost match, or None."""
         return next(self.finditer(text), None)
 
+
 _WS = re.compile(r"[ \t\f\v]+")
 
 
@@ -137,9 +138,7 @@ BARE_SINGLE = WordPattern(
     r"single(?![\w-])(?! (?:row|line|column|plate|frame|gang plate|image|photo|picture))",
     not_after="-",
 )
-BARE_DOUBLE = WordPattern(
-    r"double(?![\w-])(?! (?:check|click|sided|plate|frame))", not_after="-"
-)
+BARE_DOUBLE = WordPattern(r"double(?![\w-])(?! (?:check|click|sided|plate|frame))", not_after="-")
 
 # Switch type ------------------------------------------------------------------------------------
 TYPE_PATTERNS = compile_table(

@@ -17,7 +17,7 @@ from spotlight.detect._preprocess import LetterboxInfo, letterbox, scale_boxes, 
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox, Detection
 
-__all__ = ["DetectorBase", "check_imgsz"]
+__all__ = ["MAX_IMGSZ", "DetectorBase", "check_imgsz"]
 
 logger = logging.getLogger(__name__)
 
@@ -30,11 +30,30 @@ def _check_int(name: str, value: Any, low: int) -> int:
     return int(value)
 
 
+#: Largest inference size accepted for ``imgsz`` (each side, pixels). YOLOv8 is trained at 640
+#: and run up to 1280-1920; 4096 is ample while bounding the letterbox and activations (a
+#: 4096² input needs ~200 MB for the image tensor alone; 100000² would need ~120 GB).
+MAX_IMGSZ = 4096
+
+
 def check_imgsz(imgsz: Any, stride: int) -> tuple[int, int]:
+    """``imgsz`` (an int or ``(h, w)``) as ``(h, w)`` rounded up to multiples of ``stride``.
+
+    Raises:
+        InvalidInputError: Naming ``imgsz`` for a non-integer, a side below 1 or above
+            :data:`MAX_IMGSZ` (checked before anything is allocated).
+    """
     if isinstance(imgsz, (tuple, list)) and len(imgsz) == 2:
         h, w = (_check_int("imgsz", v, 1) for v in imgsz)
     else:
         h = w = _check_int("imgsz", imgsz, 1)
+    if max(h, w) > MAX_IMGSZ:
+        raise InvalidInputError(
+            f"imgsz: {imgsz!r} exceeds the largest inference size MAX_IMGSZ = {MAX_IMGSZ} px",
+            argument="imgsz",
+            expected=f"<= {MAX_IMGSZ}",
+            got=imgsz,
+        )
     out = (-(-h // stride) * stride, -(-w // stride) * stride)
     if out != (h, w):
         logger.warning("imgsz %s is not a multiple of stride %d; using %s", (h, w), stride, out)
@@ -126,7 +145,8 @@ class DetectorBase:
                 (Ultralytics' numpy convention is BGR: pass ``bgr[..., ::-1]`` from ``cv2.imread``.)
             conf: Confidence threshold in [0, 1] (strictly greater passes).
             iou: NMS IoU threshold in [0, 1].
-            imgsz: Inference size ``S`` (or ``(h, w)``), rounded up to a multiple of the stride.
+            imgsz: Inference size ``S`` (or ``(h, w)``), rounded up to a multiple of the stride;
+                at most ``MAX_IMGSZ`` (4096) per side.
             max_det: Maximum detections returned.
             classes: Keep only these class ids.
             agnostic: Class-agnostic NMS.
