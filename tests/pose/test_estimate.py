@@ -221,3 +221,55 @@ def test_any_box_gives_a_pose_or_a_clear_error(
     assert isinstance(est.pose, ElementPose)
     assert np.isfinite(est.pose.center).all()
     assert est.quality.n_valid >= 3
+
+
+# -- absurd depth and argument names (issue 27) ------------------------------------------------------
+def _flat_frame(depth: np.ndarray) -> RGBDFrame:
+    K = CameraIntrinsics.from_fov(64, 48, hfov_deg=60)
+    return RGBDFrame(np.zeros((48, 64, 3), np.uint8), depth.astype(np.float32), K, np.eye(4))
+
+
+def test_depth_beyond_max_depth_is_no_measurement() -> None:
+    frame = _flat_frame(np.full((48, 64), 3e38))
+    with pytest.raises(PoseError) as err:
+        estimate_pose(frame, BBox(20, 14, 44, 34))
+    assert err.value.failure is PoseFailure.NO_DEPTH
+    depth = np.full((48, 64), 0.5)
+    depth[20:28, 28:36] = 3e38  # a corrupt patch inside the box is ignored and counted
+    est = estimate_pose(_flat_frame(depth), BBox(20, 14, 44, 34))
+    assert est.pose.center[2] == pytest.approx(0.5)
+    assert est.quality.n_far > 0
+    assert est.quality.n_invalid >= est.quality.n_far
+    with pytest.raises(PoseError) as err:  # 0.5 m is beyond a 0.3 m range
+        estimate_pose(
+            _flat_frame(np.full((48, 64), 0.5)),
+            BBox(20, 14, 44, 34),
+            config=PoseConfig(max_depth=0.3),
+        )
+    assert err.value.failure is PoseFailure.NO_DEPTH
+
+
+def test_centre_beyond_max_depth_raises() -> None:
+    frame = _flat_frame(np.full((48, 64), 0.5))
+    with pytest.raises(PoseError) as err:  # box centre ~5e307 px away: the ray lands far away
+        estimate_pose(frame, BBox(20, 14, 1e308, 1e308))
+    assert err.value.failure is PoseFailure.MISSES_PLANE
+
+
+@pytest.mark.parametrize(
+    "field", ["ransac_threshold", "plane_bbox_scale", "surface_bbox_scale", "max_depth"]
+)
+@pytest.mark.parametrize("value", [float("inf"), float("nan"), 1e308])
+def test_absurd_config_values_name_the_field(field: str, value: float) -> None:
+    if field == "ransac_threshold" and value == 1e308:
+        return  # a huge but finite threshold is allowed (every point is an inlier)
+    with pytest.raises(ValidationError, match=field):
+        PoseConfig(**{field: value})
+
+
+def test_huge_box_scaled_names_the_users_arguments() -> None:
+    frame = _flat_frame(np.full((48, 64), 0.5))
+    with pytest.raises(InvalidInputError) as err:
+        estimate_pose(frame, BBox(-1e308, -1e308, 1e308, 1e308))
+    assert err.value.argument == "bbox"
+    assert "plane_bbox_scale" in str(err.value)

@@ -236,3 +236,56 @@ def test_scenefun3d_records() -> None:
     back = MotionPrimitive.from_scenefun3d(rec["motions"][0])
     assert back.axis == pytest.approx(g.node("n1").primitives[0].axis)
     json.dumps(rec)  # JSON-ready
+
+
+# -- typed errors for any file (issue 27) ----------------------------------------------------------
+@pytest.mark.parametrize(
+    "data",
+    [
+        b'{"a": "\xff\xfe"}',
+        '{"format": "x"}'.encode("utf-16"),
+        '{"format": "x"}'.encode("utf-32"),
+        b"[" * 100_000 + b"]" * 100_000,
+        b'{"a":' * 100_000 + b"1" + b"}" * 100_000,
+        b'{"format": ' + b"9" * 100_000 + b"}",
+        b'{"format": 1e999}',
+        b'{"format": NaN}',
+        b'{"format": -Infinity}',
+    ],
+    ids=[
+        "invalid-utf8",
+        "utf16",
+        "utf32",
+        "deep-array",
+        "deep-object",
+        "huge-int",
+        "huge-float",
+        "nan",
+        "infinity",
+    ],
+)
+def test_any_bytes_give_invalid_input_naming_path(tmp_path: Path, data: bytes) -> None:
+    path = tmp_path / "g.json"
+    path.write_bytes(data)
+    with pytest.raises(InvalidInputError) as err:
+        SceneGraph.from_json(path)
+    assert err.value.argument == "path"
+
+
+def test_utf8_bom_is_accepted(tmp_path: Path) -> None:
+    path = tmp_path / "g.json"
+    _rich_graph(5).to_json(path)
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    assert len(SceneGraph.from_json(path)) == 5
+
+
+def test_writing_to_a_folder_is_typed(tmp_path: Path) -> None:
+    (tmp_path / "sub").mkdir()
+    for target in (tmp_path, tmp_path / "sub"):
+        with pytest.raises(InvalidInputError) as err:
+            _rich_graph(5).to_json(target)
+        assert err.value.argument == "path"
+        with pytest.raises(InvalidInputError) as err:
+            _rich_graph(5).to_graphml(target)
+        assert err.value.argument == "path"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]

@@ -332,9 +332,16 @@ def _clean_value(value: str) -> str:
 Table = dict[str, list[vocab.WordPattern]]
 
 
+# every alternative of NEGATION_BEFORE contains one of these: a window without any is not negated
+_NEGATOR_PARTS = ("no", "n't", "never", "without", "neither", "rather than", "instead of", "unlike")
+
+
 def _negated(text: str, start: int, floor: int = 0) -> bool:
     """Whether a negator ends right before ``start`` (looking back 40 characters, not before ``floor``)."""
-    return vocab.NEGATION_BEFORE.search(text[max(floor, start - 40) : start]) is not None
+    window = text[max(floor, start - 40) : start]
+    if not any(part in window for part in _NEGATOR_PARTS):
+        return False
+    return vocab.NEGATION_BEFORE.search(window) is not None
 
 
 def _raw_matches(text: str, table: Table) -> list[tuple[int, int, str]]:
