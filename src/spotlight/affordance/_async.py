@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import time
 from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
 
@@ -86,8 +87,7 @@ class AsyncOpenAICompatibleClient(_ClientBase):
             status, text, headers = await self._send(self._s.body(prompt, urls, schema, False))
         if status >= 400:
             raise self._s.status_error(status, text, headers)
-        content, _ = proto.extract_content(text, status_code=status)
-        return self._s.finish(content, schema, structured, status)
+        return self._s.finish(self._s.content(status, text), schema, structured, status)
 
     async def complete_many(
         self,
@@ -106,19 +106,35 @@ class AsyncOpenAICompatibleClient(_ClientBase):
         )
 
     async def _attempt(self, body: dict[str, Any]) -> _Outcome:
-        cfg = self._s.cfg
+        """One attempt, cancelled when ``timeout_s`` has passed (connect, headers and body)."""
+        s = self._s
+        deadline = time.monotonic() + s.cfg.timeout_s
 
         async def run() -> _Outcome:
-            async with self._http.stream(
-                "POST", self._s.url, json=body, headers=self._s.headers(), timeout=self._s.timeout()
-            ) as response:
-                body_in = _Body(response.status_code)
+            request = self._http.build_request(
+                "POST",
+                s.url,
+                json=body,
+                headers=s.headers(),
+                timeout=s.timeout(deadline - time.monotonic()),
+            )
+            # never follow redirects, whatever the caller's client is set to: the key stays put
+            response = await self._http.send(request, stream=True, follow_redirects=False)
+            try:
+                headers = dict(response.headers)
+                status = response.status_code
+                if 300 <= status < 400:
+                    return status, "", headers
+                s.check_declared_size(status, headers)
+                body_in = _Body(status, s.cfg.max_response_bytes)
                 async for chunk in response.aiter_bytes():
                     body_in.add(chunk)
-                return response.status_code, body_in.text(), dict(response.headers)
+                return status, s.scrub(body_in.text()), headers
+            finally:
+                await response.aclose()
 
         try:
-            return await asyncio.wait_for(run(), timeout=cfg.timeout_s)
+            return await asyncio.wait_for(run(), timeout=s.cfg.timeout_s)
         except asyncio.TimeoutError as exc:
             raise _DeadlineError from exc
 
@@ -131,7 +147,11 @@ class AsyncOpenAICompatibleClient(_ClientBase):
                 status, text, headers = await self._attempt(body)
             except (httpx.TimeoutException, httpx.TransportError, _DeadlineError) as exc:
                 last = self._s.transport_error(exc, attempt)
+            except (httpx.HTTPError, httpx.StreamError, httpx.InvalidURL) as exc:
+                raise self._s.transport_error(exc, attempt) from exc
             else:
+                if 300 <= status < 400:
+                    raise self._s.redirect_error(status, headers)
                 if status < 400 or not proto.should_retry(status, headers):
                     return status, text, headers
                 last = self._s.status_error(status, text, headers)

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import logging
 import os
+import re
+import socket
 import threading
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, runtime_checkable
-from urllib.parse import urlsplit
+from urllib.parse import quote, quote_plus, urlsplit, urlunsplit
 
 import httpx
 import numpy as np
@@ -31,7 +35,26 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 _KEY_REQUIRED_HOSTS = ("api.openai.com", ".openai.azure.com", "api.groq.com", "openrouter.ai")
-_MAX_BODY_BYTES = 16 * 1024 * 1024
+#: Default of ``VLMClientConfig.max_response_bytes``: the largest response body read.
+MAX_RESPONSE_BYTES = 4 * 1024 * 1024
+#: Default of ``VLMClientConfig.max_answer_chars``: the longest answer handed to the parsers.
+MAX_ANSWER_CHARS = 100_000
+#: What secrets are replaced with in every text the client builds.
+REDACTED = "**********"
+#: Keys shorter than this are placeholders (``"k"``, ``"ollama"``), not secrets: scrubbing them
+#: would mangle messages; they are still never logged and redacted in ``repr``.
+_MIN_SCRUB_LEN = 8
+_TOKEN_PATTERNS = (
+    # "Bearer <token>" (a header echoed in a body or an exception text)
+    re.compile(r"(?i)\b(bearer\s+)[A-Za-z0-9\-._~+/=]{4,}"),
+    # api-key: v, "api_key": "v", x-api-key=v, Authorization: v
+    re.compile(
+        r"""(?i)\b((?:x-)?api[-_]?key|authorization|access[-_]?token)(["']?\s*[:=]\s*["']?)"""
+        r"""(?!\*{10})[^\s"',;&}]{4,}"""
+    ),
+    # OpenAI-style secret keys wherever they appear
+    re.compile(r"\b(sk-)[A-Za-z0-9_\-]{16,}"),
+)
 
 Detail: TypeAlias = Literal["low", "high", "auto"]
 
@@ -122,6 +145,20 @@ class VLMClientConfig(BaseModel):
         "bearer", description="'bearer' (Authorization: Bearer) or 'api-key' (Azure's header)."
     )
     max_concurrency: int = Field(4, ge=1, le=64, description="Requests in flight in complete_many.")
+    max_response_bytes: int = Field(
+        MAX_RESPONSE_BYTES,
+        ge=1024,
+        le=256 * 1024 * 1024,
+        description="Largest response body read (bytes, after content decoding); larger bodies "
+        "are refused with VLMResponseError before they are decoded.",
+    )
+    max_answer_chars: int = Field(
+        MAX_ANSWER_CHARS,
+        ge=1,
+        le=16 * 1024 * 1024,
+        description="Longest answer (choices[0].message.content, characters) returned to the "
+        "parsers; a longer one is refused with VLMResponseError.",
+    )
 
 
 _DEFAULT_CONFIG = VLMClientConfig()
@@ -158,24 +195,43 @@ class _Settings:
                 f"api_key: expected str or SecretStr, got {type(api_key).__name__}",
                 argument="api_key",
             )
+        if self.api_key is not None and any(
+            ord(ch) < 0x21 or ord(ch) == 0x7F for ch in self.api_key.get_secret_value()
+        ):
+            # h11 would refuse the header later and echo its value in the exception text
+            raise InvalidInputError(
+                "api_key: contains whitespace or control characters (the value is not shown)",
+                argument="api_key",
+            )
         parts = urlsplit(base_url)
         if parts.scheme not in ("http", "https") or not parts.netloc:
             raise InvalidInputError(
-                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got {base_url!r}",
+                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got "
+                f"{_display_url(base_url)!r}",
                 argument="base_url",
             )
         self.url = base_url.rstrip("/") + "/chat/completions"
         self.host = parts.hostname or ""
         self.structured_ok = cfg.structured_output
         self.lock = threading.Lock()
+        self.secrets = _secret_forms(self.api_key, parts.password)
+        self.display_url = self.scrub(_display_url(base_url))
+
+    def scrub(self, text: str) -> str:
+        """``text`` with the API key (raw, JSON- or URL-escaped) and any token-like value redacted."""
+        for secret in self.secrets:
+            text = text.replace(secret, REDACTED)
+        return _scrub_tokens(text)
 
     def repr(self, cls: str) -> str:
-        key = "**********" if self.api_key is not None else "None"
-        return f"{cls}(base_url={self.base_url!r}, model={self.model!r}, api_key={key})"
+        key = REDACTED if self.api_key is not None else "None"
+        return f"{cls}(base_url={self.display_url!r}, model={self.model!r}, api_key={key})"
 
-    def timeout(self) -> httpx.Timeout:
+    def timeout(self, remaining_s: float | None = None) -> httpx.Timeout:
+        """The httpx timeouts for one phase, none longer than ``remaining_s`` (default ``timeout_s``)."""
         c = self.cfg
-        return httpx.Timeout(c.timeout_s, connect=min(c.connect_timeout_s, c.timeout_s))
+        total = c.timeout_s if remaining_s is None else max(1e-3, min(remaining_s, c.timeout_s))
+        return httpx.Timeout(total, connect=min(c.connect_timeout_s, total))
 
     def headers(self) -> dict[str, str]:
         h = {"Content-Type": "application/json", "Accept": "application/json"}
@@ -193,7 +249,7 @@ class _Settings:
             for h in _KEY_REQUIRED_HOSTS
         ):
             raise VLMError(
-                f"{self.base_url} needs an API key and none is set: pass "
+                f"{self.display_url} needs an API key and none is set: pass "
                 f"api_key=... to the client or set the {self.cfg.api_key_env} environment variable"
             )
 
@@ -229,27 +285,62 @@ class _Settings:
         )
 
     def status_error(self, status: int, text: str, headers: Mapping[str, str]) -> VLMError:
+        rid = headers.get("x-request-id")
         return proto.status_error(
             status,
-            text,
-            base_url=self.base_url,
+            self.scrub(text),
+            base_url=self.display_url,
             has_key=self.api_key is not None,
             api_key_env=self.cfg.api_key_env,
-            request_id=headers.get("x-request-id"),
+            request_id=self.scrub(proto.excerpt(rid, 100)) if rid else None,
         )
 
-    def transport_error(self, exc: Exception, attempt: int) -> VLMError:
+    def redirect_error(self, status: int, headers: Mapping[str, str]) -> VLMError:
+        """The error for a 3xx answer: redirects are never followed (credentials stay put)."""
+        where = headers.get("location", "")
+        target = self.scrub(_display_url(where)) if where else "no location"
+        return VLMError(
+            f"{self.display_url} answered HTTP {status} redirecting to {target!r}; the client does "
+            "not follow redirects so that the API key never travels to another address: set "
+            "base_url to the final address",
+            status_code=status,
+        )
+
+    def transport_error(self, exc: BaseException, attempt: int) -> VLMError:
         """The error for a request that got no HTTP answer (timed out or never connected)."""
         err: VLMError
         if isinstance(exc, (httpx.TimeoutException, _DeadlineError)):
             err = VLMTimeoutError(
-                f"{self.base_url} did not answer within {self.cfg.timeout_s:g} s "
+                f"{self.display_url} did not answer within {self.cfg.timeout_s:g} s "
                 f"(attempt {attempt + 1} of {self.cfg.max_retries + 1})"
             )
         else:
-            err = VLMError(f"could not reach {self.base_url}: {type(exc).__name__}: {exc}")
+            detail = self.scrub(proto.excerpt(str(exc), 300))
+            err = VLMError(f"could not reach {self.display_url}: {type(exc).__name__}: {detail}")
         err.__cause__ = exc
         return err
+
+    def check_declared_size(self, status: int, headers: Mapping[str, str]) -> None:
+        """Refuse a body whose ``Content-Length`` is over the cap before reading any of it."""
+        declared = headers.get("content-length", "").strip()
+        if declared.isdigit() and int(declared) > self.cfg.max_response_bytes:
+            raise VLMResponseError(
+                f"the response declares {int(declared)} bytes, more than max_response_bytes="
+                f"{self.cfg.max_response_bytes}",
+                status_code=status,
+            )
+
+    def content(self, status: int, text: str) -> str:
+        """``choices[0].message.content``, refused when longer than ``max_answer_chars``."""
+        content, _ = proto.extract_content(text, status_code=status)
+        limit = self.cfg.max_answer_chars
+        if len(content) > limit:
+            raise VLMResponseError(
+                f"the answer has {len(content)} characters, more than max_answer_chars={limit}",
+                raw=proto.excerpt(content),
+                status_code=status,
+            )
+        return content
 
     def delay(self, attempt: int, headers: Mapping[str, str] | None, jitter: float) -> float:
         c = self.cfg
@@ -277,7 +368,7 @@ class _Settings:
             if self.structured_ok:
                 logger.warning(
                     "%s rejected response_format json_schema (HTTP %d); falling back to plain text",
-                    self.base_url,
+                    self.display_url,
                     status,
                 )
             self.structured_ok = False
@@ -309,10 +400,11 @@ class _ClientBase:
 
 
 class _Body:
-    """A streamed response body, refused once it grows past ``_MAX_BODY_BYTES``."""
+    """A streamed response body, refused once it grows past ``limit`` bytes."""
 
-    def __init__(self, status_code: int) -> None:
+    def __init__(self, status_code: int, limit: int) -> None:
         self.status_code = status_code
+        self.limit = limit
         self._chunks: list[bytes] = []
         self._size = 0
 
@@ -320,14 +412,16 @@ class _Body:
         """Append one chunk.
 
         Raises:
-            VLMResponseError: When the body exceeds the cap.
+            VLMResponseError: When the body exceeds the cap (nothing of it is decoded).
         """
-        self._chunks.append(chunk)
         self._size += len(chunk)
-        if self._size > _MAX_BODY_BYTES:
+        if self._size > self.limit:
+            self._chunks.clear()
             raise VLMResponseError(
-                f"the response body exceeds {_MAX_BODY_BYTES} bytes", status_code=self.status_code
+                f"the response body exceeds max_response_bytes={self.limit}",
+                status_code=self.status_code,
             )
+        self._chunks.append(chunk)
 
     def text(self) -> str:
         """The body decoded as UTF-8 (undecodable bytes replaced)."""
@@ -335,7 +429,95 @@ class _Body:
 
 
 class _DeadlineError(Exception):
-    """The per-attempt total timeout passed while reading the body."""
+    """The per-attempt deadline (``timeout_s``) passed."""
+
+
+class _Watch:
+    """The sockets one sync attempt uses, shut down when the attempt's deadline passes.
+
+    httpx applies its read timeout to each socket read, so a server that trickles one byte at a
+    time is never cut off by it. The sync client runs each attempt in a worker thread and waits
+    for it until the deadline; then :meth:`expire` shuts down the sockets the attempt was seen
+    using (through httpcore's ``trace`` extension, which reports each new connection, and the
+    response's ``network_stream``), which ends the worker's blocked read at once. A pooled
+    connection reused while its response headers trickle is not reported before the headers end;
+    its worker then ends at the next read or read timeout, but the caller is not kept waiting.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._streams: list[Any] = []
+        self.expired = False
+
+    def trace(self, name: str, info: Mapping[str, Any]) -> None:
+        """The httpcore trace hook: remember each new connection's network stream."""
+        if name.endswith((".connect_tcp.complete", ".connect_unix_socket.complete")) or (
+            name.endswith(".start_tls.complete")
+        ):
+            stream = info.get("return_value")
+            if stream is not None:
+                self.add(stream)
+
+    def add(self, stream: Any) -> None:
+        """Remember ``stream`` (or shut it down at once when the deadline already passed)."""
+        with self._lock:
+            if not self.expired:
+                self._streams.append(stream)
+                return
+        _shutdown(stream)
+
+    def expire(self) -> None:
+        """Mark the attempt as abandoned and shut down every socket it was seen using."""
+        with self._lock:
+            self.expired = True
+            streams, self._streams = self._streams, []
+        for stream in streams:
+            _shutdown(stream)
+
+
+def _shutdown(stream: Any) -> None:
+    """Shut a network stream's socket down both ways (wakes a thread blocked reading it)."""
+    try:
+        sock = stream.get_extra_info("socket")
+    except Exception:  # an unusual stream: nothing to shut down  # noqa: BLE001
+        return
+    if isinstance(sock, socket.socket):
+        # the plain socket's shutdown, also for an SSLSocket (whose own shutdown would unwrap
+        # it under the reading thread)
+        with contextlib.suppress(OSError):
+            socket.socket.shutdown(sock, socket.SHUT_RDWR)
+
+
+def _display_url(url: str) -> str:
+    """``url`` without user info, query and fragment (for messages and ``repr``)."""
+    try:
+        parts = urlsplit(url)
+        host = parts.hostname or ""
+        port = parts.port
+    except ValueError:
+        return "<unparsable URL>"
+    if ":" in host:
+        host = f"[{host}]"
+    netloc = host if port is None else f"{host}:{port}"
+    return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
+
+
+def _secret_forms(api_key: SecretStr | None, password: str | None) -> tuple[str, ...]:
+    """The texts to redact: the key and a URL password, raw, JSON-escaped and URL-quoted."""
+    forms: set[str] = set()
+    for secret in (api_key.get_secret_value() if api_key is not None else None, password):
+        if secret is None or len(secret) < _MIN_SCRUB_LEN:
+            continue
+        forms.update((secret, json.dumps(secret)[1:-1], quote(secret, safe=""), quote_plus(secret)))
+    return tuple(sorted(forms, key=len, reverse=True))
+
+
+def _scrub_tokens(text: str) -> str:
+    """Redact bearer/basic credentials, ``api-key: value`` pairs and ``sk-…`` keys in ``text``."""
+    bearer, pair, sk = _TOKEN_PATTERNS
+    text = bearer.sub(lambda m: m.group(1) + REDACTED, text)
+    text = pair.sub(lambda m: m.group(1) + m.group(2) + REDACTED, text)
+    return sk.sub(lambda m: m.group(1) + REDACTED, text)
 
 
 def _check_prompt(prompt: Any) -> str:

@@ -310,12 +310,21 @@ def _is_type(value: Any, t: str) -> bool:
     return True
 
 
+_FENCE_TAG = re.compile(r"[a-zA-Z0-9_-]*")
+
+
+def _unfence(text: str) -> str:
+    """The inside of a whole-text code fence (```` ```json … ``` ````), else ``text``; linear time."""
+    if len(text) < 6 or not (text.startswith("```") and text.endswith("```")):
+        return text
+    tag = _FENCE_TAG.match(text, 3)
+    start = tag.end() if tag else 3
+    return text[start:-3].strip()
+
+
 def check_structured(text: str, schema: Mapping[str, Any], *, status_code: int) -> None:
     """Raise :class:`VLMResponseError` unless ``text`` is JSON valid against ``schema``."""
-    stripped = text.strip()
-    fence = re.fullmatch(r"```[a-zA-Z0-9_-]*\s*(.*?)```", stripped, re.S)
-    if fence:
-        stripped = fence.group(1).strip()
+    stripped = _unfence(text.strip())
     try:
         value = json.loads(stripped)
     except (ValueError, RecursionError) as exc:

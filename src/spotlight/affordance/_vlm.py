@@ -29,6 +29,7 @@ Settings live in one :class:`VLMClientConfig` passed as ``config=``.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -57,6 +58,7 @@ from spotlight.affordance._core import (
     _DeadlineError,
     _Outcome,
     _Settings,
+    _Watch,
     logger,
 )
 from spotlight.errors import VLMError
@@ -157,8 +159,7 @@ class OpenAICompatibleClient(_ClientBase):
             status, text, headers = self._send(self._s.body(prompt, urls, schema, False))
         if status >= 400:
             raise self._s.status_error(status, text, headers)
-        content, _ = proto.extract_content(text, status_code=status)
-        return self._s.finish(content, schema, structured, status)
+        return self._s.finish(self._s.content(status, text), schema, structured, status)
 
     def complete_many(
         self,
@@ -177,17 +178,66 @@ class OpenAICompatibleClient(_ClientBase):
         )
 
     def _attempt(self, body: dict[str, Any]) -> _Outcome:
-        cfg = self._s.cfg
-        start = time.monotonic()
-        with self._http.stream(
-            "POST", self._s.url, json=body, headers=self._s.headers(), timeout=self._s.timeout()
-        ) as response:
-            body_in = _Body(response.status_code)
+        """One attempt, bounded by ``timeout_s`` in total (connect, headers and body).
+
+        The exchange runs in a worker thread; the caller waits for it until the deadline and then
+        shuts the attempt's sockets down (see :class:`_Watch`), whatever the server trickles.
+        """
+        deadline = time.monotonic() + self._s.cfg.timeout_s
+        watch = _Watch()
+        done = threading.Event()
+        box: list[_Outcome | BaseException] = []
+
+        def work() -> None:
+            try:
+                box.append(self._exchange(body, deadline, watch))
+            except BaseException as exc:  # handed to the waiting caller  # noqa: BLE001
+                box.append(exc)
+            finally:
+                done.set()
+
+        threading.Thread(target=work, name="vlm-attempt", daemon=True).start()
+        try:
+            finished = done.wait(max(0.0, deadline - time.monotonic()))
+        finally:
+            if not done.is_set():
+                watch.expire()
+        if not finished:
+            raise _DeadlineError
+        outcome = box[0]
+        if isinstance(outcome, BaseException):
+            raise outcome
+        return outcome
+
+    def _exchange(self, body: dict[str, Any], deadline: float, watch: _Watch) -> _Outcome:
+        s = self._s
+        request = self._http.build_request(
+            "POST",
+            s.url,
+            json=body,
+            headers=s.headers(),
+            timeout=s.timeout(deadline - time.monotonic()),
+            extensions={"trace": watch.trace},
+        )
+        # never follow redirects, whatever the caller's client is set to: the key stays put
+        response = self._http.send(request, stream=True, follow_redirects=False)
+        try:
+            stream = response.extensions.get("network_stream")
+            if stream is not None:
+                watch.add(stream)
+            headers = dict(response.headers)
+            status = response.status_code
+            if 300 <= status < 400:
+                return status, "", headers
+            s.check_declared_size(status, headers)
+            body_in = _Body(status, s.cfg.max_response_bytes)
             for chunk in response.iter_bytes():
-                if time.monotonic() - start > cfg.timeout_s:
+                if watch.expired or time.monotonic() > deadline:
                     raise _DeadlineError
                 body_in.add(chunk)
-            return response.status_code, body_in.text(), dict(response.headers)
+            return status, s.scrub(body_in.text()), headers
+        finally:
+            response.close()
 
     def _send(self, body: dict[str, Any]) -> _Outcome:
         cfg = self._s.cfg
@@ -198,7 +248,11 @@ class OpenAICompatibleClient(_ClientBase):
                 status, text, headers = self._attempt(body)
             except (httpx.TimeoutException, httpx.TransportError, _DeadlineError) as exc:
                 last = self._s.transport_error(exc, attempt)
+            except (httpx.HTTPError, httpx.StreamError, httpx.InvalidURL) as exc:
+                raise self._s.transport_error(exc, attempt) from exc
             else:
+                if 300 <= status < 400:
+                    raise self._s.redirect_error(status, headers)
                 if status < 400 or not proto.should_retry(status, headers):
                     return status, text, headers
                 last = self._s.status_error(status, text, headers)
