@@ -7,7 +7,9 @@ import base64
 import inspect
 import json
 import logging
-from typing import Any
+from collections.abc import Iterator
+from typing import Any, Literal
+from urllib.parse import quote, quote_plus
 
 import cv2
 import httpx
@@ -633,3 +635,217 @@ def test_predict_affordance_end_to_end_reask(stub: StubServer, image: np.ndarray
     second = stub.seen[1].body["messages"][0]["content"][0]["text"]
     assert "previous answer could not be used" in second
     json.dumps(stub.seen[1].body)  # serialisable
+
+
+# -- redirects: never followed, whatever the caller's client says --------------------------------
+@pytest.fixture
+def other() -> Iterator[StubServer]:
+    """A second stub: another origin (another port)."""
+    server = StubServer()
+    server.thread.start()
+    try:
+        yield server
+    finally:
+        server.httpd.shutdown()
+        server.httpd.server_close()
+        server.thread.join(timeout=5)
+
+
+def _complete_either(
+    flavour: str, url: str, image: np.ndarray, cfg: VLMClientConfig, key: str
+) -> None:
+    """One request through a caller-supplied client that follows redirects (sync or async)."""
+    if flavour == "sync":
+        with (
+            httpx.Client(follow_redirects=True) as http,
+            OpenAICompatibleClient(
+                base_url=url, model="m", api_key=key, config=cfg, http_client=http
+            ) as c,
+        ):
+            c.complete("x", [image])
+        return
+
+    async def main() -> None:
+        async with httpx.AsyncClient(follow_redirects=True) as http:
+            c = AsyncOpenAICompatibleClient(
+                base_url=url, model="m", api_key=key, config=cfg, http_client=http
+            )
+            await c.complete("x", [image])
+
+    asyncio.run(main())
+
+
+@pytest.mark.parametrize("flavour", ["sync", "async"])
+@pytest.mark.parametrize("auth", ["bearer", "api-key"])
+@pytest.mark.parametrize("status", [301, 302, 303, 307, 308])
+def test_cross_origin_redirect_refused_and_key_stays_put(
+    stub: StubServer,
+    other: StubServer,
+    image: np.ndarray,
+    flavour: str,
+    auth: Literal["bearer", "api-key"],
+    status: int,
+) -> None:
+    stub.default = Reply(status, "", {"Location": other.url + "/chat/completions"})
+    other.default = Reply()
+    cfg = VLMClientConfig(auth=auth, max_retries=2, backoff_initial_s=0.001)
+    with pytest.raises(VLMError) as info:
+        _complete_either(flavour, stub.url, image, cfg, "sk-test-secret")
+    assert info.value.status_code == status
+    assert "redirect" in str(info.value)
+    assert other.url.split("//")[1].split("/")[0] in str(info.value)  # says where it pointed
+    assert other.seen == []  # nothing, let alone the key, reached the other origin
+    assert len(stub.seen) == 1  # a redirect is not retried
+
+
+@pytest.mark.parametrize("flavour", ["sync", "async"])
+def test_redirect_loop_is_a_typed_error(stub: StubServer, image: np.ndarray, flavour: str) -> None:
+    stub.default = Reply(302, "", {"Location": stub.url + "/chat/completions"})
+    with pytest.raises(VLMError) as info:
+        _complete_either(flavour, stub.url, image, VLMClientConfig(), "sk-test-secret")
+    assert not isinstance(info.value.__cause__, httpx.TooManyRedirects)
+    assert info.value.status_code == 302
+    assert len(stub.seen) == 1
+
+
+def test_redirect_message_hides_credentials_in_location(
+    stub: StubServer, image: np.ndarray
+) -> None:
+    stub.reply(Reply(307, "", {"Location": "https://u:hunter2hunter2@evil.example/v1?key=abc"}))
+    with make(stub) as c, pytest.raises(VLMError) as info:
+        c.complete("x", [image])
+    assert "evil.example" in str(info.value)
+    assert "hunter2" not in str(info.value)
+    assert "key=abc" not in str(info.value)
+
+
+# -- secrets: scrubbed from every text the client builds ------------------------------------------
+SECRET = "Zx9/Secret+Key=42abcdef"  # not sk-shaped: the exact key must be scrubbed, not a pattern
+SECRET_FORMS = (SECRET, quote(SECRET, safe=""), quote_plus(SECRET), "Zx9/Secret+Key")
+
+
+def _echo_replies() -> list[Reply]:
+    echoed = (
+        f"invalid key {SECRET}; url-quoted {quote(SECRET, safe='')}; "
+        f"header Authorization: Bearer {SECRET}; api-key: {SECRET}"
+    )
+    return [
+        Reply(500, echoed),  # retried, then the 401
+        Reply(401, {"error": {"message": echoed}}),
+    ]
+
+
+def _assert_no_secret(err: BaseException, logs: str) -> None:
+    texts = [str(err), repr(err), str(getattr(err, "body", "")), str(getattr(err, "raw", "")), logs]
+    for text in texts:
+        for form in SECRET_FORMS:
+            assert form not in text, text
+
+
+@pytest.mark.parametrize("auth", ["bearer", "api-key"])
+def test_key_echoed_in_error_body_is_scrubbed(
+    stub: StubServer,
+    image: np.ndarray,
+    caplog: pytest.LogCaptureFixture,
+    auth: str,
+) -> None:
+    stub.reply(*_echo_replies())
+    with caplog.at_level(logging.DEBUG), make(stub, api_key=SECRET, auth=auth) as c:
+        with pytest.raises(VLMError) as info:
+            c.complete("x", [image])
+        assert SECRET not in repr(c)
+    assert info.value.status_code == 401
+    assert "invalid key **********" in str(info.value)  # still says what the server said
+    _assert_no_secret(info.value, caplog.text)
+    assert len(stub.seen) == 2
+
+
+def test_key_echoed_in_answers_is_scrubbed(
+    stub: StubServer, image: np.ndarray, caplog: pytest.LogCaptureFixture
+) -> None:
+    stub.reply(
+        Reply(body=completion(None, refusal=f"I will not use {SECRET}")),
+        Reply(body=f"not json {SECRET}"),
+        Reply(body=completion(f"the key is {SECRET}", finish_reason="length")),
+        Reply(body=completion(f"schema-less {SECRET}")),
+    )
+    errors: list[VLMError] = []
+    with caplog.at_level(logging.DEBUG), make(stub, api_key=SECRET) as c:
+        for _ in range(3):
+            with pytest.raises(VLMResponseError) as info:
+                c.complete("x", [image])
+            errors.append(info.value)
+        assert SECRET not in c.complete("x", [image])
+    for err in errors:
+        _assert_no_secret(err, caplog.text)
+
+
+def test_async_key_echo_is_scrubbed(
+    stub: StubServer, image: np.ndarray, caplog: pytest.LogCaptureFixture
+) -> None:
+    stub.reply(*_echo_replies())
+
+    async def nosleep(s: float) -> None:
+        return None
+
+    async def main() -> None:
+        async with AsyncOpenAICompatibleClient(
+            base_url=stub.url,
+            model="m",
+            api_key=SECRET,
+            config=VLMClientConfig(auth="api-key"),
+            sleep=nosleep,
+        ) as c:
+            await c.complete("x", [image])
+
+    with caplog.at_level(logging.DEBUG), pytest.raises(VLMError) as info:
+        asyncio.run(main())
+    _assert_no_secret(info.value, caplog.text)
+
+
+def test_bearer_tokens_and_sk_keys_scrubbed_even_when_not_ours(
+    stub: StubServer, image: np.ndarray
+) -> None:
+    leak = "proxy said Authorization: Bearer tok_0123456789abcdef and sk-abcdefghijklmnopqrstuvwx"
+    stub.reply(Reply(400, {"error": {"message": leak}}))
+    with make(stub) as c, pytest.raises(VLMError) as info:
+        c.complete("x", [image])
+    assert "tok_0123456789abcdef" not in str(info.value)
+    assert "abcdefghijklmnopqrstuvwx" not in str(info.value)
+    assert "abcdefghijklmnopqrstuvwx" not in str(info.value.body)
+
+
+def test_key_with_control_characters_refused_without_echo() -> None:
+    with pytest.raises(InvalidInputError) as info:
+        OpenAICompatibleClient(base_url="http://127.0.0.1:1/v1", model="m", api_key="abc\r\nX: 1")
+    assert info.value.argument == "api_key"
+    assert "abc" not in str(info.value)
+
+
+def test_url_credentials_hidden_in_repr_and_errors(image: np.ndarray) -> None:
+    url = "http://user:pa55word-long@127.0.0.1:1/v1"
+    c = OpenAICompatibleClient(
+        base_url=url, model="m", api_key="k", config=VLMClientConfig(max_retries=0)
+    )
+    with c, pytest.raises(VLMError) as info:
+        c.complete("x", [image])
+    assert "pa55word" not in repr(c)
+    assert "pa55word" not in str(info.value)
+    assert c.base_url == url  # the property still returns what was passed
+
+
+def test_key_echoed_in_a_header_stays_out_of_errors_and_our_logs(
+    stub: StubServer, image: np.ndarray, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The request id is quoted in errors: scrubbed too. (httpcore's own DEBUG trace prints
+    response headers verbatim; that logger is not ours, so only ours and httpx's are checked.)"""
+    stub.reply(Reply(400, {"error": {"message": "no"}}, {"x-request-id": f"req-{SECRET}"}))
+    with (
+        caplog.at_level(logging.DEBUG),
+        make(stub, api_key=SECRET) as c,
+        pytest.raises(VLMError) as info,
+    ):
+        c.complete("x", [image])
+    assert "req-**********" in str(info.value)
+    ours = "\n".join(r.getMessage() for r in caplog.records if not r.name.startswith("httpcore"))
+    _assert_no_secret(info.value, ours)
