@@ -11,10 +11,13 @@
 from __future__ import annotations
 
 import asyncio
+import gzip
 import json
 import socket
 import threading
 import time
+import tracemalloc
+import zlib
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -353,3 +356,80 @@ def test_limits_are_documented_config_fields() -> None:
     assert cfg.max_answer_chars == 100_000
     for name in ("max_response_bytes", "max_answer_chars", "timeout_s"):
         assert Config.model_fields[name].description
+
+
+def _encoded_reply(body: bytes, encoding: str) -> bytes:
+    return (
+        b"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\n"
+        + f"Content-Encoding: {encoding}\r\nContent-Length: {len(body)}\r\n\r\n".encode()
+        + body
+    )
+
+
+def _completion_json(content: str) -> bytes:
+    return json.dumps(
+        {"choices": [{"index": 0, "message": {"role": "assistant", "content": content}}]}
+    ).encode()
+
+
+@pytest.mark.parametrize(
+    ("encoding", "pack"),
+    [
+        ("gzip", gzip.compress),
+        ("deflate", zlib.compress),
+        ("deflate", lambda b: zlib.compress(b)[2:-4]),  # raw deflate, as some servers send it
+    ],
+    ids=["gzip", "zlib-deflate", "raw-deflate"],
+)
+def test_compressed_answers_are_inflated(
+    serve: Callable[[Handler], RawServer],
+    image: np.ndarray,
+    encoding: str,
+    pack: Callable[[bytes], bytes],
+) -> None:
+    server = serve(_reply(_encoded_reply(pack(_completion_json("squeezed")), encoding)))
+    assert _answers(server.url, config(max_retries=0), image) == ["squeezed", "squeezed"]
+
+
+def test_compression_bomb_refused_at_the_cap(
+    serve: Callable[[Handler], RawServer], image: np.ndarray
+) -> None:
+    bomb = gzip.compress(b" " * (64 * 1024 * 1024), compresslevel=9)  # 64 MiB in ~64 KB
+    assert len(bomb) < 200_000
+    server = serve(_reply(_encoded_reply(bomb, "gzip")))
+    tracemalloc.start()
+    try:
+        errors = _both(server.url, config(max_retries=0, max_response_bytes=1 << 20), image)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 * 1024 * 1024  # never inflated past the 1 MiB cap (plus small change)
+    assert len(errors) == 2
+    for err in errors:
+        assert isinstance(err, VLMResponseError)
+        assert "max_response_bytes" in str(err)
+
+
+@pytest.mark.parametrize("encoding", ["br", "zstd", "gzip, br", "compress"])
+def test_other_encodings_refused(
+    serve: Callable[[Handler], RawServer], image: np.ndarray, encoding: str
+) -> None:
+    server = serve(_reply(_encoded_reply(b"\x00" * 64, encoding)))
+    errors = _both(server.url, config(max_retries=0), image)
+    assert len(errors) == 2
+    for err in errors:
+        assert isinstance(err, VLMResponseError)
+        assert "content-encoding" in str(err)
+
+
+def _answers(url: str, cfg: Config, image: np.ndarray) -> list[str]:
+    with OpenAICompatibleClient(base_url=url, model="m", api_key="k", config=cfg) as c:
+        first = c.complete("x", [image])
+
+    async def main() -> str:
+        async with AsyncOpenAICompatibleClient(
+            base_url=url, model="m", api_key="k", config=cfg
+        ) as ac:
+            return await ac.complete("x", [image])
+
+    return [first, asyncio.run(main())]

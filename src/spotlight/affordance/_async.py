@@ -126,8 +126,10 @@ class AsyncOpenAICompatibleClient(_ClientBase):
                 if 300 <= status < 400:
                     return status, "", headers
                 s.check_declared_size(status, headers)
-                body_in = _Body(status, s.cfg.max_response_bytes)
-                async for chunk in response.aiter_bytes():
+                body_in = _Body(
+                    status, s.cfg.max_response_bytes, headers.get("content-encoding", "")
+                )
+                async for chunk in response.aiter_raw():
                     body_in.add(chunk)
                 return status, s.scrub(body_in.text()), headers
             finally:

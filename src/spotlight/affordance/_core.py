@@ -9,6 +9,7 @@ import os
 import re
 import socket
 import threading
+import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, runtime_checkable
 from urllib.parse import quote, quote_plus, urlsplit, urlunsplit
@@ -234,7 +235,12 @@ class _Settings:
         return httpx.Timeout(total, connect=min(c.connect_timeout_s, total))
 
     def headers(self) -> dict[str, str]:
-        h = {"Content-Type": "application/json", "Accept": "application/json"}
+        h = {
+            "Content-Type": "application/json",
+            "Accept": "application/json",
+            # only what _Body inflates itself, within the size cap
+            "Accept-Encoding": "gzip, deflate",
+        }
         if self.api_key is not None:
             secret = self.api_key.get_secret_value()
             if self.cfg.auth == "bearer":
@@ -400,31 +406,77 @@ class _ClientBase:
 
 
 class _Body:
-    """A streamed response body, refused once it grows past ``limit`` bytes."""
+    """A streamed response body, decoded by the client itself and refused past ``limit`` bytes.
 
-    def __init__(self, status_code: int, limit: int) -> None:
+    It is fed the raw (still content-encoded) chunks: ``gzip`` and ``deflate`` are inflated here
+    with zlib's ``max_length``, so a small compressed body never expands past the cap in memory
+    (httpx's own decoders inflate a whole network read at once); other encodings are refused.
+    """
+
+    def __init__(self, status_code: int, limit: int, encoding: str = "") -> None:
         self.status_code = status_code
         self.limit = limit
         self._chunks: list[bytes] = []
         self._size = 0
+        enc = encoding.strip().lower()
+        self._z: Any = None
+        self._deflate = enc == "deflate"
+        if enc in ("gzip", "x-gzip"):
+            self._z = zlib.decompressobj(16 + zlib.MAX_WBITS)
+        elif self._deflate:
+            self._z = zlib.decompressobj()
+        elif enc not in ("", "identity"):
+            raise VLMResponseError(
+                f"the response uses content-encoding {proto.excerpt(enc, 40)!r}; only gzip and "
+                "deflate are accepted",
+                status_code=status_code,
+            )
 
     def add(self, chunk: bytes) -> None:
-        """Append one chunk.
+        """Append one raw chunk (inflating it when the body is compressed).
 
         Raises:
-            VLMResponseError: When the body exceeds the cap (nothing of it is decoded).
+            VLMResponseError: When the decoded body exceeds the cap (nothing of it is decoded as
+                text) or the compressed data is corrupt.
         """
-        self._size += len(chunk)
+        if self._z is None:
+            self._append(chunk)
+            return
+        data = chunk
+        while data:
+            try:
+                out = self._z.decompress(data, self.limit - self._size + 1)
+            except zlib.error as exc:
+                if self._deflate and self._size == 0 and not self._chunks:
+                    # "deflate" is often sent raw (no zlib header), as httpx also accepts
+                    self._deflate = False
+                    self._z = zlib.decompressobj(-zlib.MAX_WBITS)
+                    continue
+                raise VLMResponseError(
+                    f"the response body is not valid compressed data: {exc}",
+                    status_code=self.status_code,
+                ) from exc
+            self._deflate = False
+            self._append(out)
+            data = self._z.unconsumed_tail
+            if not out:
+                break
+
+    def _append(self, data: bytes) -> None:
+        self._size += len(data)
         if self._size > self.limit:
             self._chunks.clear()
             raise VLMResponseError(
                 f"the response body exceeds max_response_bytes={self.limit}",
                 status_code=self.status_code,
             )
-        self._chunks.append(chunk)
+        if data:
+            self._chunks.append(data)
 
     def text(self) -> str:
         """The body decoded as UTF-8 (undecodable bytes replaced)."""
+        if self._z is not None:
+            self._append(self._z.flush())
         return b"".join(self._chunks).decode("utf-8", errors="replace")
 
 

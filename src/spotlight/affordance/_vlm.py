@@ -15,7 +15,19 @@ Settings live in one :class:`VLMClientConfig` passed as ``config=``.
   against the schema; if the server rejects ``response_format`` it falls back, once per client,
   to plain text with the schema spelled out in the prompt (the answer is then returned unchecked
   for the parsers to read);
-* timeouts: ``connect_timeout_s`` to connect and ``timeout_s`` for the whole attempt;
+* one deadline per attempt: ``timeout_s`` bounds the whole attempt (connect, sending, response
+  headers and body), however slowly the server trickles bytes; ``connect_timeout_s`` bounds the
+  connection within it. A request that keeps failing therefore ends within
+  ``timeout_s × (max_retries + 1)`` plus the backoff slept (the sync client runs each attempt
+  in a short-lived worker thread and shuts its sockets down at the deadline; the async one
+  cancels it);
+* redirects are never followed, whatever an injected ``http_client`` is set to: a 3xx answer
+  is a :class:`~spotlight.errors.VLMError` naming where it pointed, so the key (``Authorization``
+  or ``api-key``) never reaches another address and a redirect loop cannot happen;
+* sizes: a body over ``max_response_bytes`` (declared in ``Content-Length`` or streamed, after
+  gzip/deflate inflation, which the client does itself within the cap; other encodings are
+  refused) and an answer over ``max_answer_chars`` raise
+  :class:`~spotlight.errors.VLMResponseError` before anything is parsed;
 * retries (``max_retries``, default 2) on 408/409/429/5xx, connection errors and timeouts, with
   exponential backoff and jitter (``0.5·2ⁿ`` s capped at 8 s) or the server's ``Retry-After`` /
   ``retry-after-ms`` when it lies in (0, 60] s;
@@ -24,7 +36,11 @@ Settings live in one :class:`VLMClientConfig` passed as ``config=``.
   :class:`~spotlight.errors.VLMResponseError` (malformed body, no choices, refusal,
   ``finish_reason == "length"``, empty content, schema-invalid JSON);
 * the API key comes from ``api_key`` or the ``OPENAI_API_KEY`` environment variable, is held as
-  a :class:`pydantic.SecretStr`, never logged, and redacted in ``repr``.
+  a :class:`pydantic.SecretStr`, never logged, and redacted in ``repr``; every text the client
+  builds from what a server sent (error messages, ``body``/``raw``, the answer itself, log lines)
+  has the key (raw, JSON- or URL-escaped; keys of 8+ characters), ``Bearer`` tokens,
+  ``api-key: …`` pairs and ``sk-…`` keys replaced by ``**********``, and URLs are shown without
+  user info or query. (httpcore's own DEBUG trace prints response headers verbatim.)
 """
 
 from __future__ import annotations
@@ -230,8 +246,8 @@ class OpenAICompatibleClient(_ClientBase):
             if 300 <= status < 400:
                 return status, "", headers
             s.check_declared_size(status, headers)
-            body_in = _Body(status, s.cfg.max_response_bytes)
-            for chunk in response.iter_bytes():
+            body_in = _Body(status, s.cfg.max_response_bytes, headers.get("content-encoding", ""))
+            for chunk in response.iter_raw():
                 if watch.expired or time.monotonic() > deadline:
                     raise _DeadlineError
                 body_in.add(chunk)
