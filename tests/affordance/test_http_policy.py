@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import email.utils
+import json
 import math
 import time
+from urllib.parse import quote, quote_plus
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from spotlight.affordance import VLMClientConfig
 from spotlight.affordance import _http as proto
+from spotlight.affordance._core import _Settings
 from spotlight.errors import VLMResponseError
 
 KW = {"initial_s": 0.5, "max_s": 8.0, "max_retry_after_s": 60.0}
@@ -108,3 +112,44 @@ def test_schema_name_sanitised() -> None:
     assert proto.schema_name({"title": "switch affordance!"}) == "switch_affordance_"
     assert proto.schema_name({}) == "answer"
     assert len(proto.schema_name({"title": "x" * 100})) == 64
+
+
+_KEY_CHARS = st.characters(
+    min_codepoint=0x21, max_codepoint=0x7E, blacklist_characters="*"
+)  # printable ASCII: what api_key accepts, minus the redaction mark itself
+
+
+@given(
+    key=st.text(_KEY_CHARS, min_size=8, max_size=60),
+    before=st.text(max_size=80),
+    after=st.text(max_size=80),
+    form=st.sampled_from(["raw", "json", "url", "plus"]),
+)
+def test_scrub_removes_the_key_wherever_it_is(key: str, before: str, after: str, form: str) -> None:
+    s = _Settings("http://127.0.0.1:1/v1", "m", VLMClientConfig(), key)
+    shown = {
+        "raw": key,
+        "json": json.dumps(key)[1:-1],
+        "url": quote(key, safe=""),
+        "plus": quote_plus(key),
+    }[form]
+    out = s.scrub(before + shown + after)
+    assert key not in out
+    assert shown not in out
+
+
+@given(text=st.text(max_size=200))
+def test_scrub_without_a_key_changes_only_token_like_text(text: str) -> None:
+    s = _Settings("http://127.0.0.1:1/v1", "m", VLMClientConfig(), None)
+    out = s.scrub(text)
+    if not any(w in text.lower() for w in ("bearer", "key", "authorization", "token", "sk-")):
+        assert out == text
+
+
+def test_unfence_is_linear_on_adversarial_fences() -> None:
+    schema = {"type": "object"}
+    for text in ("```" + " " * 1_000_000 + "x", "```" + "a" * 1_000_000 + "```x", "`" * 1_000_000):
+        t0 = time.perf_counter()
+        with pytest.raises(VLMResponseError):
+            proto.check_structured(text, schema, status_code=200)
+        assert time.perf_counter() - t0 < 5.0  # the old regex took minutes; linear is ms

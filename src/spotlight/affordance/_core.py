@@ -528,9 +528,15 @@ class _Watch:
 
 
 def _shutdown(stream: Any) -> None:
-    """Shut a network stream's socket down both ways (wakes a thread blocked reading it)."""
+    """Shut a network stream's socket down both ways (wakes a thread blocked reading it).
+
+    An HTTP/2 connection (ALPN ``h2``) is left alone: other requests may share it.
+    """
     try:
         sock = stream.get_extra_info("socket")
+        tls = stream.get_extra_info("ssl_object")
+        if tls is not None and tls.selected_alpn_protocol() == "h2":
+            return
     except Exception:  # an unusual stream: nothing to shut down  # noqa: BLE001
         return
     if isinstance(sock, socket.socket):

@@ -239,7 +239,7 @@ class OpenAICompatibleClient(_ClientBase):
         response = self._http.send(request, stream=True, follow_redirects=False)
         try:
             stream = response.extensions.get("network_stream")
-            if stream is not None:
+            if stream is not None and response.http_version != "HTTP/2":  # h2 may be shared
                 watch.add(stream)
             headers = dict(response.headers)
             status = response.status_code
