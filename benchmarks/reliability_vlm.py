@@ -40,6 +40,7 @@ from spotlight.affordance import (
     OpenAICompatibleClient,
     VLMClientConfig,
 )
+from spotlight.affordance._images import encode_image
 from spotlight.errors import SpotlightError
 
 HOSTILE_FOR_S = 60.0
@@ -213,6 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     timeout_s, retries = (0.5, 1) if args.quick else (2.0, 2)
     cfg = VLMClientConfig(timeout_s=timeout_s, connect_timeout_s=timeout_s, max_retries=retries)
+    encode_image(np.zeros((32, 32, 3), np.uint8), image_format="png")  # first-call warm-up
     rows = [measure(mode, flavour, cfg) for mode in HOSTILE for flavour in ("sync", "async")]
     print_table(
         rows,
