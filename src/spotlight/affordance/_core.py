@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import os
-import re
 import socket
 import threading
 import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, runtime_checkable
-from urllib.parse import quote, quote_plus, urlsplit, urlunsplit
+from urllib.parse import urlsplit
 
 import httpx
 import numpy as np
@@ -40,23 +38,6 @@ _KEY_REQUIRED_HOSTS = ("api.openai.com", ".openai.azure.com", "api.groq.com", "o
 MAX_RESPONSE_BYTES = 4 * 1024 * 1024
 #: Default of ``VLMClientConfig.max_answer_chars``: the longest answer handed to the parsers.
 MAX_ANSWER_CHARS = 100_000
-#: What secrets are replaced with in every text the client builds.
-REDACTED = "**********"
-#: Keys shorter than this are placeholders (``"k"``, ``"ollama"``), not secrets: scrubbing them
-#: would mangle messages; they are still never logged and redacted in ``repr``.
-_MIN_SCRUB_LEN = 8
-_TOKEN_PATTERNS = (
-    # "Bearer <token>" (a header echoed in a body or an exception text)
-    re.compile(r"(?i)\b(bearer\s+)[A-Za-z0-9\-._~+/=]{4,}"),
-    # api-key: v, "api_key": "v", x-api-key=v, Authorization: v
-    re.compile(
-        r"""(?i)\b((?:x-)?api[-_]?key|authorization|access[-_]?token)(["']?\s*[:=]\s*["']?)"""
-        r"""(?!\*{10})[^\s"',;&}]{4,}"""
-    ),
-    # OpenAI-style secret keys wherever they appear
-    re.compile(r"\b(sk-)[A-Za-z0-9_\-]{16,}"),
-)
-
 Detail: TypeAlias = Literal["low", "high", "auto"]
 
 
@@ -208,24 +189,26 @@ class _Settings:
         if parts.scheme not in ("http", "https") or not parts.netloc:
             raise InvalidInputError(
                 f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got "
-                f"{_display_url(base_url)!r}",
+                f"{proto.display_url(base_url)!r}",
                 argument="base_url",
             )
         self.url = base_url.rstrip("/") + "/chat/completions"
         self.host = parts.hostname or ""
         self.structured_ok = cfg.structured_output
         self.lock = threading.Lock()
-        self.secrets = _secret_forms(self.api_key, parts.password)
-        self.display_url = self.scrub(_display_url(base_url))
+        self.secrets = proto.secret_forms(
+            self.api_key.get_secret_value() if self.api_key is not None else None, parts.password
+        )
+        self.display_url = self.scrub(proto.display_url(base_url))
 
     def scrub(self, text: str) -> str:
         """``text`` with the API key (raw, JSON- or URL-escaped) and any token-like value redacted."""
         for secret in self.secrets:
-            text = text.replace(secret, REDACTED)
-        return _scrub_tokens(text)
+            text = text.replace(secret, proto.REDACTED)
+        return proto.scrub_tokens(text)
 
     def repr(self, cls: str) -> str:
-        key = REDACTED if self.api_key is not None else "None"
+        key = proto.REDACTED if self.api_key is not None else "None"
         return f"{cls}(base_url={self.display_url!r}, model={self.model!r}, api_key={key})"
 
     def timeout(self, remaining_s: float | None = None) -> httpx.Timeout:
@@ -304,7 +287,7 @@ class _Settings:
     def redirect_error(self, status: int, headers: Mapping[str, str]) -> VLMError:
         """The error for a 3xx answer: redirects are never followed (credentials stay put)."""
         where = headers.get("location", "")
-        target = self.scrub(_display_url(where)) if where else "no location"
+        target = self.scrub(proto.display_url(where)) if where else "no location"
         return VLMError(
             f"{self.display_url} answered HTTP {status} redirecting to {target!r}; the client does "
             "not follow redirects so that the API key never travels to another address: set "
@@ -544,38 +527,6 @@ def _shutdown(stream: Any) -> None:
         # it under the reading thread)
         with contextlib.suppress(OSError):
             socket.socket.shutdown(sock, socket.SHUT_RDWR)
-
-
-def _display_url(url: str) -> str:
-    """``url`` without user info, query and fragment (for messages and ``repr``)."""
-    try:
-        parts = urlsplit(url)
-        host = parts.hostname or ""
-        port = parts.port
-    except ValueError:
-        return "<unparsable URL>"
-    if ":" in host:
-        host = f"[{host}]"
-    netloc = host if port is None else f"{host}:{port}"
-    return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
-
-
-def _secret_forms(api_key: SecretStr | None, password: str | None) -> tuple[str, ...]:
-    """The texts to redact: the key and a URL password, raw, JSON-escaped and URL-quoted."""
-    forms: set[str] = set()
-    for secret in (api_key.get_secret_value() if api_key is not None else None, password):
-        if secret is None or len(secret) < _MIN_SCRUB_LEN:
-            continue
-        forms.update((secret, json.dumps(secret)[1:-1], quote(secret, safe=""), quote_plus(secret)))
-    return tuple(sorted(forms, key=len, reverse=True))
-
-
-def _scrub_tokens(text: str) -> str:
-    """Redact bearer/basic credentials, ``api-key: value`` pairs and ``sk-…`` keys in ``text``."""
-    bearer, pair, sk = _TOKEN_PATTERNS
-    text = bearer.sub(lambda m: m.group(1) + REDACTED, text)
-    text = pair.sub(lambda m: m.group(1) + m.group(2) + REDACTED, text)
-    return sk.sub(lambda m: m.group(1) + REDACTED, text)
 
 
 def _check_prompt(prompt: Any) -> str:

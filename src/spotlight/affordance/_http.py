@@ -1,4 +1,4 @@
-"""Pure pieces of the OpenAI Chat Completions protocol: request body, response content, retries."""
+"""Pure pieces of the OpenAI Chat Completions protocol: body, content, retries, secret scrubbing."""
 
 from __future__ import annotations
 
@@ -9,10 +9,28 @@ import re
 import time
 from collections.abc import Mapping
 from typing import Any
+from urllib.parse import quote, quote_plus, urlsplit, urlunsplit
 
 from spotlight.errors import VLMError, VLMResponseError
 
 __all__: list[str] = []
+
+#: What secrets are replaced with in every text the client builds.
+REDACTED = "**********"
+#: Keys shorter than this are placeholders (``"k"``, ``"ollama"``), not secrets: scrubbing them
+#: would mangle messages; they are still never logged and redacted in ``repr``.
+_MIN_SCRUB_LEN = 8
+_TOKEN_PATTERNS = (
+    # "Bearer <token>" (a header echoed in a body or an exception text)
+    re.compile(r"(?i)\b(bearer\s+)[A-Za-z0-9\-._~+/=]{4,}"),
+    # api-key: v, "api_key": "v", x-api-key=v, Authorization: v
+    re.compile(
+        r"""(?i)\b((?:x-)?api[-_]?key|authorization|access[-_]?token)(["']?\s*[:=]\s*["']?)"""
+        r"""(?!\*{10})[^\s"',;&}]{4,}"""
+    ),
+    # OpenAI-style secret keys wherever they appear
+    re.compile(r"\b(sk-)[A-Za-z0-9_\-]{16,}"),
+)
 
 RETRY_STATUSES = frozenset({408, 409, 429})
 BODY_EXCERPT = 500
@@ -22,6 +40,38 @@ _SCHEMA_NAME = re.compile(r"[^a-zA-Z0-9_-]")
 def excerpt(text: str, n: int = BODY_EXCERPT) -> str:
     """The first ``n`` characters of ``text`` (with an ellipsis when cut)."""
     return text if len(text) <= n else text[:n] + "…"
+
+
+def display_url(url: str) -> str:
+    """``url`` without user info, query and fragment (for messages and ``repr``)."""
+    try:
+        parts = urlsplit(url)
+        host = parts.hostname or ""
+        port = parts.port
+    except ValueError:
+        return "<unparsable URL>"
+    if ":" in host:
+        host = f"[{host}]"
+    netloc = host if port is None else f"{host}:{port}"
+    return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
+
+
+def secret_forms(*secrets: str | None) -> tuple[str, ...]:
+    """The texts to redact: each secret (8+ characters) raw, JSON-escaped and URL-quoted."""
+    forms: set[str] = set()
+    for secret in secrets:
+        if secret is None or len(secret) < _MIN_SCRUB_LEN:
+            continue
+        forms.update((secret, json.dumps(secret)[1:-1], quote(secret, safe=""), quote_plus(secret)))
+    return tuple(sorted(forms, key=len, reverse=True))
+
+
+def scrub_tokens(text: str) -> str:
+    """Redact bearer/basic credentials, ``api-key: value`` pairs and ``sk-…`` keys in ``text``."""
+    bearer, pair, sk = _TOKEN_PATTERNS
+    text = bearer.sub(lambda m: m.group(1) + REDACTED, text)
+    text = pair.sub(lambda m: m.group(1) + m.group(2) + REDACTED, text)
+    return sk.sub(lambda m: m.group(1) + REDACTED, text)
 
 
 def schema_name(schema: Mapping[str, Any]) -> str:
