@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import socket
 import threading
+import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, runtime_checkable
 from urllib.parse import urlsplit
@@ -31,8 +34,10 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_BASE_URL = "https://api.openai.com/v1"
 _KEY_REQUIRED_HOSTS = ("api.openai.com", ".openai.azure.com", "api.groq.com", "openrouter.ai")
-_MAX_BODY_BYTES = 16 * 1024 * 1024
-
+#: Default of ``VLMClientConfig.max_response_bytes``: the largest response body read.
+MAX_RESPONSE_BYTES = 4 * 1024 * 1024
+#: Default of ``VLMClientConfig.max_answer_chars``: the longest answer handed to the parsers.
+MAX_ANSWER_CHARS = 100_000
 Detail: TypeAlias = Literal["low", "high", "auto"]
 
 
@@ -122,6 +127,20 @@ class VLMClientConfig(BaseModel):
         "bearer", description="'bearer' (Authorization: Bearer) or 'api-key' (Azure's header)."
     )
     max_concurrency: int = Field(4, ge=1, le=64, description="Requests in flight in complete_many.")
+    max_response_bytes: int = Field(
+        MAX_RESPONSE_BYTES,
+        ge=1024,
+        le=256 * 1024 * 1024,
+        description="Largest response body read (bytes, after content decoding); larger bodies "
+        "are refused with VLMResponseError before they are decoded.",
+    )
+    max_answer_chars: int = Field(
+        MAX_ANSWER_CHARS,
+        ge=1,
+        le=16 * 1024 * 1024,
+        description="Longest answer (choices[0].message.content, characters) returned to the "
+        "parsers; a longer one is refused with VLMResponseError.",
+    )
 
 
 _DEFAULT_CONFIG = VLMClientConfig()
@@ -158,27 +177,53 @@ class _Settings:
                 f"api_key: expected str or SecretStr, got {type(api_key).__name__}",
                 argument="api_key",
             )
+        if self.api_key is not None and any(
+            ord(ch) < 0x21 or ord(ch) == 0x7F for ch in self.api_key.get_secret_value()
+        ):
+            # h11 would refuse the header later and echo its value in the exception text
+            raise InvalidInputError(
+                "api_key: contains whitespace or control characters (the value is not shown)",
+                argument="api_key",
+            )
         parts = urlsplit(base_url)
         if parts.scheme not in ("http", "https") or not parts.netloc:
             raise InvalidInputError(
-                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got {base_url!r}",
+                f"base_url: expected an http(s) URL such as {DEFAULT_BASE_URL!r}, got "
+                f"{proto.display_url(base_url)!r}",
                 argument="base_url",
             )
         self.url = base_url.rstrip("/") + "/chat/completions"
         self.host = parts.hostname or ""
         self.structured_ok = cfg.structured_output
         self.lock = threading.Lock()
+        self.secrets = proto.secret_forms(
+            self.api_key.get_secret_value() if self.api_key is not None else None, parts.password
+        )
+        self.display_url = self.scrub(proto.display_url(base_url))
+
+    def scrub(self, text: str) -> str:
+        """``text`` with the API key (raw, JSON- or URL-escaped) and any token-like value redacted."""
+        for secret in self.secrets:
+            text = text.replace(secret, proto.REDACTED)
+        return proto.scrub_tokens(text)
 
     def repr(self, cls: str) -> str:
-        key = "**********" if self.api_key is not None else "None"
-        return f"{cls}(base_url={self.base_url!r}, model={self.model!r}, api_key={key})"
+        key = proto.REDACTED if self.api_key is not None else "None"
+        return f"{cls}(base_url={self.display_url!r}, model={self.model!r}, api_key={key})"
 
-    def timeout(self) -> httpx.Timeout:
+    def timeout(self, remaining_s: float | None = None) -> httpx.Timeout:
+        """The httpx timeouts for one phase, none longer than ``remaining_s`` (default ``timeout_s``)."""
         c = self.cfg
-        return httpx.Timeout(c.timeout_s, connect=min(c.connect_timeout_s, c.timeout_s))
+        total = c.timeout_s if remaining_s is None else max(1e-3, min(remaining_s, c.timeout_s))
+        return httpx.Timeout(total, connect=min(c.connect_timeout_s, total))
 
     def headers(self) -> dict[str, str]:
-        h = {"Content-Type": "application/json", "Accept": "application/json"}
+        h = {
+            "Content-Type": "application/json",
+            "Accept": "application/json",
+            # only what _Body inflates itself, within the size cap
+            "Accept-Encoding": "gzip, deflate",
+        }
         if self.api_key is not None:
             secret = self.api_key.get_secret_value()
             if self.cfg.auth == "bearer":
@@ -193,7 +238,7 @@ class _Settings:
             for h in _KEY_REQUIRED_HOSTS
         ):
             raise VLMError(
-                f"{self.base_url} needs an API key and none is set: pass "
+                f"{self.display_url} needs an API key and none is set: pass "
                 f"api_key=... to the client or set the {self.cfg.api_key_env} environment variable"
             )
 
@@ -229,27 +274,62 @@ class _Settings:
         )
 
     def status_error(self, status: int, text: str, headers: Mapping[str, str]) -> VLMError:
+        rid = headers.get("x-request-id")
         return proto.status_error(
             status,
-            text,
-            base_url=self.base_url,
+            self.scrub(text),
+            base_url=self.display_url,
             has_key=self.api_key is not None,
             api_key_env=self.cfg.api_key_env,
-            request_id=headers.get("x-request-id"),
+            request_id=self.scrub(proto.excerpt(rid, 100)) if rid else None,
         )
 
-    def transport_error(self, exc: Exception, attempt: int) -> VLMError:
+    def redirect_error(self, status: int, headers: Mapping[str, str]) -> VLMError:
+        """The error for a 3xx answer: redirects are never followed (credentials stay put)."""
+        where = headers.get("location", "")
+        target = self.scrub(proto.display_url(where)) if where else "no location"
+        return VLMError(
+            f"{self.display_url} answered HTTP {status} redirecting to {target!r}; the client does "
+            "not follow redirects so that the API key never travels to another address: set "
+            "base_url to the final address",
+            status_code=status,
+        )
+
+    def transport_error(self, exc: BaseException, attempt: int) -> VLMError:
         """The error for a request that got no HTTP answer (timed out or never connected)."""
         err: VLMError
         if isinstance(exc, (httpx.TimeoutException, _DeadlineError)):
             err = VLMTimeoutError(
-                f"{self.base_url} did not answer within {self.cfg.timeout_s:g} s "
+                f"{self.display_url} did not answer within {self.cfg.timeout_s:g} s "
                 f"(attempt {attempt + 1} of {self.cfg.max_retries + 1})"
             )
         else:
-            err = VLMError(f"could not reach {self.base_url}: {type(exc).__name__}: {exc}")
+            detail = self.scrub(proto.excerpt(str(exc), 300))
+            err = VLMError(f"could not reach {self.display_url}: {type(exc).__name__}: {detail}")
         err.__cause__ = exc
         return err
+
+    def check_declared_size(self, status: int, headers: Mapping[str, str]) -> None:
+        """Refuse a body whose ``Content-Length`` is over the cap before reading any of it."""
+        declared = headers.get("content-length", "").strip()
+        if declared.isdigit() and int(declared) > self.cfg.max_response_bytes:
+            raise VLMResponseError(
+                f"the response declares {int(declared)} bytes, more than max_response_bytes="
+                f"{self.cfg.max_response_bytes}",
+                status_code=status,
+            )
+
+    def content(self, status: int, text: str) -> str:
+        """``choices[0].message.content``, refused when longer than ``max_answer_chars``."""
+        content, _ = proto.extract_content(text, status_code=status)
+        limit = self.cfg.max_answer_chars
+        if len(content) > limit:
+            raise VLMResponseError(
+                f"the answer has {len(content)} characters, more than max_answer_chars={limit}",
+                raw=proto.excerpt(content),
+                status_code=status,
+            )
+        return content
 
     def delay(self, attempt: int, headers: Mapping[str, str] | None, jitter: float) -> float:
         c = self.cfg
@@ -277,7 +357,7 @@ class _Settings:
             if self.structured_ok:
                 logger.warning(
                     "%s rejected response_format json_schema (HTTP %d); falling back to plain text",
-                    self.base_url,
+                    self.display_url,
                     status,
                 )
             self.structured_ok = False
@@ -309,33 +389,144 @@ class _ClientBase:
 
 
 class _Body:
-    """A streamed response body, refused once it grows past ``_MAX_BODY_BYTES``."""
+    """A streamed response body, decoded by the client itself and refused past ``limit`` bytes.
 
-    def __init__(self, status_code: int) -> None:
+    It is fed the raw (still content-encoded) chunks: ``gzip`` and ``deflate`` are inflated here
+    with zlib's ``max_length``, so a small compressed body never expands past the cap in memory
+    (httpx's own decoders inflate a whole network read at once); other encodings are refused.
+    """
+
+    def __init__(self, status_code: int, limit: int, encoding: str = "") -> None:
         self.status_code = status_code
+        self.limit = limit
         self._chunks: list[bytes] = []
         self._size = 0
+        enc = encoding.strip().lower()
+        self._z: Any = None
+        self._deflate = enc == "deflate"
+        if enc in ("gzip", "x-gzip"):
+            self._z = zlib.decompressobj(16 + zlib.MAX_WBITS)
+        elif self._deflate:
+            self._z = zlib.decompressobj()
+        elif enc not in ("", "identity"):
+            raise VLMResponseError(
+                f"the response uses content-encoding {proto.excerpt(enc, 40)!r}; only gzip and "
+                "deflate are accepted",
+                status_code=status_code,
+            )
 
     def add(self, chunk: bytes) -> None:
-        """Append one chunk.
+        """Append one raw chunk (inflating it when the body is compressed).
 
         Raises:
-            VLMResponseError: When the body exceeds the cap.
+            VLMResponseError: When the decoded body exceeds the cap (nothing of it is decoded as
+                text) or the compressed data is corrupt.
         """
-        self._chunks.append(chunk)
-        self._size += len(chunk)
-        if self._size > _MAX_BODY_BYTES:
+        if self._z is None:
+            self._append(chunk)
+            return
+        data = chunk
+        while data:
+            try:
+                out = self._z.decompress(data, self.limit - self._size + 1)
+            except zlib.error as exc:
+                if self._deflate and self._size == 0 and not self._chunks:
+                    # "deflate" is often sent raw (no zlib header), as httpx also accepts
+                    self._deflate = False
+                    self._z = zlib.decompressobj(-zlib.MAX_WBITS)
+                    continue
+                raise VLMResponseError(
+                    f"the response body is not valid compressed data: {exc}",
+                    status_code=self.status_code,
+                ) from exc
+            self._deflate = False
+            self._append(out)
+            data = self._z.unconsumed_tail
+            if not out:
+                break
+
+    def _append(self, data: bytes) -> None:
+        self._size += len(data)
+        if self._size > self.limit:
+            self._chunks.clear()
             raise VLMResponseError(
-                f"the response body exceeds {_MAX_BODY_BYTES} bytes", status_code=self.status_code
+                f"the response body exceeds max_response_bytes={self.limit}",
+                status_code=self.status_code,
             )
+        if data:
+            self._chunks.append(data)
 
     def text(self) -> str:
         """The body decoded as UTF-8 (undecodable bytes replaced)."""
+        if self._z is not None:
+            self._append(self._z.flush())
         return b"".join(self._chunks).decode("utf-8", errors="replace")
 
 
 class _DeadlineError(Exception):
-    """The per-attempt total timeout passed while reading the body."""
+    """The per-attempt deadline (``timeout_s``) passed."""
+
+
+class _Watch:
+    """The sockets one sync attempt uses, shut down when the attempt's deadline passes.
+
+    httpx applies its read timeout to each socket read, so a server that trickles one byte at a
+    time is never cut off by it. The sync client runs each attempt in a worker thread and waits
+    for it until the deadline; then :meth:`expire` shuts down the sockets the attempt was seen
+    using (through httpcore's ``trace`` extension, which reports each new connection, and the
+    response's ``network_stream``), which ends the worker's blocked read at once. A pooled
+    connection reused while its response headers trickle is not reported before the headers end;
+    its worker then ends at the next read or read timeout, but the caller is not kept waiting.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._streams: list[Any] = []
+        self.expired = False
+
+    def trace(self, name: str, info: Mapping[str, Any]) -> None:
+        """The httpcore trace hook: remember each new connection's network stream."""
+        if name.endswith((".connect_tcp.complete", ".connect_unix_socket.complete")) or (
+            name.endswith(".start_tls.complete")
+        ):
+            stream = info.get("return_value")
+            if stream is not None:
+                self.add(stream)
+
+    def add(self, stream: Any) -> None:
+        """Remember ``stream`` (or shut it down at once when the deadline already passed)."""
+        with self._lock:
+            if not self.expired:
+                self._streams.append(stream)
+                return
+        _shutdown(stream)
+
+    def expire(self) -> None:
+        """Mark the attempt as abandoned and shut down every socket it was seen using."""
+        with self._lock:
+            self.expired = True
+            streams, self._streams = self._streams, []
+        for stream in streams:
+            _shutdown(stream)
+
+
+def _shutdown(stream: Any) -> None:
+    """Shut a network stream's socket down both ways (wakes a thread blocked reading it).
+
+    An HTTP/2 connection (ALPN ``h2``) is left alone: other requests may share it.
+    """
+    try:
+        sock = stream.get_extra_info("socket")
+        tls = stream.get_extra_info("ssl_object")
+        if tls is not None and tls.selected_alpn_protocol() == "h2":
+            return
+    except Exception:  # an unusual stream: nothing to shut down  # noqa: BLE001
+        return
+    if isinstance(sock, socket.socket):
+        # the plain socket's shutdown, also for an SSLSocket (whose own shutdown would unwrap
+        # it under the reading thread)
+        with contextlib.suppress(OSError):
+            socket.socket.shutdown(sock, socket.SHUT_RDWR)
 
 
 def _check_prompt(prompt: Any) -> str:

@@ -15,7 +15,19 @@ Settings live in one :class:`VLMClientConfig` passed as ``config=``.
   against the schema; if the server rejects ``response_format`` it falls back, once per client,
   to plain text with the schema spelled out in the prompt (the answer is then returned unchecked
   for the parsers to read);
-* timeouts: ``connect_timeout_s`` to connect and ``timeout_s`` for the whole attempt;
+* one deadline per attempt: ``timeout_s`` bounds the whole attempt (connect, sending, response
+  headers and body), however slowly the server trickles bytes; ``connect_timeout_s`` bounds the
+  connection within it. A request that keeps failing therefore ends within
+  ``timeout_s × (max_retries + 1)`` plus the backoff slept (the sync client runs each attempt
+  in a short-lived worker thread and shuts its sockets down at the deadline; the async one
+  cancels it);
+* redirects are never followed, whatever an injected ``http_client`` is set to: a 3xx answer
+  is a :class:`~spotlight.errors.VLMError` naming where it pointed, so the key (``Authorization``
+  or ``api-key``) never reaches another address and a redirect loop cannot happen;
+* sizes: a body over ``max_response_bytes`` (declared in ``Content-Length`` or streamed, after
+  gzip/deflate inflation, which the client does itself within the cap; other encodings are
+  refused) and an answer over ``max_answer_chars`` raise
+  :class:`~spotlight.errors.VLMResponseError` before anything is parsed;
 * retries (``max_retries``, default 2) on 408/409/429/5xx, connection errors and timeouts, with
   exponential backoff and jitter (``0.5·2ⁿ`` s capped at 8 s) or the server's ``Retry-After`` /
   ``retry-after-ms`` when it lies in (0, 60] s;
@@ -24,11 +36,16 @@ Settings live in one :class:`VLMClientConfig` passed as ``config=``.
   :class:`~spotlight.errors.VLMResponseError` (malformed body, no choices, refusal,
   ``finish_reason == "length"``, empty content, schema-invalid JSON);
 * the API key comes from ``api_key`` or the ``OPENAI_API_KEY`` environment variable, is held as
-  a :class:`pydantic.SecretStr`, never logged, and redacted in ``repr``.
+  a :class:`pydantic.SecretStr`, never logged, and redacted in ``repr``; every text the client
+  builds from what a server sent (error messages, ``body``/``raw``, the answer itself, log lines)
+  has the key (raw, JSON- or URL-escaped; keys of 8+ characters), ``Bearer`` tokens,
+  ``api-key: …`` pairs and ``sk-…`` keys replaced by ``**********``, and URLs are shown without
+  user info or query. (httpcore's own DEBUG trace prints response headers verbatim.)
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -57,6 +74,7 @@ from spotlight.affordance._core import (
     _DeadlineError,
     _Outcome,
     _Settings,
+    _Watch,
     logger,
 )
 from spotlight.errors import VLMError
@@ -157,8 +175,7 @@ class OpenAICompatibleClient(_ClientBase):
             status, text, headers = self._send(self._s.body(prompt, urls, schema, False))
         if status >= 400:
             raise self._s.status_error(status, text, headers)
-        content, _ = proto.extract_content(text, status_code=status)
-        return self._s.finish(content, schema, structured, status)
+        return self._s.finish(self._s.content(status, text), schema, structured, status)
 
     def complete_many(
         self,
@@ -177,17 +194,66 @@ class OpenAICompatibleClient(_ClientBase):
         )
 
     def _attempt(self, body: dict[str, Any]) -> _Outcome:
-        cfg = self._s.cfg
-        start = time.monotonic()
-        with self._http.stream(
-            "POST", self._s.url, json=body, headers=self._s.headers(), timeout=self._s.timeout()
-        ) as response:
-            body_in = _Body(response.status_code)
-            for chunk in response.iter_bytes():
-                if time.monotonic() - start > cfg.timeout_s:
+        """One attempt, bounded by ``timeout_s`` in total (connect, headers and body).
+
+        The exchange runs in a worker thread; the caller waits for it until the deadline and then
+        shuts the attempt's sockets down (see :class:`_Watch`), whatever the server trickles.
+        """
+        deadline = time.monotonic() + self._s.cfg.timeout_s
+        watch = _Watch()
+        done = threading.Event()
+        box: list[_Outcome | BaseException] = []
+
+        def work() -> None:
+            try:
+                box.append(self._exchange(body, deadline, watch))
+            except BaseException as exc:  # handed to the waiting caller  # noqa: BLE001
+                box.append(exc)
+            finally:
+                done.set()
+
+        threading.Thread(target=work, name="vlm-attempt", daemon=True).start()
+        try:
+            finished = done.wait(max(0.0, deadline - time.monotonic()))
+        finally:
+            if not done.is_set():
+                watch.expire()
+        if not finished:
+            raise _DeadlineError
+        outcome = box[0]
+        if isinstance(outcome, BaseException):
+            raise outcome
+        return outcome
+
+    def _exchange(self, body: dict[str, Any], deadline: float, watch: _Watch) -> _Outcome:
+        s = self._s
+        request = self._http.build_request(
+            "POST",
+            s.url,
+            json=body,
+            headers=s.headers(),
+            timeout=s.timeout(deadline - time.monotonic()),
+            extensions={"trace": watch.trace},
+        )
+        # never follow redirects, whatever the caller's client is set to: the key stays put
+        response = self._http.send(request, stream=True, follow_redirects=False)
+        try:
+            stream = response.extensions.get("network_stream")
+            if stream is not None and response.http_version != "HTTP/2":  # h2 may be shared
+                watch.add(stream)
+            headers = dict(response.headers)
+            status = response.status_code
+            if 300 <= status < 400:
+                return status, "", headers
+            s.check_declared_size(status, headers)
+            body_in = _Body(status, s.cfg.max_response_bytes, headers.get("content-encoding", ""))
+            for chunk in response.iter_raw():
+                if watch.expired or time.monotonic() > deadline:
                     raise _DeadlineError
                 body_in.add(chunk)
-            return response.status_code, body_in.text(), dict(response.headers)
+            return status, s.scrub(body_in.text()), headers
+        finally:
+            response.close()
 
     def _send(self, body: dict[str, Any]) -> _Outcome:
         cfg = self._s.cfg
@@ -198,7 +264,11 @@ class OpenAICompatibleClient(_ClientBase):
                 status, text, headers = self._attempt(body)
             except (httpx.TimeoutException, httpx.TransportError, _DeadlineError) as exc:
                 last = self._s.transport_error(exc, attempt)
+            except (httpx.HTTPError, httpx.StreamError, httpx.InvalidURL) as exc:
+                raise self._s.transport_error(exc, attempt) from exc
             else:
+                if 300 <= status < 400:
+                    raise self._s.redirect_error(status, headers)
                 if status < 400 or not proto.should_retry(status, headers):
                     return status, text, headers
                 last = self._s.status_error(status, text, headers)
