@@ -26,6 +26,7 @@ import pytest
 
 from spotlight.affordance import AsyncOpenAICompatibleClient, OpenAICompatibleClient
 from spotlight.affordance import VLMClientConfig as Config
+from spotlight.affordance._parse import MAX_ANSWER_CHARS
 from spotlight.errors import VLMResponseError, VLMTimeoutError
 
 Handler = Callable[[socket.socket, threading.Event], None]
@@ -353,7 +354,7 @@ def test_answer_at_the_limit_passes(
 def test_limits_are_documented_config_fields() -> None:
     cfg = Config()
     assert cfg.max_response_bytes == 4 * 1024 * 1024
-    assert cfg.max_answer_chars == 100_000
+    assert cfg.max_answer_chars == MAX_ANSWER_CHARS  # the parsers accept no longer answer
     for name in ("max_response_bytes", "max_answer_chars", "timeout_s"):
         assert Config.model_fields[name].description
 

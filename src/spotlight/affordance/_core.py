@@ -26,6 +26,7 @@ from spotlight.affordance._images import (
     encode_image,
     resize_long_side,
 )
+from spotlight.affordance._parse import MAX_ANSWER_CHARS
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError, VLMTimeoutError
 
 __all__: list[str] = []
@@ -36,8 +37,6 @@ DEFAULT_BASE_URL = "https://api.openai.com/v1"
 _KEY_REQUIRED_HOSTS = ("api.openai.com", ".openai.azure.com", "api.groq.com", "openrouter.ai")
 #: Default of ``VLMClientConfig.max_response_bytes``: the largest response body read.
 MAX_RESPONSE_BYTES = 4 * 1024 * 1024
-#: Default of ``VLMClientConfig.max_answer_chars``: the longest answer handed to the parsers.
-MAX_ANSWER_CHARS = 100_000
 Detail: TypeAlias = Literal["low", "high", "auto"]
 
 
@@ -139,7 +138,8 @@ class VLMClientConfig(BaseModel):
         ge=1,
         le=16 * 1024 * 1024,
         description="Longest answer (choices[0].message.content, characters) returned to the "
-        "parsers; a longer one is refused with VLMResponseError.",
+        "parsers; a longer one is refused with VLMResponseError. The default is the parsers' own "
+        "limit (MAX_ANSWER_CHARS, 65,536).",
     )
 
 
