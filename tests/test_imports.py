@@ -32,7 +32,17 @@ SRC = Path(spotlight.__file__).resolve().parent
 # Top-level names (modules or packages under spotlight/) by layer, bottom first.
 LAYERS: tuple[frozenset[str], ...] = (
     frozenset(
-        {"errors", "geometry", "types", "_checks", "_typing", "_deps", "_progress", "_version"}
+        {
+            "errors",
+            "geometry",
+            "types",
+            "_checks",
+            "_config",
+            "_typing",
+            "_deps",
+            "_progress",
+            "_version",
+        }
     ),
     frozenset(
         {"detect", "bbox_refine", "pose", "affordance", "lifting", "articulated", "scene_graph"}

@@ -135,17 +135,13 @@ def _cmd_refine(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from pydantic import ValidationError
-
     from spotlight.detect.train import TrainConfig, train
     from spotlight.errors import InvalidInputError
 
     try:
         config = TrainConfig(epochs=args.epochs, imgsz=args.imgsz, batch=args.batch, seed=args.seed)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        name = str(first["loc"][0])
-        raise InvalidInputError(f"--{name}: {first['msg']}", argument=name) from exc
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--{exc.argument}: {exc}", argument=exc.argument) from exc
     result = train(args.data, config, model=args.model, out_dir=args.out)
     print(result)
     return 0

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 
 from spotlight.affordance import (
     AffordanceConfig,
@@ -117,7 +116,7 @@ def test_bad_crop(image: np.ndarray) -> None:
     with pytest.raises(InvalidInputError) as err:
         predict_affordance(Scripted(GOOD), image.astype(np.float32))
     assert err.value.argument == "crop"
-    with pytest.raises(ValidationError, match="max_reasks"):
+    with pytest.raises(InvalidInputError, match="max_reasks"):
         AffordanceConfig(max_reasks=-1)
 
 
@@ -134,10 +133,10 @@ def test_bad_crop(image: np.ndarray) -> None:
     ids=["reasks-neg", "reasks-big", "variant", "sc-reasks", "sc-threshold", "sc-variant"],
 )
 def test_bad_settings_name_the_field(cls: type, kwargs: dict[str, object], field: str) -> None:
-    with pytest.raises(ValidationError, match=field) as info:
+    with pytest.raises(InvalidInputError, match=field) as info:
         cls(**kwargs)
-    assert info.value.errors()[0]["loc"] == (field,)
-    with pytest.raises(ValidationError, match="extra"):
+    assert info.value.argument == field
+    with pytest.raises(InvalidInputError, match="Extra inputs"):
         cls(unknown=1)
 
 

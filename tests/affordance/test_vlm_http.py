@@ -412,7 +412,7 @@ def test_bad_arguments(stub: StubServer, image: np.ndarray) -> None:
     with pytest.raises(InvalidInputError) as err:
         OpenAICompatibleClient(base_url="localhost:8000", model="m")
     assert err.value.argument == "base_url"
-    with pytest.raises(ValidationError, match="timeout_s"):
+    with pytest.raises(InvalidInputError, match="timeout_s"):
         OpenAICompatibleClient(base_url=stub.url, model="m", config=VLMClientConfig(timeout_s=0))
     with make(stub) as c:
         with pytest.raises(InvalidInputError) as err:
@@ -484,12 +484,12 @@ def test_bad_constructor_arguments_name_the_argument(
     ],
 )
 def test_config_rejects_impossible_values(field: str, value: Any) -> None:
-    with pytest.raises(ValidationError, match=field):
+    with pytest.raises(InvalidInputError, match=field):
         VLMClientConfig(**{field: value})
 
 
 def test_config_forbids_unknown_fields_and_is_frozen() -> None:
-    with pytest.raises(ValidationError, match="extra"):
+    with pytest.raises(InvalidInputError, match="Extra inputs"):
         VLMClientConfig(base_url="http://x/v1")  # type: ignore[call-arg]
     cfg = VLMClientConfig()
     with pytest.raises(ValidationError):

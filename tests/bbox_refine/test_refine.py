@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pydantic import ValidationError
 
 from spotlight.bbox_refine import RefineConfig, RefinementResult, refine_bbox
 from spotlight.bbox_refine._maps import box_loss, distance_map, line_mask
@@ -18,7 +17,7 @@ def test_config_is_frozen_and_strict() -> None:
     cfg = RefineConfig()
     with pytest.raises(ValueError, match="frozen"):
         cfg.lam = 1.0  # type: ignore[misc]
-    with pytest.raises(ValueError, match="extra"):
+    with pytest.raises(ValueError, match="Extra inputs"):
         RefineConfig(unknown=1)  # type: ignore[call-arg]
 
 
@@ -187,9 +186,9 @@ def test_bad_images_raise(image: object) -> None:
 )
 def test_bad_settings_raise(kwargs: dict[str, object]) -> None:
     (field,) = kwargs
-    with pytest.raises(ValidationError, match=field) as info:
+    with pytest.raises(InvalidInputError, match=field) as info:
         RefineConfig(**kwargs)  # type: ignore[arg-type]
-    assert info.value.errors()[0]["loc"] == (field,)
+    assert info.value.argument == field
 
 
 @pytest.mark.parametrize("config", [{"lam": 0.5}, None, "paper"], ids=["dict", "none", "str"])

@@ -6,7 +6,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from pydantic import ValidationError
 
 from spotlight.detect import YoloDetector, build_model
 from spotlight.detect.train import TrainConfig, load_yolo_dataset, train
@@ -101,9 +100,9 @@ def test_yaml_pointing_nowhere(tmp_path: Path) -> None:
     ids=["epochs", "imgsz", "optimizer", "load_size", "val_imgsz", "unknown"],
 )
 def test_bad_settings_name_the_field(kw: dict[str, object], field: str) -> None:
-    with pytest.raises(ValidationError) as ei:
+    with pytest.raises(InvalidInputError) as ei:
         TrainConfig(**kw)  # type: ignore[arg-type]
-    assert ei.value.errors()[0]["loc"] == (field,)
+    assert ei.value.argument == field
 
 
 def test_train_rejects_a_config_that_is_not_a_train_config(tmp_path: Path, data: Path) -> None:

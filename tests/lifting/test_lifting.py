@@ -5,7 +5,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from pydantic import ValidationError
 from scipy.cluster.hierarchy import fclusterdata
 
 from spotlight.errors import InvalidInputError
@@ -324,9 +323,9 @@ def test_lift_and_cluster_pose_failure_keeps_candidate() -> None:
     ids=lambda v: v if isinstance(v, str) else None,
 )
 def test_lift_config_rejects_impossible_values(kw: dict[str, object], field: str) -> None:
-    with pytest.raises(ValidationError) as ei:
+    with pytest.raises(InvalidInputError) as ei:
         LiftConfig(**kw)  # type: ignore[arg-type]
-    assert ei.value.errors()[0]["loc"] == (field,)
+    assert ei.value.argument == field
 
 
 def test_lift_and_cluster_needs_a_lift_config() -> None:

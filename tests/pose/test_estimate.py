@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pydantic import ValidationError
 
 from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import CameraIntrinsics, look_at
@@ -20,7 +19,7 @@ def test_config_is_frozen_and_strict() -> None:
     cfg = PoseConfig()
     assert PoseConfig.model_config["frozen"] is True
     assert PoseConfig.model_config["extra"] == "forbid"
-    with pytest.raises(ValueError, match="extra"):
+    with pytest.raises(ValueError, match="Extra inputs"):
         PoseConfig(unknown=1)  # type: ignore[call-arg]
     assert set(cfg.model_dump()) == set(PoseConfig.model_fields)
 
@@ -148,9 +147,9 @@ def test_non_rigid_transform_is_rejected(intrinsics: CameraIntrinsics) -> None:
     ids=["threshold", "stride", "mode", "confidence"],
 )
 def test_bad_settings(kwargs: dict[str, object], arg: str) -> None:
-    with pytest.raises(ValidationError, match=arg) as info:
+    with pytest.raises(InvalidInputError, match=arg) as info:
         PoseConfig(**kwargs)  # type: ignore[arg-type]
-    assert info.value.errors()[0]["loc"] == (arg,)
+    assert info.value.argument == arg
 
 
 @pytest.mark.parametrize("config", [{"stride": 2}, None, "plane"], ids=["dict", "none", "str"])
@@ -263,7 +262,7 @@ def test_centre_beyond_max_depth_raises() -> None:
 def test_absurd_config_values_name_the_field(field: str, value: float) -> None:
     if field == "ransac_threshold" and value == 1e308:
         return  # a huge but finite threshold is allowed (every point is an inlier)
-    with pytest.raises(ValidationError, match=field):
+    with pytest.raises(InvalidInputError, match=field):
         PoseConfig(**{field: value})
 
 

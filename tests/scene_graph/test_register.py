@@ -2,7 +2,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 
 from spotlight.errors import InvalidInputError
 from spotlight.scene_graph import NodeKind, RegisterConfig, SceneGraph, SceneNode, register_switches
@@ -129,5 +128,5 @@ def test_register_custom_naming(scan) -> None:  # type: ignore[no-untyped-def]
     ],
 )
 def test_register_config_rejects_impossible_values(field: str, value: object) -> None:
-    with pytest.raises(ValidationError, match=field):
+    with pytest.raises(InvalidInputError, match=field):
         RegisterConfig(**{field: value})  # type: ignore[arg-type]

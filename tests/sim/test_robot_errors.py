@@ -176,13 +176,13 @@ def test_gripper_error_moves_the_contact_point() -> None:
     ],
 )
 def test_negative_error_is_rejected(argument: str) -> None:
-    with pytest.raises(ValidationError, match=argument) as info:
+    with pytest.raises(InvalidInputError, match=argument) as info:
         sim.SimulatedRobotConfig(**{argument: -0.001})
-    assert info.value.errors()[0]["loc"] == (argument,)
+    assert info.value.argument == argument
 
 
 def test_drift_length_must_be_positive() -> None:
-    with pytest.raises(ValidationError, match="drift_length"):
+    with pytest.raises(InvalidInputError, match="drift_length"):
         sim.SimulatedRobotConfig(drift_length=0.0)
 
 
@@ -203,16 +203,16 @@ def test_drift_length_must_be_positive() -> None:
     ],
 )
 def test_impossible_setting_names_its_field(argument: str, value: Any) -> None:
-    with pytest.raises(ValidationError, match=argument) as info:
+    with pytest.raises(InvalidInputError, match=argument) as info:
         sim.SimulatedRobotConfig(**{argument: value})
-    assert info.value.errors()[0]["loc"][0] == argument
+    assert info.value.argument == argument
 
 
 def test_config_is_frozen_and_rejects_unknown_fields() -> None:
     cfg = sim.SimulatedRobotConfig()
     with pytest.raises(ValidationError, match="frozen"):
         cfg.reach = 2.0  # type: ignore[misc]
-    with pytest.raises(ValidationError, match="reach_m"):
+    with pytest.raises(InvalidInputError, match="reach_m"):
         sim.SimulatedRobotConfig(reach_m=2.0)  # type: ignore[call-arg]
 
 

@@ -14,9 +14,10 @@ from urllib.parse import urlsplit
 
 import httpx
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, SecretStr
+from pydantic import Field, SecretStr
 
 from spotlight._checks import check_config
+from spotlight._config import FrozenConfig
 from spotlight._typing import ImageU8
 from spotlight.affordance import _http as proto
 from spotlight.affordance._images import (
@@ -69,7 +70,7 @@ class VLMRequest(NamedTuple):
     images: Sequence[ImageU8]
 
 
-class VLMClientConfig(BaseModel):
+class VLMClientConfig(FrozenConfig):
     """Settings of :class:`OpenAICompatibleClient` and its async twin (pydantic, frozen).
 
     Everything but the endpoint (``base_url``, ``model``), the secret key and injected objects;
@@ -80,8 +81,6 @@ class VLMClientConfig(BaseModel):
         >>> VLMClientConfig(timeout_s=30.0, max_retries=1).max_image_side
         512
     """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     api_key_env: str = Field(
         "OPENAI_API_KEY",

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from spotlight._checks import check_config, check_in_range
+from spotlight._config import FrozenConfig
 from spotlight._typing import ImageU8
 from spotlight.affordance._answers import StateChange, SwitchAffordance
 from spotlight.affordance._images import check_rgb
@@ -45,10 +46,8 @@ logger = logging.getLogger(__name__)
 _SATURATED = 0.97  # luminance (0..1) treated as clipped
 
 
-class AffordanceConfig(BaseModel):
+class AffordanceConfig(FrozenConfig):
     """Settings of :func:`predict_affordance` (pydantic, frozen; an impossible value names its field)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     variant: PromptVariant = Field(
         "default",
@@ -66,10 +65,8 @@ class AffordanceConfig(BaseModel):
     )
 
 
-class StateChangeConfig(BaseModel):
+class StateChangeConfig(FrozenConfig):
     """Settings of :func:`query_state_change` (pydantic, frozen; an impossible value names its field)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     variant: PromptVariant = Field(
         "default", description="'default' (verdict-line prompt) or 'paper' (the authors' prompt)."

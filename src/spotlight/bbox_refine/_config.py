@@ -7,8 +7,9 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
+from spotlight._config import FrozenConfig
 from spotlight._typing import BoolArray, FloatArray
 from spotlight.types import BBox
 
@@ -36,7 +37,7 @@ Select = Literal["outermost", "supported", "best"]
 F32 = npt.NDArray[np.float32]
 
 
-class RefineConfig(BaseModel):
+class RefineConfig(FrozenConfig):
     """Settings of :func:`refine_bbox` (pydantic, frozen; an impossible value names its field).
 
     Only ``method`` and ``lam`` apply to ``method="paper"``; the other fields tune the default
@@ -90,8 +91,6 @@ class RefineConfig(BaseModel):
             truncated at this fraction of the box size, more tolerant of slanted edges than
             the loss map; 0 uses the loss map.
     """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     method: Method = "default"
     lam: float = Field(0.5, ge=0.0)

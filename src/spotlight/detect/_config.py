@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from spotlight._config import FrozenConfig
 
 __all__ = ["DetectConfig"]
 
 
-class DetectConfig(BaseModel):
+class DetectConfig(FrozenConfig):
     """Settings of ``YoloDetector.detect`` (pydantic, frozen; an impossible value names its field).
 
     Pass as ``detector.detect(rgb, **cfg.model_dump())``; the field names are the method's
@@ -20,7 +22,6 @@ class DetectConfig(BaseModel):
         max_det: Most detections returned per image.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
     conf: float = Field(0.25, ge=0.0, le=1.0)
     iou: float = Field(0.7, ge=0.0, le=1.0)
     imgsz: int = Field(640, ge=32, le=4096)

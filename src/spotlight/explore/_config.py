@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field
 
-from spotlight.errors import InvalidInputError
+from spotlight._config import FrozenConfig
 from spotlight.explore._records import Strategy
 
 __all__ = ["PromptVariant", "WiringConfig"]
@@ -15,27 +15,7 @@ __all__ = ["PromptVariant", "WiringConfig"]
 PromptVariant = Literal["default", "paper"]
 
 
-class _Validated(BaseModel):
-    """A frozen pydantic model whose bad values raise :class:`InvalidInputError` naming the field."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    def __init__(self, **data: Any) -> None:
-        try:
-            super().__init__(**data)
-        except ValidationError as exc:
-            errors = exc.errors()
-            fields = [".".join(str(p) for p in e["loc"]) or type(self).__name__ for e in errors]
-            detail = "; ".join(
-                f"{f}: {e['msg']} (got {e.get('input')!r:.60})"
-                for f, e in zip(fields, errors, strict=True)
-            )
-            raise InvalidInputError(
-                f"{type(self).__name__}: {detail}", argument=fields[0] if fields else None
-            ) from None
-
-
-class WiringConfig(_Validated):
+class WiringConfig(FrozenConfig):
     """How :func:`~spotlight.explore.discover_wiring` explores (the per-call data are arguments).
 
     Every impossible value raises :class:`~spotlight.errors.InvalidInputError` naming the field.

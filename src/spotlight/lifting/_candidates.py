@@ -10,9 +10,10 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from spotlight._checks import check_positive
+from spotlight._config import FrozenConfig
 from spotlight._typing import FloatArray, PointsF64, Vec3
 from spotlight.errors import InvalidInputError, PoseError
 from spotlight.lifting._cluster import cluster_dbscan, cluster_single_linkage
@@ -180,10 +181,8 @@ def cluster_detections(
     return out
 
 
-class LiftConfig(BaseModel):
+class LiftConfig(FrozenConfig):
     """Settings of :func:`lift_and_cluster`: depth window, score threshold, clustering, poses."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     window: int = Field(2, ge=0, description="Half-size in pixels of the centre-depth window.")
     min_score: float = Field(

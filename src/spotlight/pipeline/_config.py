@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field
 
+from spotlight._config import FrozenConfig
 from spotlight.affordance import AffordanceConfig
 from spotlight.bbox_refine import RefineConfig
 from spotlight.detect import DetectConfig
@@ -17,10 +18,9 @@ from spotlight.robot import HAND_CAMERA
 __all__ = ["ActuateConfig", "OpenConfig", "PipelineConfig"]
 
 
-class ActuateConfig(BaseModel):
+class ActuateConfig(FrozenConfig):
     """How :meth:`Pipeline.actuate` reaches a mapped switch, re-finds it and executes a primitive."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
     stand_off: float = Field(
         0.75, gt=0.0, le=3.0, description="preferred base distance from the switch, m"
     )
@@ -49,10 +49,9 @@ class ActuateConfig(BaseModel):
     )
 
 
-class OpenConfig(BaseModel):
+class OpenConfig(FrozenConfig):
     """How :meth:`Pipeline.open` looks at a door or drawer, grasps its handle and opens it."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
     view_distance: float = Field(
         2.8, gt=0.0, le=6.0, description="base distance of the far look (the whole leaf in view), m"
     )
@@ -82,14 +81,13 @@ class OpenConfig(BaseModel):
     timeout_s: float = Field(30.0, gt=0.0, description="timeout of the opening motion, s")
 
 
-class PipelineConfig(BaseModel):
+class PipelineConfig(FrozenConfig):
     """Everything the Pipeline decides; the paper's values are the defaults where it has one.
 
     Load with :meth:`from_file` (JSON) or build in code; nested configs mirror the keyword
     arguments of the functions they feed.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
     camera: str = HAND_CAMERA
     locate_detect: DetectConfig = Field(
         DetectConfig(), description="detection in the coarse (far) view"
@@ -171,5 +169,5 @@ class PipelineConfig(BaseModel):
             raise InvalidInputError(f"path: no config file at {p.resolve()}", argument="path")
         try:
             return cls.model_validate_json(p.read_text())
-        except ValidationError as exc:
-            raise InvalidInputError(f"{p}: {exc}", argument="path") from exc
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{p}: {exc}", argument=exc.argument) from exc

@@ -9,9 +9,10 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from spotlight._checks import check_config
+from spotlight._config import FrozenConfig
 from spotlight._typing import Vec3
 from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import intersect_ray_plane
@@ -34,7 +35,7 @@ CenterMode = Literal["depth", "plane", "surface"]
 MAX_DEPTH = 100.0
 
 
-class PoseConfig(BaseModel):
+class PoseConfig(FrozenConfig):
     """Settings of :func:`estimate_pose` (pydantic, frozen; an impossible value names its field).
 
     Use as ``estimate_pose(frame, box, config=PoseConfig(center_mode="plane"))``.

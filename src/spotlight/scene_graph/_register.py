@@ -7,9 +7,10 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from spotlight._checks import check_config
+from spotlight._config import FrozenConfig
 from spotlight._progress import progress_iter
 from spotlight.errors import InvalidInputError
 from spotlight.scene_graph._records import NodeKind, SceneNode
@@ -23,15 +24,13 @@ __all__ = ["RegisterConfig", "SupportsDetect", "register_switches"]
 logger = logging.getLogger(__name__)
 
 
-class RegisterConfig(BaseModel):
+class RegisterConfig(FrozenConfig):
     """Settings of :func:`register_switches` (pydantic, frozen; an impossible value names its field).
 
     Examples:
         >>> RegisterConfig(min_score=0.5).cluster_distance
         0.15
     """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     min_score: float = Field(
         0.7,

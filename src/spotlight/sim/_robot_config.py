@@ -55,8 +55,9 @@ import math
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
+from spotlight._config import FrozenConfig
 from spotlight._typing import Mat4, Vec3
 
 __all__ = [
@@ -70,10 +71,10 @@ __all__ = [
 _Pixels = Annotated[int, Field(ge=1, le=4096)]
 
 
-class SimulatedRobotConfig(BaseModel):
+class SimulatedRobotConfig(FrozenConfig):
     """Error model, reach, camera size and physics tolerances of a :class:`~spotlight.sim.SimulatedRobot`.
 
-    Pydantic, frozen; an impossible value raises a ``ValidationError`` naming its field. The
+    Pydantic, frozen; an impossible value raises an ``InvalidInputError`` naming its field. The
     error sources and the reasons for the defaults are in this module's docstring.
 
     Examples:

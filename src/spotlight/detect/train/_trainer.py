@@ -14,9 +14,10 @@ from typing import Any, Literal
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 from torch import nn
 
+from spotlight._config import FrozenConfig
 from spotlight._progress import progress_iter
 from spotlight.detect._model import YoloV8
 from spotlight.detect.metrics import DetectionMetrics
@@ -31,14 +32,12 @@ __all__ = ["TrainConfig", "TrainResult", "TrainingError", "train"]
 logger = logging.getLogger(__name__)
 
 
-class TrainConfig(BaseModel):
+class TrainConfig(FrozenConfig):
     """Settings of :func:`train` (the YOLOv8 recipe and its defaults), validated.
 
     The resume state records it (``state.pt``): resuming with a different config logs a
     warning and goes on with the new one.
     """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     epochs: int = Field(100, ge=1, description="Epochs to train.")
     imgsz: int = Field(
@@ -335,7 +334,7 @@ def train(
         InvalidInputError: For a ``config`` that is not a :class:`TrainConfig`, a ``model``
             of the wrong kind, a ``data`` that points nowhere (with the resolved path) or no
             usable training image (before training starts). Bad settings are rejected earlier,
-            by :class:`TrainConfig` (a ``pydantic.ValidationError`` naming the field).
+            by :class:`TrainConfig` (an ``InvalidInputError`` naming the field).
         TrainingError: If the loss becomes NaN/inf; the message names the epoch and step, and the
             last good checkpoint (``last.safetensors`` of the previous epoch) is left in place.
 

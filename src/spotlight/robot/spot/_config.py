@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
+from spotlight._config import FrozenConfig
 from spotlight.errors import InvalidInputError
 
 __all__ = [
@@ -32,34 +33,7 @@ _Vec6 = tuple[float, float, float, float, float, float]
 _Vec3 = tuple[float, float, float]
 
 
-def invalid_input_from(exc: ValidationError, model: str) -> InvalidInputError:
-    """Turn pydantic's ``ValidationError`` into an ``InvalidInputError`` naming the field(s)."""
-    parts: list[str] = []
-    fields: list[str] = []  # top-level field names
-    for err in exc.errors():
-        cause = (err.get("ctx") or {}).get("error")
-        loc = ".".join(str(p) for p in err["loc"])
-        if not loc and isinstance(cause, InvalidInputError) and cause.argument:
-            loc = cause.argument
-        loc = loc or model
-        fields.append(str(err["loc"][0]) if err["loc"] else loc)
-        parts.append(f"{loc}: {err['msg']} (got {err.get('input')!r:.80})")
-    return InvalidInputError(
-        f"{model}: " + "; ".join(parts), argument=fields[0] if fields else None
-    )
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    def __init__(self, **data: Any) -> None:
-        try:
-            super().__init__(**data)
-        except ValidationError as exc:
-            raise invalid_input_from(exc, type(self).__name__) from None
-
-
-class CameraSources(_Frozen):
+class CameraSources(FrozenConfig):
     """The two image sources of one logical camera: colour, and depth registered to it.
 
     Args:
@@ -82,7 +56,7 @@ def _default_cameras() -> dict[str, CameraSources]:
     return cams
 
 
-class SpotConfig(_Frozen):
+class SpotConfig(FrozenConfig):
     """Parameters of :class:`~spotlight.robot.spot.SpotRobot` and of the proto builders.
 
     Distances are metres, angles degrees, durations seconds, forces newtons, torques N·m.
