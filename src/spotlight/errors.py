@@ -99,6 +99,12 @@ class CheckpointFailure(str, enum.Enum):
     UNSUPPORTED = "unsupported"  # an architecture or variant this library does not build
     METADATA = "metadata"  # missing or invalid names, yaml, nc or spotlight metadata
     MISMATCH = "mismatch"  # weights, stride, names or outputs disagree with the architecture
+    # over a detect.LoadLimits field (the message names it), refused before the allocation:
+    ARCHIVE_LIMIT = "archive_limit"  # zip members: bytes, count, compression ratio, overlap
+    PICKLE_LIMIT = "pickle_limit"  # pickle bytes, opcodes, nesting, container lengths
+    TENSOR_LIMIT = "tensor_limit"  # tensor dims; views larger than the storage the file holds
+    MODEL_LIMIT = "model_limit"  # parameters, layers, repeats, multiples, channels, classes
+    METADATA_LIMIT = "metadata_limit"  # safetensors header, JSON size/depth, string lengths
 
 
 class CheckpointError(SpotlightError):

@@ -19,6 +19,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from spotlight.detect._config import DetectConfig
+from spotlight.detect._limits import LoadLimits
 
 if TYPE_CHECKING:  # loaded on first use (torch): what __getattr__ below returns
     from spotlight.detect._checkpoint import load_checkpoint as load_checkpoint
@@ -29,6 +30,7 @@ if TYPE_CHECKING:  # loaded on first use (torch): what __getattr__ below returns
 
 __all__ = [
     "DetectConfig",
+    "LoadLimits",
     "OnnxDetector",
     "YoloDetector",
     "build_model",

@@ -12,6 +12,7 @@ from torch import Tensor
 
 from spotlight.detect._base import DetectorBase, check_imgsz
 from spotlight.detect._checkpoint import load_checkpoint, packaged_weights, save_safetensors
+from spotlight.detect._limits import DEFAULT_LIMITS, LoadLimits
 from spotlight.detect._fast import FastRunner, build_fast_model, model_fingerprint
 from spotlight.detect._model import YoloV8, build_model
 from spotlight.detect._onnx import export_onnx
@@ -101,6 +102,7 @@ class YoloDetector(DetectorBase):
         fuse: bool = True,
         channels_last: bool = True,
         fast: bool = True,
+        limits: LoadLimits = DEFAULT_LIMITS,
     ) -> YoloDetector:
         """Load an ultralytics ``.pt`` (never executing pickled code) or a ``.safetensors`` checkpoint.
 
@@ -110,12 +112,15 @@ class YoloDetector(DetectorBase):
             fuse: Fold BatchNorm into the convolutions (faster; use ``False`` to fine-tune).
             channels_last: Channels-last memory format.
             fast: The fast CPU inference path of a fused model (see :class:`YoloDetector`).
+            limits: What the file may make the loader allocate (:class:`LoadLimits`); the
+                defaults fit every real YOLOv8 n–x checkpoint.
 
         Raises:
             UnsafeCheckpointError: If a ``.pt`` pickle references a global outside the allow-list.
-            CheckpointError: For a missing/corrupt file, a non-detection task or mismatching weights.
+            CheckpointError: For a missing/corrupt file, a non-detection task, mismatching weights
+                or a file over one of ``limits`` (``failure`` names the kind of limit).
         """
-        ck = load_checkpoint(path)
+        ck = load_checkpoint(path, limits=limits)
         if fuse:
             ck.model.fuse()
         return cls(

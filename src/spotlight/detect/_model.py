@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,7 +25,8 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional
 
-from spotlight.errors import InvalidInputError
+from spotlight.detect._limits import DEFAULT_LIMITS, RAW_ERRORS, LoadLimits, limit_error
+from spotlight.errors import CheckpointError, CheckpointFailure, InvalidInputError
 
 __all__ = [
     "DFL",
@@ -41,9 +43,12 @@ __all__ = [
     "Upsample",
     "YoloV8",
     "build_model",
+    "check_model_config",
     "fuse_conv_and_bn",
     "make_divisible",
+    "planned_state_dict",
     "run_layers",
+    "standard_config_for",
 ]
 
 #: ``scale -> (depth_multiple, width_multiple, max_channels)``, as in ultralytics' ``yolov8.yaml``.
@@ -440,29 +445,67 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ModelConfig:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`; checks every field's type (the dict comes from a file).
+
+        Raises:
+            InvalidInputError: Naming the field (``model.<field>``) that is missing or mistyped.
+        """
+        if not isinstance(d, Mapping):
+            raise InvalidInputError(
+                f"model: must be a mapping, got {type(d).__name__}", argument="model"
+            )
+
+        def field(key: str, kinds: tuple[type, ...], default: Any = ...) -> Any:
+            if key not in d and default is not ...:
+                return default
+            if key not in d:
+                raise InvalidInputError(f"model.{key}: missing", argument=f"model.{key}")
+            v = d[key]
+            ok = isinstance(v, kinds) and not (isinstance(v, bool) and bool not in kinds)
+            if ok and isinstance(v, float) and not math.isfinite(v):
+                ok = False
+            if not ok:
+                raise InvalidInputError(
+                    f"model.{key}: expected {' or '.join(k.__name__ for k in kinds)}, got "
+                    f"{type(v).__name__} {_short_repr(v)}",
+                    argument=f"model.{key}",
+                )
+            return v
+
+        scale = field("scale", (str, type(None)), None)
         return cls(
-            nc=int(d["nc"]),
-            depth=float(d["depth"]),
-            width=float(d["width"]),
-            max_channels=int(d["max_channels"]),
-            scale=None if d.get("scale") is None else str(d["scale"]),
-            reg_max=int(d.get("reg_max", 16)),
-            backbone=d.get("backbone"),
-            head=d.get("head"),
+            nc=field("nc", (int,)),
+            depth=float(field("depth", (int, float))),
+            width=float(field("width", (int, float))),
+            max_channels=field("max_channels", (int,)),
+            scale=scale,
+            reg_max=field("reg_max", (int,), 16),
+            backbone=field("backbone", (list, type(None)), None),
+            head=field("head", (list, type(None)), None),
         )
+
+
+def _short_repr(v: Any, n: int = 40) -> str:
+    try:
+        text = repr(v)
+    except RAW_ERRORS:
+        return "?"
+    return text if len(text) <= n else text[:n] + "…"
 
 
 _MODULES = {"Conv", "C2f", "SPPF", "nn.Upsample", "Upsample", "Concat", "Detect"}
 
 
+_MAX_LITERAL = 256  # longer strings are never parsed (the longest real argument is 9 characters)
+
+
 def _literal(a: Any, nc: int) -> Any:
-    if a == "nc":
+    if isinstance(a, str) and a == "nc":
         return nc
-    if isinstance(a, str):
+    if isinstance(a, str) and len(a) <= _MAX_LITERAL:
         try:
             return ast.literal_eval(a)
-        except (ValueError, SyntaxError):
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
             return a
     return a
 
@@ -718,3 +761,213 @@ def build_model(
 def clone_model(model: YoloV8) -> YoloV8:
     """Deep copy of ``model`` (weights included)."""
     return copy.deepcopy(model)
+
+
+# ------------------------------------------------------------------------------------------------
+# model size from metadata, checked before a weight is allocated
+# ------------------------------------------------------------------------------------------------
+_ARG_TYPES = (int, float, bool, str, type(None))
+_MAX_ARGS = 16
+
+
+def check_model_config(
+    cfg: ModelConfig, *, limits: LoadLimits = DEFAULT_LIMITS, where: str = "model"
+) -> None:
+    """Check an architecture read from a file against ``limits``, without building anything.
+
+    Checks ``nc`` (``max_classes``), ``reg_max`` (``max_reg_max``), the depth and width multiples
+    (``max_depth_multiple``, ``max_width_multiple``), the channel cap (``max_channels``), the
+    scale letter, and each ``[from, n, module, args]`` row: the row count (``max_layers``), the
+    module names, the argument types and string lengths (``max_string_length``) and the blocks
+    the repeats make after the depth multiple (``max_blocks``).
+
+    Raises:
+        CheckpointError: ``MODEL_LIMIT`` / ``METADATA_LIMIT`` over a limit, ``METADATA`` for a
+            mistyped value, ``UNSUPPORTED`` for a module this library does not build.
+    """
+
+    def over(what: str, fld: str, got: float, lim: float, kind: CheckpointFailure) -> None:
+        raise limit_error(where, what, fld, got, lim, kind)
+
+    def bad(msg: str) -> None:
+        raise CheckpointError(f"{where}: {msg}", failure=CheckpointFailure.METADATA)
+
+    model_lim = CheckpointFailure.MODEL_LIMIT
+    for key, v, lo in (
+        ("nc", cfg.nc, 1),
+        ("reg_max", cfg.reg_max, 1),
+        ("max_channels", cfg.max_channels, 8),
+    ):
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            bad(f"model {key} must be an integer >= {lo}, got {_short_repr(v)}")
+    if cfg.nc > limits.max_classes:
+        over("the number of classes (nc)", "max_classes", cfg.nc, limits.max_classes, model_lim)
+    if cfg.reg_max > limits.max_reg_max:
+        over("reg_max", "max_reg_max", cfg.reg_max, limits.max_reg_max, model_lim)
+    if cfg.max_channels > limits.max_channels:
+        over(
+            "the channel cap (max_channels)",
+            "max_channels",
+            cfg.max_channels,
+            limits.max_channels,
+            model_lim,
+        )
+    multiples: tuple[tuple[str, Any, str, float], ...] = (
+        ("depth multiple", cfg.depth, "max_depth_multiple", limits.max_depth_multiple),
+        ("width multiple", cfg.width, "max_width_multiple", limits.max_width_multiple),
+    )
+    for key, v, fld, lim in multiples:
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, int | float)
+            or not (math.isfinite(v) and v > 0)
+        ):
+            bad(f"model {key} must be a positive number, got {_short_repr(v)}")
+        if v > lim:
+            over(f"the {key}", fld, v, lim, model_lim)
+    if cfg.scale is not None and cfg.scale not in SCALES:
+        bad(f"model scale must be one of {sorted(SCALES)} or null, got {_short_repr(cfg.scale)}")
+    for part, rows in (("backbone", cfg.backbone), ("head", cfg.head)):
+        if rows is not None and not isinstance(rows, list):
+            bad(f"model {part} must be a list of rows, got {type(rows).__name__}")
+    rows_all: list[Any] = (cfg.backbone if cfg.backbone is not None else YOLOV8_BACKBONE) + (
+        cfg.head if cfg.head is not None else YOLOV8_HEAD
+    )
+    if len(rows_all) > limits.max_layers:
+        over("the number of layers", "max_layers", len(rows_all), limits.max_layers, model_lim)
+    blocks = 0
+    for i, row in enumerate(rows_all):
+        if not (isinstance(row, list | tuple) and len(row) == 4):
+            bad(f"layer {i} is not [from, n, module, args]: {_short_repr(row)}")
+        f, n, name, args = row
+        if not isinstance(name, str) or len(name) > limits.max_string_length:
+            bad(f"layer {i} module is not a short string: {_short_repr(name)}")
+        if name not in _MODULES:
+            raise CheckpointError(
+                f"{where}: unsupported architecture: layer {i} uses {_short_repr(name)}; only the "
+                f"YOLOv8 modules {sorted(_MODULES)} are supported",
+                failure=CheckpointFailure.UNSUPPORTED,
+            )
+        src = f if isinstance(f, list) else [f]
+        if not (1 <= len(src) <= limits.max_layers) or not all(type(j) is int for j in src):
+            bad(f"layer {i} 'from' must be an integer or a list of integers: {_short_repr(f)}")
+        if type(n) is not int or n < 1:
+            bad(f"layer {i} repeats must be an integer >= 1: {_short_repr(n)}")
+        if not isinstance(args, list) or len(args) > _MAX_ARGS:
+            bad(f"layer {i} args must be a list of at most {_MAX_ARGS}: {_short_repr(args)}")
+        for a in args:
+            if not isinstance(a, _ARG_TYPES) or (isinstance(a, float) and not math.isfinite(a)):
+                bad(
+                    f"layer {i} has an argument that is not a finite number or string: {_short_repr(a)}"
+                )
+            if isinstance(a, str) and len(a) > limits.max_string_length:
+                over(f"a string argument of layer {i}", "max_string_length", len(a),
+                     limits.max_string_length, CheckpointFailure.METADATA_LIMIT)  # fmt: skip
+        blocks += max(round(min(n, 10**9) * cfg.depth), 1) if n > 1 else n
+        if blocks > limits.max_blocks:
+            over("the blocks of the network (repeats after the depth multiple)", "max_blocks",
+                 blocks, limits.max_blocks, model_lim)  # fmt: skip
+
+
+def _meta_model(cfg: ModelConfig, *, fused: bool, where: str) -> YoloV8:
+    try:
+        with torch.device("meta"):
+            model = YoloV8(cfg)
+            if fused:
+                model.fuse()
+    except InvalidInputError as exc:
+        raise CheckpointError(
+            f"{where}: unsupported architecture: {exc}", failure=CheckpointFailure.UNSUPPORTED
+        ) from exc
+    except RAW_ERRORS as exc:  # e.g. a negative channel count or kernel in the architecture
+        raise CheckpointError(
+            f"{where}: unsupported architecture ({type(exc).__name__}: {str(exc)[:160]})",
+            failure=CheckpointFailure.UNSUPPORTED,
+        ) from exc
+    return model
+
+
+def planned_state_dict(
+    cfg: ModelConfig, *, fused: bool, limits: LoadLimits = DEFAULT_LIMITS, where: str = "model"
+) -> dict[str, torch.Size]:
+    """The ``state_dict`` shapes of the network ``cfg`` describes, found without allocating it.
+
+    :func:`check_model_config` first; then the network is built on the ``meta`` device (no
+    storage) and its parameter and buffer elements (``max_parameters``) and layer channels
+    (``max_channels``) are checked.
+
+    Args:
+        cfg: The architecture (from a file).
+        fused: Whether the weights are of the fused network (no BatchNorm).
+        limits: The limits.
+        where: Name used in error messages.
+
+    Returns:
+        ``name -> shape`` of every entry the weights must hold.
+
+    Raises:
+        CheckpointError: ``MODEL_LIMIT`` over a limit; see :func:`check_model_config`.
+    """
+    check_model_config(cfg, limits=limits, where=where)
+    model = _meta_model(cfg, fused=fused, where=where)
+    sd = model.state_dict()
+    total = sum(t.numel() for t in sd.values())
+    if total > limits.max_parameters:
+        raise limit_error(
+            where, "the parameters of the described network", "max_parameters", total,
+            limits.max_parameters, CheckpointFailure.MODEL_LIMIT,
+        )  # fmt: skip
+    widest = max(model.channels, default=0)
+    if widest > limits.max_channels:
+        raise limit_error(
+            where, "the channels of a layer", "max_channels", widest, limits.max_channels,
+            CheckpointFailure.MODEL_LIMIT,
+        )  # fmt: skip
+    return {k: v.shape for k, v in sd.items()}
+
+
+@functools.lru_cache(maxsize=64)
+def _standard_shapes(
+    scale: str, nc: int, reg_max: int, fused: bool
+) -> tuple[tuple[str, torch.Size], ...]:
+    d, w, mc = SCALES[scale]
+    cfg = ModelConfig(nc=nc, depth=d, width=w, max_channels=mc, scale=scale, reg_max=reg_max)
+    sd = _meta_model(cfg, fused=fused, where=scale).state_dict()
+    return tuple((k, v.shape) for k, v in sd.items())
+
+
+def standard_config_for(
+    shapes: Mapping[str, Sequence[int]],
+    *,
+    nc: int,
+    reg_max: int,
+    fused: bool,
+    limits: LoadLimits = DEFAULT_LIMITS,
+    where: str = "state_dict",
+) -> ModelConfig | None:
+    """The standard scale (n/s/m/l/x) whose ``state_dict`` has exactly these shapes, if any.
+
+    The candidates are built on the ``meta`` device (and cached), so nothing is allocated; the
+    key set is compared (with ``nc = 1``) before a candidate is built for ``nc``.
+
+    Raises:
+        CheckpointError: ``MODEL_LIMIT`` if ``nc`` or ``reg_max`` is over its limit.
+    """
+    if nc > limits.max_classes:
+        raise limit_error(where, "the number of classes (nc)", "max_classes", nc,
+                          limits.max_classes, CheckpointFailure.MODEL_LIMIT)  # fmt: skip
+    if reg_max > limits.max_reg_max:
+        raise limit_error(where, "reg_max", "max_reg_max", reg_max, limits.max_reg_max,
+                          CheckpointFailure.MODEL_LIMIT)  # fmt: skip
+    if nc < 1 or reg_max < 1:
+        return None
+    keys = set(shapes)
+    for scale, (d, w, mc) in SCALES.items():
+        if keys != {k for k, _ in _standard_shapes(scale, 1, reg_max, fused)}:
+            continue
+        ref = _standard_shapes(scale, nc, reg_max, fused)
+        if all(tuple(shapes[k]) == tuple(v) for k, v in ref):
+            return ModelConfig(
+                nc=nc, depth=d, width=w, max_channels=mc, scale=scale, reg_max=reg_max
+            )
+    return None
