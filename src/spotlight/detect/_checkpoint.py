@@ -488,7 +488,12 @@ def _from_object(obj: Any, p: str, limits: LoadLimits) -> LoadedCheckpoint:
         ) from exc
     cfg = _config_from_yaml(yaml, nc, reg_max)
     fused = not any(".bn." in k for k in sd) and any(k.endswith(".conv.bias") for k in sd)
-    names = _names_list(st.get("names", top.get("names")), nc, limits)
+    names_any = st.get("names", top.get("names"))
+    if isinstance(names_any, Mapping | list | tuple) and len(names_any) > limits.max_classes:
+        raise limit_error(
+            p, "the number of class names", "max_classes", len(names_any), limits.max_classes,
+            CheckpointFailure.MODEL_LIMIT,
+        )  # fmt: skip
     model = _safe_load_state_dict(cfg, sd, fused=fused, where=str(p), limits=limits)
     stride = st.get("stride")
     if isinstance(stride, Tensor) and (
@@ -500,6 +505,7 @@ def _from_object(obj: Any, p: str, limits: LoadLimits) -> LoadedCheckpoint:
             f"{p}: checkpoint stride {got} differs from the architecture's {model.stride.tolist()}",
             failure=CheckpointFailure.MISMATCH,
         )
+    names = _names_list(names_any, nc, limits)
     imgsz_any = train_args.get("imgsz")
     imgsz = int(imgsz_any) if isinstance(imgsz_any, int) else None
     extra = {k: top[k] for k in ("version", "date") if isinstance(top.get(k), str)}
@@ -713,13 +719,13 @@ def _load_safetensors(p: Path, limits: LoadLimits) -> LoadedCheckpoint:
                 f"{p}: metadata lacks a valid 'model' entry ({exc})", failure=_META
             ) from exc
         names = list(meta["names"])
+        fused = bool(meta.get("fused", False))
+        # the shapes are matched (and the network's size checked) before any tensor is read
+        _match_shapes(cfg, shapes, fused=fused, where=str(p), limits=limits)
         if len(names) != cfg.nc:
             raise CheckpointError(
                 f"{p}: {len(names)} names for nc={cfg.nc}", failure=CheckpointFailure.MISMATCH
             )
-        fused = bool(meta.get("fused", False))
-        # the shapes are matched (and the network's size checked) before any tensor is read
-        _match_shapes(cfg, shapes, fused=fused, where=str(p), limits=limits)
         try:
             sd = {k: f.get_tensor(k) for k in keys}
         except Exception as exc:  # safetensors raises its own untyped errors

@@ -12,8 +12,8 @@ from torch import Tensor
 
 from spotlight.detect._base import DetectorBase, check_imgsz
 from spotlight.detect._checkpoint import load_checkpoint, packaged_weights, save_safetensors
-from spotlight.detect._limits import DEFAULT_LIMITS, LoadLimits
 from spotlight.detect._fast import FastRunner, build_fast_model, model_fingerprint
+from spotlight.detect._limits import DEFAULT_LIMITS, LoadLimits
 from spotlight.detect._model import YoloV8, build_model
 from spotlight.detect._onnx import export_onnx
 from spotlight.detect._preprocess import check_batch

@@ -57,12 +57,15 @@ class LoadLimits(BaseModel):
             1.1:1 and a pickle about 5:1, while zip bombs reach 1000:1. Default 100.
         max_pickle_bytes: [PICKLE_LIMIT] Size of ``data.pkl``. Default 64 MiB (YOLOv8n's is
             98 KB, YOLOv8x's about 150 KB; the tensors are separate members).
-        max_pickle_ops: [PICKLE_LIMIT] Pickle opcodes executed; each can create an object of a
-            few hundred bytes from one byte of file. Default 2 000 000 (YOLOv8n has 38 000).
+        max_pickle_ops: [PICKLE_LIMIT] Pickle opcodes; each can create an object of up to a few
+            hundred bytes from one byte of file, and the pre-scan costs about 1.5 µs per opcode.
+            Default 300 000 (YOLOv8n: 38 000; x has 1.6 times n's modules, and old ultralytics
+            checkpoints hold the model twice, as ``model`` and ``ema``: about 125 000).
         max_nesting_depth: [PICKLE_LIMIT for pickles, METADATA_LIMIT for JSON] Nesting of
             containers built by the unpickler or parsed from JSON metadata, and of the module
             tree; deeper data makes Python recurse in ``hash``/``repr``/``==`` (a tuple nested
-            300 000 deep crashes the interpreter when hashed). Default 64 (real: about 8).
+            300 000 deep crashes the interpreter when hashed). Default 64 (YOLOv8 pickles: 25,
+            spotlight metadata: 5).
         max_container_len: [PICKLE_LIMIT] Length of the argument of every allow-listed callable
             that builds a container (``set``, ``frozenset``, ``bytearray``, ``OrderedDict``,
             ``torch.Size``), and of the ``names`` list. ``range`` and tensors are refused as
@@ -81,18 +84,19 @@ class LoadLimits(BaseModel):
         max_layers: [MODEL_LIMIT] Rows (``[from, n, module, args]``) of the architecture.
             Default 64 (YOLOv8: 23, P6 variants: 30).
         max_blocks: [MODEL_LIMIT] Blocks of the network: the repeats of every row after the
-            depth multiple, summed (this bounds the time to build it). Default 256 (YOLOv8x: 47).
+            depth multiple, summed (this bounds the time to build it). Default 256 (YOLOv8x: 45).
         max_depth_multiple: [MODEL_LIMIT] Depth multiple (``scales[s][0]``). Default 4.0
             (YOLOv8: 0.33 to 1.0).
         max_width_multiple: [MODEL_LIMIT] Width multiple (``scales[s][1]``). Default 4.0
             (YOLOv8: 0.25 to 1.25).
         max_channels: [MODEL_LIMIT] The architecture's channel cap (``scales[s][2]``) and the
-            output channels of any layer. Default 8192 (YOLOv8: cap 1024, at most 640 channels).
+            output channels of any layer. Default 8192 (YOLOv8: cap 1024; YOLOv8x's widest layer,
+            a concat, has 1 280).
         max_classes: [MODEL_LIMIT] Classes (``nc``), class names included. Default 100 000
             (COCO: 80, LVIS: 1 203).
         max_reg_max: [MODEL_LIMIT] DFL bins per box side. Default 64 (YOLOv8: 16).
         max_header_bytes: [METADATA_LIMIT] The JSON header of a ``.safetensors`` file (tensor
-            table plus metadata). Default 16 MiB (YOLOv8x: about 40 KB).
+            table plus metadata). Default 16 MiB (YOLOv8n: 34 KB, YOLOv8x: about 60 KB).
         max_metadata_bytes: [METADATA_LIMIT] The spotlight metadata JSON (in the header or the
             ``.json`` sidecar). Default 4 MiB (real: 1 to 5 KB; 100 000 class names fit).
         max_string_length: [METADATA_LIMIT] One string of the architecture (module names,
@@ -107,7 +111,7 @@ class LoadLimits(BaseModel):
     max_members: int = Field(default=65_536, gt=0)
     max_compression_ratio: float = Field(default=100.0, ge=1.0)
     max_pickle_bytes: int = Field(default=64 * _MiB, gt=0)
-    max_pickle_ops: int = Field(default=2_000_000, gt=0)
+    max_pickle_ops: int = Field(default=300_000, gt=0)
     max_nesting_depth: int = Field(default=64, gt=0)
     max_container_len: int = Field(default=1_000_000, gt=0)
     max_tensor_dims: int = Field(default=16, gt=0)
