@@ -23,8 +23,9 @@ import zipfile
 import zlib
 from collections.abc import Iterator
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
+from spotlight._config import FrozenConfig
 from spotlight.errors import CheckpointError, CheckpointFailure
 
 __all__ = ["DEFAULT_LIMITS", "RAW_ERRORS", "LoadLimits", "limit_error", "typed_errors"]
@@ -34,7 +35,7 @@ _MiB = 1 << 20
 _GiB = 1 << 30
 
 
-class LoadLimits(BaseModel):
+class LoadLimits(FrozenConfig):
     """Limits every checkpoint reader enforces (pass as ``limits=`` to ``load_checkpoint``).
 
     Sizes are in bytes, counts in items. Exceeding one raises ``CheckpointError`` before the
@@ -103,8 +104,6 @@ class LoadLimits(BaseModel):
             arguments, the scale); a longer one is refused before it is parsed. Default 256
             (real: at most 11, ``"nn.Upsample"``).
     """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
     max_total_bytes: int = Field(default=2 * _GiB, gt=0)
     max_member_bytes: int = Field(default=1 * _GiB, gt=0)

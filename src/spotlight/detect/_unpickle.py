@@ -400,6 +400,20 @@ def _rebuild_parameter_with_state(
     return _rebuild_parameter(data)
 
 
+def _tensor_ints(where: str, limits: LoadLimits, what: str, value: Any) -> tuple[int, ...]:
+    """A tensor's size or stride from the pickle: a short tuple of ints, else a typed error."""
+    if not isinstance(value, list | tuple):
+        raise _corrupt(f"{where}: corrupt checkpoint, tensor {what} is a {type(value).__name__}")
+    if len(value) > limits.max_tensor_dims:
+        raise limit_error(
+            where, f"the dimensions of a tensor ({what})", "max_tensor_dims",
+            len(value), limits.max_tensor_dims, _TENSOR,
+        )  # fmt: skip
+    if not all(type(v) is int for v in value):
+        raise _corrupt(f"{where}: corrupt checkpoint, tensor {what} of non-integers")
+    return tuple(value)
+
+
 class RestrictedUnpickler(pickle.Unpickler):
     """A pickle reader that resolves only an allow-list of globals (see the module docstring).
 
@@ -531,20 +545,6 @@ class RestrictedUnpickler(pickle.Unpickler):
             raise _corrupt(f"{self._where}: corrupt checkpoint, a path or device of odd parts")
         return "/".join(str(p) for p in parts)
 
-    def _ints(self, what: str, value: Any) -> tuple[int, ...]:
-        if not isinstance(value, list | tuple):
-            raise _corrupt(
-                f"{self._where}: corrupt checkpoint, tensor {what} is a {type(value).__name__}"
-            )
-        if len(value) > self._limits.max_tensor_dims:
-            raise limit_error(
-                self._where, f"the dimensions of a tensor ({what})", "max_tensor_dims",
-                len(value), self._limits.max_tensor_dims, _TENSOR,
-            )  # fmt: skip
-        if not all(type(v) is int for v in value):
-            raise _corrupt(f"{self._where}: corrupt checkpoint, tensor {what} of non-integers")
-        return tuple(value)
-
     def _rebuild_tensor(
         self,
         storage: Any,
@@ -560,8 +560,8 @@ class RestrictedUnpickler(pickle.Unpickler):
             raise _corrupt(
                 f"{self._where}: corrupt checkpoint, a tensor without an archive storage"
             )
-        shape = self._ints("size", size)
-        strides = self._ints("stride", stride)
+        shape = _tensor_ints(self._where, self._limits, "size", size)
+        strides = _tensor_ints(self._where, self._limits, "stride", stride)
         if type(storage_offset) is not int or len(shape) != len(strides):
             raise _corrupt(f"{self._where}: corrupt checkpoint, bad tensor offset/size/stride")
         offset = storage_offset

@@ -23,11 +23,10 @@ from __future__ import annotations
 from spotlight.explore._config import WiringConfig
 from spotlight.explore._discover import discover_wiring
 from spotlight.explore._operate import pipeline_operate
-from spotlight.explore._records import LampView, WiringReport
+from spotlight.explore._records import WiringReport
 from spotlight.explore._robot import plan_lamp_views
 
 __all__ = [
-    "LampView",
     "WiringConfig",
     "WiringReport",
     "discover_wiring",
