@@ -15,18 +15,22 @@ The policy is one :class:`WiringConfig`; per-call data (journal, ids, views, ``o
 arguments: ``discover_wiring(robot, graph, vlm, WiringConfig(strategy="single"))``.
 
 Everything done is appended to a JSON-lines journal (when ``journal`` is given), so an exploration
-interrupted by a robot failure resumes from it without repeating any interaction.
+interrupted by a robot failure or a kill resumes from it without repeating any journalled
+interaction; :class:`Journal` (``state=``) also saves a snapshot of the caller's world with every
+event, so that a simulated world can be put back as the journal last saw it.
 """
 
 from __future__ import annotations
 
 from spotlight.explore._config import WiringConfig
 from spotlight.explore._discover import discover_wiring
+from spotlight.explore._journal import Journal
 from spotlight.explore._operate import pipeline_operate
 from spotlight.explore._records import LampView, WiringReport
 from spotlight.explore._robot import plan_lamp_views
 
 __all__ = [
+    "Journal",
     "LampView",
     "WiringConfig",
     "WiringReport",

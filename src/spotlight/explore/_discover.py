@@ -41,7 +41,7 @@ def discover_wiring(
     config: WiringConfig = WiringConfig(),  # noqa: B008 (frozen: one shared default is safe)
     *,
     operate: OperateFn | None = None,
-    journal: str | os.PathLike[str] | None = None,
+    journal: str | os.PathLike[str] | Journal | None = None,
     switch_ids: Sequence[str] | None = None,
     lamp_ids: Sequence[str] | None = None,
     views: Mapping[str, Sequence[LampView]] | None = None,
@@ -61,7 +61,9 @@ def discover_wiring(
             executing, stow). It gets a counting wrapper of ``robot``, so its commands are
             counted.
         journal: JSON-lines file appended after every observation, interaction and verdict. If it
-            exists, the exploration resumes from it: recorded interactions are not repeated.
+            exists, the exploration resumes from it: recorded interactions are not repeated (a
+            torn last line, left by a crash mid-write, is truncated first). A :class:`Journal`
+            may be given instead, e.g. one that saves a world snapshot with every event.
         switch_ids: Only these switches (default: every switch node with primitives).
         lamp_ids: Only these lamps (default: every lamp node).
         views: Candidate :class:`LampView` per lamp (default :func:`plan_lamp_views`); the first
@@ -86,7 +88,7 @@ def discover_wiring(
         raise InvalidInputError("graph: expected a SceneGraph", argument="graph")
     lamps = _plan_lamps(graph, lamp_ids)
     switches, skipped = _plan_switches(graph, switch_ids)
-    jr = Journal(None if journal is None else Path(journal))
+    jr = journal if isinstance(journal, Journal) else Journal(None if journal is None else Path(journal))
     jr.start(cfg.strategy, cfg.margin, [s.id for s in switches], lamps)
     drift = DriftCorrection() if cfg.correct_drift else None
     ex = _Explorer(

@@ -105,7 +105,7 @@ class _Explorer:
         self.obs: dict[str, _Obs] = {}
         self.view_ok: dict[str, LampView] = {}
         self.n_obs = self.resume.n_observations
-        self.n_ops = len(self.resume.pending)
+        self.n_ops = 0  # replayed interactions count up to len(pending), then new ones follow
 
     # -- the loop ------------------------------------------------------------------------------
     def explore_switch(self, s: SceneNode) -> None:
@@ -188,14 +188,26 @@ class _Explorer:
         if plan is None:
             logger.warning("cannot restore the lamps with the learned effects")
             return False
+        done = list(self.resume.restores)  # presses a previous run made (journalled): not redone
         for s, j, eff in plan:
-            out = self.operate(self.robot, s, s.primitives[j])
-            status = out.status.value
+            if done:
+                ev = done.pop(0)
+                if ev.get("switch") != s.id or ev.get("primitive") != j:
+                    raise InvalidInputError(
+                        f"journal: recorded restore {ev.get('switch')}#{ev.get('primitive')} "
+                        f"does not match the plan ({s.id}#{j})",
+                        argument="journal",
+                    )
+                status = str(ev["status"])
+                ok = status == OutcomeStatus.SUCCESS.value
+            else:
+                out = self.operate(self.robot, s, s.primitives[j])
+                status, ok = out.status.value, out.ok
+                self.journal.restore(s.id, j, status, self.counts.as_list())
             self.timeline.append(
                 {"event": "restore", "switch": s.id, "primitive": j, "status": status}
             )
-            self.journal.restore(s.id, j, status, self.counts.as_list())
-            if not out.ok:
+            if not ok:
                 return False
             for lamp in eff:
                 self.votes.state[lamp] = "on" if self.votes.state[lamp] == "off" else "off"

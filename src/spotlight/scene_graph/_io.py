@@ -284,10 +284,51 @@ def graph_from_document(document: Any, cls: type[_G]) -> _G:
 
 
 # ---------------------------------------------------------------------------- files
+def _umask() -> int:
+    """The process umask, read without changing it where the platform allows."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)  # no /proc: the classic set-and-restore
+    os.umask(mask)
+    return mask
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return False  # our own temp files are removed as we go; one left here is an orphan
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def _clean_orphans(p: Path) -> None:
+    """Remove temp files of ``p`` left by writers that died (their pid is in the name)."""
+    prefix = f".{p.name}."
+    with contextlib.suppress(OSError):
+        for entry in os.scandir(p.parent):
+            name = entry.name
+            if not (name.startswith(prefix) and name.endswith(".tmp")):
+                continue
+            pid, sep, _ = name[len(prefix) : -len(".tmp")].partition("-")
+            if sep and pid.isdigit() and not _pid_alive(int(pid)):
+                with contextlib.suppress(OSError):
+                    os.unlink(entry.path)
+                logger.info("removed %s, left by an interrupted write", entry.path)
+
+
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` through a temp file in the same folder, fsync and rename.
 
-    A crash leaves either the old file or the new one, never a half-written file.
+    A crash leaves either the old file or the new one, never a half-written file; the temp
+    file a killed writer left (``.NAME.PID-XXXX.tmp``, its process gone) is removed by the next
+    write to ``path``. A new file gets the mode the umask gives (``0o666 & ~umask``), a
+    replaced file keeps its mode.
 
     Raises:
         InvalidInputError: If the folder does not exist or cannot be written.
@@ -295,14 +336,21 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     p = Path(path)
     if not p.parent.is_dir():
         raise InvalidInputError(f"path: folder {str(p.parent)!r} does not exist", argument="path")
+    _clean_orphans(p)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+        mode = os.stat(p).st_mode & 0o7777
+    except OSError:
+        mode = 0o666 & ~_umask()
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.{os.getpid()}-", suffix=".tmp", dir=p.parent)
     except OSError as exc:
         raise InvalidInputError(
             f"path: cannot write in {str(p.parent)!r}: {exc}", argument="path"
         ) from exc
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            with contextlib.suppress(OSError):
+                os.fchmod(fh.fileno(), mode)
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
@@ -311,7 +359,18 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+    _fsync_dir(p.parent)
     return p
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (a no-op where folders cannot be opened)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
 
 def write_json(
