@@ -55,7 +55,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from spotlight.eval import run_demo
 
     detector = None if args.weights is None else _load_detector(args.weights)
-    summary = run_demo(Path(args.out), seed=args.seed, detector=detector, progress=not args.quiet)
+    summary = run_demo(
+        Path(args.out),
+        seed=args.seed,
+        detector=detector,
+        progress=not args.quiet,
+        fresh=args.fresh,
+    )
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -187,6 +193,11 @@ def _parser() -> argparse.ArgumentParser:
         "--weights", default=None, help="detector weights (default: the packaged model)"
     )
     demo.add_argument("--quiet", action="store_true", help="no progress output")
+    demo.add_argument(
+        "--fresh",
+        action="store_true",
+        help="start over: delete an earlier run's state in --out (default: resume it)",
+    )
     demo.set_defaults(handler=_cmd_demo)
 
     ev = sub.add_parser("eval", help="the paper's experiments (Table II) in simulation")

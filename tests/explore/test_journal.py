@@ -85,7 +85,13 @@ def test_torn_tail_is_truncated_reported_and_appends_start_clean(
     sound = path.read_bytes()
     path.write_bytes(sound + tail)
     jr = Journal(path)
-    assert [e["type"] for e in jr.events][:5] == ["start", "observe", "interaction", "observe", "verdict"]
+    assert [e["type"] for e in jr.events][:5] == [
+        "start",
+        "observe",
+        "interaction",
+        "observe",
+        "verdict",
+    ]
     assert len(jr.repairs) == 1
     assert jr.repairs[0].offset == len(sound)
     assert jr.repairs[0].dropped_bytes == len(tail)

@@ -88,7 +88,11 @@ def discover_wiring(
         raise InvalidInputError("graph: expected a SceneGraph", argument="graph")
     lamps = _plan_lamps(graph, lamp_ids)
     switches, skipped = _plan_switches(graph, switch_ids)
-    jr = journal if isinstance(journal, Journal) else Journal(None if journal is None else Path(journal))
+    jr = (
+        journal
+        if isinstance(journal, Journal)
+        else Journal(None if journal is None else Path(journal))
+    )
     jr.start(cfg.strategy, cfg.margin, [s.id for s in switches], lamps)
     drift = DriftCorrection() if cfg.correct_drift else None
     ex = _Explorer(

@@ -20,6 +20,7 @@ from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics
 from spotlight.sim._robot import SimulatedRobot
 from spotlight.sim._robot_config import SimulatedRobotConfig
 from spotlight.sim._scene_graph import initial_scene_graph
+from spotlight.sim._state import restore_sim_state, sim_state
 from spotlight.sim._views import look_at_element
 from spotlight.sim._vlm import SimulatedVLM
 from spotlight.sim._worlds import make_world
@@ -39,6 +40,8 @@ __all__ = [
     "make_world",
     "random_wall_world",
     "render",
+    "restore_sim_state",
+    "sim_state",
     "true_articulation",
     "update_articulated_node",
     "write_yolo_dataset",
