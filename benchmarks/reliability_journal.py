@@ -12,10 +12,10 @@
 4. After the last kill the run resumes to completion. Checks: the wiring (and the other summary
    figures) against the reference; journal interactions unique per (switch, primitive, cycle)
    with ids op-0000.. in order, restores unique; the interaction sequence and the final world
-   the lamps in the world (the journal's last snapshot) as the journal's verdicts believe them, so
-   no press happened that the journal does not know of; every injected tear repaired. Reported,
-   not promised: whether the interaction sequence, final world and door equal the reference's (a
-   resume looks at the lamps again, which draws other sensor noise).
+   every injected tear repaired. Reported, not promised: whether the interaction sequence, final
+   world, door and lamp beliefs equal the reference's (a resume looks at the lamps again, which
+   draws other sensor noise). That no press is executed twice in the world rests on the world
+   snapshot riding in the same journal line as the event (the deterministic test counts presses).
 
 Run: ``python benchmarks/reliability_journal.py [--kills 5] [--seed 0] [--tear 0.2]
 [--reference DIR]`` (``--kills 50`` for the issue's number; about 10 s per kill on 2 cores).
@@ -167,8 +167,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "interactions_unique": len(set(keys)) == len(keys),
         "interaction_ids_in_order": ids == [f"op-{k:04d}" for k in range(len(ids))],
         "restores_unique": len(set(restores)) == len(restores),
-        # a press the journal did not know of would leave a lamp toggled against the belief
-        "lamps_as_journal_believes": {k: v == "on" for k, v in belief.items()} == truth,
         "switch_phase_equal": [
             (r["switch"], r["success"], r["affordance"]) for r in summary["operations"]
         ]
@@ -182,6 +180,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "interaction_sequence_equal": inter == _interactions(events_ref),
         "final_world_equal": _final_world(events) == _final_world(events_ref),
         "door_equal": summary["door"] == summary_ref["door"],
+        # not a proof of "no press twice": the uninterrupted run's belief can be off too
+        "lamps_as_journal_believes": {k: v == "on" for k, v in belief.items()} == truth,
         "reference_lamps_as_believed": {k: v == "on" for k, v in summary_ref["lamp_states"].items()}
         == _final_world(events_ref).get("lamps", {}),
     }

@@ -42,8 +42,9 @@ def test_demo_rerun_resumes_a_cut_journal_and_ends_with_the_same_wiring(tmp_path
     full = journal.read_bytes().splitlines(keepends=True)
     # what a kill in the middle of the wiring leaves: the first half, and a torn line
     cut = len(full) // 2
-    journal.write_bytes(b"".join(full[:cut]) + full[cut][: len(full[cut]) // 3])
+    journal.write_bytes(b"".join(full[:cut]))
     before = _interactions(journal)
+    journal.write_bytes(b"".join(full[:cut]) + full[cut][: len(full[cut]) // 3])
     (out / "summary.json").unlink()
     assert main(["demo", "--out", str(out), "--quiet"]) == 0
     second = json.loads((out / "summary.json").read_text())
