@@ -12,7 +12,6 @@ from spotlight.geometry import rotation_about_axis
 from spotlight.robot import InteractionOutcome, OutcomeStatus
 from spotlight.robot.motion import (
     DriftCorrection,
-    Footprint,
     base_pose_candidates,
     drive_near,
     gaze_pose,
@@ -117,23 +116,23 @@ def test_drive_near_tries_candidates_until_one_is_reachable() -> None:
 
 def test_footprint_keeps_bases_off_obstacles_and_the_wall() -> None:
     pose = ElementPose([0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
-    free = base_pose_candidates(pose, distance=0.75, footprint=Footprint(0.3))
+    free = base_pose_candidates(pose, distance=0.75, footprint=0.3)
     assert free[0].x == pytest.approx(0.75) and free[0].y == pytest.approx(0.0)
     assert all(p.x >= 0.32 for p in free)
     sofa = OrientedBox(np.array([0.8, 0.0, 0.4]), np.array([0.6, 0.8, 0.8]))
-    blocked = base_pose_candidates(pose, distance=0.75, footprint=Footprint(0.3, (sofa,)))
+    blocked = base_pose_candidates(pose, distance=0.75, footprint=0.3, obstacles=(sofa,))
     assert blocked and len(blocked) < len(free)
     assert all(
         math.hypot(max(abs(p.x - 0.8) - 0.3, 0), max(abs(p.y) - 0.4, 0)) >= 0.32 for p in blocked
     )
     p = blocked[0]  # still facing the switch
     assert math.cos(p.yaw - math.atan2(-p.y, -p.x)) == pytest.approx(1.0)
-    assert base_pose_candidates(pose, distance=0.75, footprint=Footprint()) == (
+    assert base_pose_candidates(pose, distance=0.75, footprint=0.0) == (
         base_pose_candidates(pose, distance=0.75)
     )
     with pytest.raises(InvalidInputError) as err:
-        Footprint(-0.1)
-    assert err.value.argument == "radius"
+        base_pose_candidates(pose, distance=0.75, footprint=-0.1)
+    assert err.value.argument == "footprint"
 
 
 def test_drive_near_reports_unreachable_when_every_base_is_blocked() -> None:
@@ -142,6 +141,7 @@ def test_drive_near_reports_unreachable_when_every_base_is_blocked() -> None:
         object(),  # type: ignore[arg-type]  # never commanded: every pose is blocked
         WALL_SWITCH,
         distance=0.75,
-        footprint=Footprint(0.3, (wall,)),
+        footprint=0.3,
+        obstacles=(wall,),
     )
     assert outcome.status is OutcomeStatus.UNREACHABLE and base is None

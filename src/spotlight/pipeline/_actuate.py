@@ -16,7 +16,6 @@ from spotlight.pipeline._results import ActuateResult, Candidate
 from spotlight.robot import InteractionOutcome, OutcomeStatus, Robot, SE2Pose
 from spotlight.robot.motion import (
     DriftCorrection,
-    Footprint,
     base_pose_candidates,
     look_from_base,
     shift_primitive,
@@ -46,7 +45,7 @@ def actuate_mapped(
     cfg = config.actuate
     try:
         found = base_pose_candidates(
-            element, distance=cfg.stand_off, footprint=Footprint(cfg.footprint, obstacles)
+            element, distance=cfg.stand_off, footprint=cfg.footprint, obstacles=obstacles
         )
     except InvalidInputError:  # a vertical normal: no "in front" on the floor
         found = []

@@ -24,7 +24,6 @@ from spotlight.types import ElementPose, MotionPrimitive, RGBDFrame
 __all__ = [
     "DriftCorrectedRobot",
     "DriftCorrection",
-    "Footprint",
     "base_pose_candidates",
     "drive_near",
     "gaze_pose",
@@ -58,28 +57,15 @@ def stand_off_pose(pose: ElementPose, *, distance: float, angle: float = 0.0) ->
     return SE2Pose(float(x), float(y), math.atan2(-n_xy[1], -n_xy[0]))
 
 
-class Footprint:
-    """The base's disc footprint and the boxes it must not overlap (furniture from a map).
-
-    Args:
-        radius: Footprint radius, m (0: a point, nothing is blocked).
-        obstacles: Oriented boxes with ``center`` (3,), ``extent`` (3,) and ``R_world_box``
-            (3, 3), e.g. :class:`~spotlight.scene_graph.OrientedBox`.
-    """
-
-    def __init__(self, radius: float = 0.0, obstacles: Sequence[Any] = ()) -> None:
-        self.radius = check_positive("radius", radius, allow_zero=True)
-        self.obstacles = tuple(obstacles)
-
-    def blocks(self, x: float, y: float, element: ElementPose) -> bool:
-        """Whether a base at (``x``, ``y``) would touch ``element``'s wall or an obstacle."""
-        if self.radius == 0.0:
-            return False
-        clearance = self.radius + 0.02
-        n = element.normal[:2] / max(float(np.linalg.norm(element.normal[:2])), 1e-9)
-        if float((np.array([x, y]) - element.center[:2]) @ n) < clearance:
-            return True
-        return any(_box_overlaps_disc(b, x, y, clearance) for b in self.obstacles)
+def _blocked(
+    base: SE2Pose, element: ElementPose, footprint: float, obstacles: Sequence[Any]
+) -> bool:
+    """Whether a base disc of radius ``footprint`` would touch ``element``'s wall or an obstacle."""
+    clearance = footprint + 0.02
+    n = element.normal[:2] / max(float(np.linalg.norm(element.normal[:2])), 1e-9)
+    if float((np.array([base.x, base.y]) - element.center[:2]) @ n) < clearance:
+        return True
+    return any(_box_overlaps_disc(b, base.x, base.y, clearance) for b in obstacles)
 
 
 def _box_overlaps_disc(box: Any, x: float, y: float, radius: float) -> bool:
@@ -97,21 +83,26 @@ def base_pose_candidates(
     scales: Sequence[float] = (1.0, 0.8, 1.2, 0.6, 0.45, 0.33),
     angles: Sequence[float] = (0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2),
     min_distance: float = 0.45,
-    footprint: Footprint | None = None,
+    footprint: float = 0.0,
+    obstacles: Sequence[Any] = (),
 ) -> list[SE2Pose]:
     """Base poses facing an element, best first, so a blocked spot (a bed in front of a switch) has alternatives.
 
     Distances are ``distance × scales`` (at least ``min_distance``), angles off the normal in
-    radians; candidates are ordered by their relative distance change plus their angle. Poses
-    that ``footprint`` blocks are left out without moving.
+    radians; candidates are ordered by their relative distance change plus their angle. With a
+    ``footprint`` (the base's disc radius, m), poses whose disc would touch the element's wall or
+    one of ``obstacles`` (oriented boxes with ``center`` (3,), ``extent`` (3,) and
+    ``R_world_box`` (3, 3), e.g. :class:`~spotlight.scene_graph.OrientedBox`) are left out
+    without moving.
     """
     d = check_positive("distance", distance)
+    radius = check_positive("footprint", footprint, allow_zero=True)
     pairs = {(max(min_distance, d * k), a) for k in scales for a in angles}
     ranked = sorted(pairs, key=lambda p: (abs(p[0] - d) / d + abs(p[1]), p[1] < 0, p[0]))
     bases = [stand_off_pose(pose, distance=r, angle=a) for r, a in ranked]
-    if footprint is None:
+    if radius == 0.0:
         return bases
-    return [b for b in bases if not footprint.blocks(b.x, b.y, pose)]
+    return [b for b in bases if not _blocked(b, pose, radius, obstacles)]
 
 
 def drive_near(
@@ -120,7 +111,8 @@ def drive_near(
     *,
     distance: float,
     timeout_s: float = 30.0,
-    footprint: Footprint | None = None,
+    footprint: float = 0.0,
+    obstacles: Sequence[Any] = (),
     max_tries: int | None = None,
 ) -> tuple[InteractionOutcome, SE2Pose | None]:
     """Move the base to the first reachable of :func:`base_pose_candidates`.
@@ -129,7 +121,9 @@ def drive_near(
         The outcome of the last move tried (``ok`` when one succeeded) and its base pose
         (``None`` with an ``UNREACHABLE`` outcome when every candidate was blocked).
     """
-    candidates = base_pose_candidates(pose, distance=distance, footprint=footprint)
+    candidates = base_pose_candidates(
+        pose, distance=distance, footprint=footprint, obstacles=obstacles
+    )
     outcome = InteractionOutcome(OutcomeStatus.UNREACHABLE, "no free base pose in front")
     base: SE2Pose | None = None
     for base in candidates[:max_tries]:
