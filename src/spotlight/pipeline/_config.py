@@ -168,6 +168,10 @@ class PipelineConfig(FrozenConfig):
         if not p.is_file():
             raise InvalidInputError(f"path: no config file at {p.resolve()}", argument="path")
         try:
-            return cls.model_validate_json(p.read_text())
+            data = p.read_bytes()
+        except OSError as exc:
+            raise InvalidInputError(f"path: cannot read {p}: {exc}", argument="path") from exc
+        try:
+            return cls.model_validate_json(data)  # bytes: invalid UTF-8 is a validation error
         except InvalidInputError as exc:
             raise InvalidInputError(f"{p}: {exc}", argument=exc.argument) from exc
