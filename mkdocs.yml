@@ -28,6 +28,7 @@ nav:
       - Write a Robot adapter: howto/robot-adapter.md
       - Build a scene graph from your scan: howto/scene-graph-from-scan.md
   - Results: results.md
+  - Reliability: reliability.md
   - Conventions: conventions.md
   - Design: design.md
   - API reference:
