@@ -15,6 +15,7 @@ ALLOWED = {
     "spotlight.geometry",
     "spotlight.errors",
     "spotlight._checks",
+    "spotlight._config",
     "spotlight._typing",
 }
 

@@ -11,7 +11,7 @@ import pydantic
 import pytest
 
 from spotlight.detect import LoadLimits, YoloDetector, load_checkpoint
-from spotlight.errors import CheckpointError, CheckpointFailure
+from spotlight.errors import CheckpointError, CheckpointFailure, InvalidInputError
 
 
 @pytest.fixture(scope="module")
@@ -75,10 +75,12 @@ def test_each_safetensors_limit_names_itself(
 
 def test_limits_are_a_frozen_validated_config() -> None:
     limits = LoadLimits()
-    with pytest.raises(pydantic.ValidationError):
+    with pytest.raises(InvalidInputError) as err:
         LoadLimits(max_parameters=0)
-    with pytest.raises(pydantic.ValidationError):
+    assert err.value.argument == "max_parameters"
+    with pytest.raises(InvalidInputError) as err:
         LoadLimits(max_paramters=10)  # type: ignore[call-arg]
+    assert err.value.argument == "max_paramters"
     with pytest.raises(pydantic.ValidationError):
         limits.max_parameters = 1  # type: ignore[misc]
     assert LoadLimits.model_validate(limits.model_dump()) == limits

@@ -318,12 +318,5 @@ class _Explorer:
         )
 
     def _log_interaction(self, rec: InteractionRecord, *, resumed: bool) -> None:
-        self.timeline.append(
-            {
-                "event": "interaction",
-                "switch": rec.switch_id,
-                "primitive": rec.primitive_index,
-                "status": rec.status.value,
-                "resumed": resumed,
-            }
-        )
+        event = {"event": "interaction", "switch": rec.switch_id, "resumed": resumed}
+        self.timeline.append(event | {"primitive": rec.primitive_index, "status": rec.status.value})
