@@ -52,6 +52,13 @@ class FrozenConfig(BaseModel):
         except ValidationError as exc:
             raise invalid_input_from(exc, type(self).__name__) from None
 
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise InvalidInputError(
+            f"{type(self).__name__} is frozen: make a changed copy with "
+            f"model_copy(update={{{name!r}: ...}})",
+            argument=name,
+        )
+
     @classmethod
     def model_validate(cls, obj: Any, *args: Any, **kwargs: Any) -> Self:
         """Validate a mapping (or object) into the config; bad values raise ``InvalidInputError``."""

@@ -15,7 +15,7 @@ import cv2
 import httpx
 import numpy as np
 import pytest
-from pydantic import SecretStr, ValidationError
+from pydantic import SecretStr
 
 from spotlight.affordance import (
     AsyncOpenAICompatibleClient,
@@ -492,7 +492,7 @@ def test_config_forbids_unknown_fields_and_is_frozen() -> None:
     with pytest.raises(InvalidInputError, match="Extra inputs"):
         VLMClientConfig(base_url="http://x/v1")  # type: ignore[call-arg]
     cfg = VLMClientConfig()
-    with pytest.raises(ValidationError):
+    with pytest.raises(InvalidInputError, match="frozen"):
         cfg.timeout_s = 1.0  # type: ignore[misc]
 
 

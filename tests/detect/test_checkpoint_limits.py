@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pydantic
 import pytest
 
 from spotlight.detect import LoadLimits, YoloDetector, load_checkpoint
@@ -81,6 +80,6 @@ def test_limits_are_a_frozen_validated_config() -> None:
     with pytest.raises(InvalidInputError) as err:
         LoadLimits(max_paramters=10)  # type: ignore[call-arg]
     assert err.value.argument == "max_paramters"
-    with pytest.raises(pydantic.ValidationError):
+    with pytest.raises(InvalidInputError, match="frozen"):
         limits.max_parameters = 1  # type: ignore[misc]
     assert LoadLimits.model_validate(limits.model_dump()) == limits

@@ -15,7 +15,7 @@ def test_defaults_and_round_trip() -> None:
     assert cfg.precheck_threshold == 0.1
     assert cfg.crop_size_m is None
     assert WiringConfig.model_validate_json(cfg.model_dump_json()) == cfg
-    with pytest.raises(Exception, match="frozen"):
+    with pytest.raises(InvalidInputError, match="frozen"):
         cfg.margin = 4  # type: ignore[misc]
     assert all(f.description for f in WiringConfig.model_fields.values())
 

@@ -77,7 +77,7 @@ def test_bad_values_raise_invalid_input_naming_the_field(kwargs: dict, field: st
 
 def test_config_is_frozen_and_loads_from_file(tmp_path) -> None:
     c = SpotConfig()
-    with pytest.raises(Exception, match="frozen"):
+    with pytest.raises(InvalidInputError, match="frozen"):
         c.push_force_n = 1.0  # type: ignore[misc]
     p = tmp_path / "spot.json"
     p.write_text(json.dumps({"push_force_n": 5.0, "world_frame": "odom"}))

@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 
 from spotlight import sim
 from spotlight.errors import InvalidInputError
@@ -210,7 +209,7 @@ def test_impossible_setting_names_its_field(argument: str, value: Any) -> None:
 
 def test_config_is_frozen_and_rejects_unknown_fields() -> None:
     cfg = sim.SimulatedRobotConfig()
-    with pytest.raises(ValidationError, match="frozen"):
+    with pytest.raises(InvalidInputError, match="frozen"):
         cfg.reach = 2.0  # type: ignore[misc]
     with pytest.raises(InvalidInputError, match="reach_m"):
         sim.SimulatedRobotConfig(reach_m=2.0)  # type: ignore[call-arg]
