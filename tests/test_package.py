@@ -87,6 +87,18 @@ def test_api_surface_matches_checked_in_list() -> None:
     )
 
 
+MAX_PUBLIC_NAMES = 150  # the library's own API (issue 21)
+MAX_TESTING_NAMES = 40  # spotlight.testing: a test-support namespace with its own budget (issue 28)
+
+
+def test_public_names_stay_within_budget() -> None:
+    surface = json.loads(API_SURFACE.read_text())
+    testing = sum(len(v) for k, v in surface.items() if k.startswith("spotlight.testing"))
+    library = sum(len(v) for v in surface.values()) - testing
+    assert library <= MAX_PUBLIC_NAMES, f"{library} public names (budget {MAX_PUBLIC_NAMES})"
+    assert testing <= MAX_TESTING_NAMES, f"spotlight.testing has {testing} names"
+
+
 def test_error_tree() -> None:
     assert issubclass(errors.InvalidInputError, ValueError)
     assert issubclass(errors.MissingDependencyError, ImportError)
