@@ -760,6 +760,18 @@ def test_key_echoed_in_error_body_is_scrubbed(
     assert len(stub.seen) == 2
 
 
+def test_key_echoed_in_a_response_header_stays_out_of_transport_logs(
+    stub: StubServer, image: np.ndarray, caplog: pytest.LogCaptureFixture
+) -> None:
+    # httpcore's DEBUG records print response headers verbatim
+    stub.reply(Reply(headers={"x-debug-key": SECRET, "x-auth": f"Bearer {SECRET}"}))
+    with caplog.at_level(logging.DEBUG), make(stub, api_key=SECRET) as c:
+        c.complete("x", [image])
+    transport = [r for r in caplog.records if r.name.startswith(("httpcore", "httpx"))]
+    assert any("x-debug-key" in r.getMessage() for r in transport)  # the header was logged
+    assert SECRET not in caplog.text
+
+
 def test_key_echoed_in_answers_is_scrubbed(
     stub: StubServer, image: np.ndarray, caplog: pytest.LogCaptureFixture
 ) -> None:

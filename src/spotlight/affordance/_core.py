@@ -199,6 +199,7 @@ class _Settings:
             self.api_key.get_secret_value() if self.api_key is not None else None, parts.password
         )
         self.display_url = self.scrub(proto.display_url(base_url))
+        proto.scrub_transport_logs(self.secrets)
 
     def scrub(self, text: str) -> str:
         """``text`` with the API key (raw, JSON- or URL-escaped) and any token-like value redacted."""

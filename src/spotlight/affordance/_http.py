@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import email.utils
 import json
+import logging
 import math
 import re
 import time
@@ -72,6 +73,47 @@ def scrub_tokens(text: str) -> str:
     text = bearer.sub(lambda m: m.group(1) + REDACTED, text)
     text = pair.sub(lambda m: m.group(1) + m.group(2) + REDACTED, text)
     return sk.sub(lambda m: m.group(1) + REDACTED, text)
+
+
+#: The transport's loggers: httpcore's DEBUG records print request and response headers verbatim.
+TRANSPORT_LOGGERS = (
+    "httpx",
+    "httpcore.connection",
+    "httpcore.http11",
+    "httpcore.http2",
+    "httpcore.proxy",
+    "httpcore.socks",
+)
+
+
+class _TransportLogScrubber(logging.Filter):
+    """Redacts registered secrets and token-like values from the transport's log records."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.secrets: set[str] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        text = record.getMessage()
+        clean = text
+        for secret in sorted(self.secrets, key=len, reverse=True):
+            clean = clean.replace(secret, REDACTED)
+        clean = scrub_tokens(clean)
+        if clean != text:
+            record.msg, record.args = clean, None
+        return True
+
+
+_LOG_SCRUBBER = _TransportLogScrubber()
+
+
+def scrub_transport_logs(secrets: tuple[str, ...]) -> None:
+    """Keep ``secrets`` (and bearer/api-key tokens) out of httpx's and httpcore's log records."""
+    _LOG_SCRUBBER.secrets.update(secrets)
+    for name in TRANSPORT_LOGGERS:
+        log = logging.getLogger(name)
+        if _LOG_SCRUBBER not in log.filters:
+            log.addFilter(_LOG_SCRUBBER)
 
 
 def schema_name(schema: Mapping[str, Any]) -> str:
