@@ -1,7 +1,8 @@
 """Test helpers for code built on spotlight: inputs with their truth, fakes, assertions.
 
 Factories return an input together with its ground truth (:func:`rgbd_frame`,
-:func:`plane_points`, :func:`plate_points`, :func:`vlm_answer`); :class:`FakeRobot` and
+:func:`door_frame`, :func:`drawer_frame`, :func:`plane_points`, :func:`plate_points`,
+:func:`vlm_answer`); :class:`FakeRobot` and
 :class:`ScriptedVLM` stand in for a robot and a VLM endpoint and record every call; the
 ``assert_*`` helpers compare with tolerances in metres, degrees and pixels and say what differs.
 Hypothesis strategies live in :mod:`spotlight.testing.strategies` (needs ``hypothesis``).
@@ -17,6 +18,7 @@ Examples:
 from __future__ import annotations
 
 from spotlight.testing._answers import AnswerStyle, vlm_answer
+from spotlight.testing._articulated import HandleShape, door_frame, drawer_frame
 from spotlight.testing._assertions import (
     assert_boxes_close,
     assert_pose_close,
@@ -29,12 +31,15 @@ __all__ = [
     "AnswerStyle",
     "DepthModel",
     "FakeRobot",
+    "HandleShape",
     "RobotCall",
     "ScriptedVLM",
     "VLMCall",
     "assert_boxes_close",
     "assert_pose_close",
     "assert_primitives_equal",
+    "door_frame",
+    "drawer_frame",
     "plane_points",
     "plate_points",
     "rgbd_frame",
