@@ -17,7 +17,7 @@ from spotlight.types import BBox, ElementPose, RGBDFrame
 @given(sst.bboxes(within=(640, 480)))
 def test_boxes_lie_within(box: BBox) -> None:
     assert 0 <= box.x1 < box.x2 <= 640 and 0 <= box.y1 < box.y2 <= 480
-    assert box.x2 - box.x1 >= 1 and box.y2 - box.y1 >= 1
+    assert box.x2 - box.x1 >= 1 - 1e-9 and box.y2 - box.y1 >= 1 - 1e-9  # to float rounding
 
 
 @given(sst.element_poses(), sst.transforms(), sst.intrinsics(max_size=(320, 240)))

@@ -46,7 +46,7 @@ _COORD = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
 def bboxes(
     draw: st.DrawFn, *, within: tuple[float, float] | None = None, min_size: float = 1.0
 ) -> BBox:
-    """Boxes at least ``min_size`` pixels on a side; inside ``(width, height)`` when given."""
+    """Boxes at least ``min_size`` pixels on a side (to rounding); inside ``within`` (W, H) if given."""
     if within is None:
         x1, y1 = draw(_COORD), draw(_COORD)
         w = draw(st.floats(min_size, 1e3))
