@@ -27,6 +27,7 @@ nav:
       - Connect a VLM: howto/connect-vlm.md
       - Write a Robot adapter: howto/robot-adapter.md
       - Build a scene graph from your scan: howto/scene-graph-from-scan.md
+  - Testing your code: testing.md
   - Results: results.md
   - Reliability: reliability.md
   - Conventions: conventions.md
@@ -42,6 +43,7 @@ nav:
       - robot: api/robot.md
       - sim: api/sim.md
       - pipeline and eval: api/pipeline.md
+      - testing: api/testing.md
 plugins:
   - search
   - mkdocstrings:
