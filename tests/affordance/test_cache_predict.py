@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import json
-import threading
-from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -33,80 +30,59 @@ from spotlight.affordance._prompts import (
     STATE_CHANGE_PROMPT,
 )
 from spotlight.errors import InvalidInputError, VLMError, VLMResponseError
+from spotlight.testing import ScriptedVLM
 from spotlight.types import BBox
 
 from .conftest import Reply, StubServer, completion
-
-
-class Scripted:
-    """A tiny in-process VLMClient with scripted answers (records what it was asked)."""
-
-    model = "scripted"
-
-    def __init__(self, *answers: str | Exception) -> None:
-        self.answers = list(answers)
-        self.calls: list[tuple[str, int, Mapping[str, Any] | None]] = []
-        self.lock = threading.Lock()
-
-    def complete(
-        self, prompt: str, images: Sequence[np.ndarray], *, schema: Mapping[str, Any] | None = None
-    ) -> str:
-        with self.lock:
-            self.calls.append((prompt, len(images), schema))
-            a = self.answers.pop(0) if len(self.answers) > 1 else self.answers[0]
-        if isinstance(a, Exception):
-            raise a
-        return a
-
 
 GOOD = '{"switch_type": "push_button", "button_count": 2, "arrangement": "stacked", "symbol_hint": "none"}'
 
 
 def test_predict_affordance_paths(image: np.ndarray) -> None:
-    c = Scripted(GOOD)
+    c = ScriptedVLM([GOOD], repeat_last=True)
     q = predict_affordance(c, image)
     assert isinstance(q, AffordanceQuery) and q.attempts == 1 and q.answers == (GOOD,)
     a = q.affordance
     assert a == SwitchAffordance(
         switch_type="push_button", button_count=2, arrangement="stacked", symbol_hint="none"
     )
-    prompt, n, schema = c.calls[0]
-    assert prompt == AFFORDANCE_PROMPT
-    assert n == 1
-    assert schema == SwitchAffordance.json_schema()
-    c2 = Scripted("push button switch, single, none, top/bot push")
+    (call,) = c.calls
+    assert call.prompt == AFFORDANCE_PROMPT
+    assert len(call.images) == 1
+    assert call.schema == SwitchAffordance.json_schema()
+    c2 = ScriptedVLM(["push button switch, single, none, top/bot push"], repeat_last=True)
     assert (
         predict_affordance(
             c2, image, config=AffordanceConfig(variant="paper", structured=False)
         ).affordance.symbol_hint
         == "top_bottom"
     )
-    assert c2.calls[0][0] == PAPER_AFFORDANCE_PROMPT
-    assert c2.calls[0][2] is None
+    assert c2.calls[0].prompt == PAPER_AFFORDANCE_PROMPT
+    assert c2.calls[0].schema is None
 
 
 def test_reask_once_then_raise(image: np.ndarray) -> None:
-    c = Scripted("I don't know", GOOD)
+    c = ScriptedVLM(["I don't know", GOOD], repeat_last=True)
     q = predict_affordance(c, image)
     assert q.affordance.button_count == 2
     assert q.answers == ("I don't know", GOOD)
     assert len(q.prompts) == 2 and q.attempts == 2
     assert "previous answer could not be used" in q.prompts[1]
-    c3 = Scripted("no idea", "still no idea", GOOD)
+    c3 = ScriptedVLM(["no idea", "still no idea", GOOD], repeat_last=True)
     with pytest.raises(VLMResponseError) as info:
         predict_affordance(c3, image)
     assert info.value.raw == "still no idea"
     assert len(c3.calls) == 2
-    c4 = Scripted(VLMResponseError("cut off", raw="push butt"), GOOD)
+    c4 = ScriptedVLM([VLMResponseError("cut off", raw="push butt"), GOOD], repeat_last=True)
     assert predict_affordance(c4, image).affordance.arrangement == "stacked"
-    c5 = Scripted("nope")
+    c5 = ScriptedVLM(["nope"], repeat_last=True)
     with pytest.raises(VLMResponseError):
         predict_affordance(c5, image, config=AffordanceConfig(max_reasks=0))
     assert len(c5.calls) == 1
 
 
 def test_transport_errors_not_reasked(image: np.ndarray) -> None:
-    c = Scripted(VLMError("down", status_code=503))
+    c = ScriptedVLM([VLMError("down", status_code=503)], repeat_last=True)
     with pytest.raises(VLMError):
         predict_affordance(c, image)
     assert len(c.calls) == 1
@@ -114,7 +90,7 @@ def test_transport_errors_not_reasked(image: np.ndarray) -> None:
 
 def test_bad_crop(image: np.ndarray) -> None:
     with pytest.raises(InvalidInputError) as err:
-        predict_affordance(Scripted(GOOD), image.astype(np.float32))
+        predict_affordance(ScriptedVLM([GOOD], repeat_last=True), image.astype(np.float32))
     assert err.value.argument == "crop"
     with pytest.raises(InvalidInputError, match="max_reasks"):
         AffordanceConfig(max_reasks=-1)
@@ -142,10 +118,12 @@ def test_bad_settings_name_the_field(cls: type, kwargs: dict[str, object], field
 
 def test_non_config_raises_naming_config(image: np.ndarray) -> None:
     with pytest.raises(InvalidInputError) as info:
-        predict_affordance(Scripted(GOOD), image, config={"max_reasks": 0})  # type: ignore[arg-type]
+        predict_affordance(ScriptedVLM([GOOD], repeat_last=True), image, config={"max_reasks": 0})  # type: ignore[arg-type]
     assert info.value.argument == "config"
     with pytest.raises(InvalidInputError) as info:
-        query_state_change(Scripted(GOOD), image, image, config=AffordanceConfig())  # type: ignore[arg-type]
+        query_state_change(
+            ScriptedVLM([GOOD], repeat_last=True), image, image, config=AffordanceConfig()
+        )  # type: ignore[arg-type]
     assert info.value.argument == "config"
 
 
@@ -196,26 +174,26 @@ def test_photometric_bad_input(image: np.ndarray) -> None:
 
 def test_query_state_change_with_and_without_precheck(rng: np.random.Generator) -> None:
     b, a, box = lamp_pair(rng, lamp_on_after=False, exposure=1.3)
-    c = Scripted("The lamp turned on. VERDICT: off_to_on")
+    c = ScriptedVLM(["The lamp turned on. VERDICT: off_to_on"], repeat_last=True)
     q = query_state_change(c, b, a, region=box, config=StateChangeConfig(precheck=True))
     assert q.change == StateChange(change="no_change")
     assert q.skipped_vlm
     assert not c.calls
     assert query_state_change(c, b, a).change.change == "off_to_on"
-    prompt, n, schema = c.calls[0]
-    assert n == 2
-    assert prompt == STATE_CHANGE_PROMPT
-    assert schema is None
+    call = c.calls[0]
+    assert len(call.images) == 2
+    assert call.prompt == STATE_CHANGE_PROMPT
+    assert call.schema is None
     b, a, box = lamp_pair(rng, lamp_on_after=True, exposure=1.0)
     q = query_state_change(c, b, a, region=box, config=StateChangeConfig(precheck=True))
     assert not q.skipped_vlm
     assert q.change.change == "off_to_on"
     assert q.photometric is not None
-    c2 = Scripted('{"change": "on_to_off"}')
+    c2 = ScriptedVLM(['{"change": "on_to_off"}'], repeat_last=True)
     paper = StateChangeConfig(structured=True, variant="paper")
     assert query_state_change(c2, b, a, config=paper).change.change == "on_to_off"
-    assert c2.calls[0][2] == StateChange.json_schema()
-    assert c2.calls[0][0] == PAPER_STATE_CHANGE_PROMPT
+    assert c2.calls[0].schema == StateChange.json_schema()
+    assert c2.calls[0].prompt == PAPER_STATE_CHANGE_PROMPT
 
 
 def test_crop_image(image: np.ndarray) -> None:
@@ -228,7 +206,7 @@ def test_crop_image(image: np.ndarray) -> None:
 
 # --- cache ------------------------------------------------------------------------------------------
 def test_cache_hit_miss_and_replay(tmp_path: Path, image: np.ndarray) -> None:
-    inner = Scripted("first", "second")
+    inner = ScriptedVLM(["first", "second"], repeat_last=True)
     c = CachedVLMClient(inner, tmp_path)
     assert c.complete("p", [image]) == "first"
     assert c.complete("p", [image]) == "first"  # from disk
@@ -253,8 +231,8 @@ def test_cache_hit_miss_and_replay(tmp_path: Path, image: np.ndarray) -> None:
 
 
 def test_cache_record_mode_overwrites(tmp_path: Path, image: np.ndarray) -> None:
-    CachedVLMClient(Scripted("old"), tmp_path).complete("p", [image])
-    rec = CachedVLMClient(Scripted("new"), tmp_path, mode="record")
+    CachedVLMClient(ScriptedVLM(["old"], repeat_last=True), tmp_path).complete("p", [image])
+    rec = CachedVLMClient(ScriptedVLM(["new"], repeat_last=True), tmp_path, mode="record")
     assert rec.complete("p", [image]) == "new"
     assert (
         CachedVLMClient(None, tmp_path, mode="replay", model="scripted").complete("p", [image])
@@ -272,7 +250,7 @@ def test_cache_key_depends_on_model_prompt_images(image: np.ndarray) -> None:
 
 
 def test_cache_concurrent_writers(tmp_path: Path, image: np.ndarray) -> None:
-    c = CachedVLMClient(Scripted("same"), tmp_path)
+    c = CachedVLMClient(ScriptedVLM(["same"], repeat_last=True), tmp_path)
     with ThreadPoolExecutor(8) as pool:
         outs = list(pool.map(lambda i: c.complete(f"p{i % 3}", [image]), range(48)))
     assert set(outs) == {"same"}
@@ -285,7 +263,7 @@ def test_cache_concurrent_writers(tmp_path: Path, image: np.ndarray) -> None:
 def test_cache_ignores_corrupt_record(
     tmp_path: Path, image: np.ndarray, caplog: pytest.LogCaptureFixture
 ) -> None:
-    c = CachedVLMClient(Scripted("fresh"), tmp_path)
+    c = CachedVLMClient(ScriptedVLM(["fresh"], repeat_last=True), tmp_path)
     path = (
         tmp_path
         / cache_key("scripted", "p", [image])[:2]
@@ -300,7 +278,7 @@ def test_cache_ignores_corrupt_record(
 
 def test_cache_bad_args(tmp_path: Path) -> None:
     with pytest.raises(InvalidInputError) as err:
-        CachedVLMClient(Scripted("x"), tmp_path, mode="sometimes")  # type: ignore[arg-type]
+        CachedVLMClient(ScriptedVLM(["x"], repeat_last=True), tmp_path, mode="sometimes")  # type: ignore[arg-type]
     assert err.value.argument == "mode"
     with pytest.raises(InvalidInputError) as err:
         CachedVLMClient(None, tmp_path)

@@ -25,6 +25,7 @@ import spotlight as sl
 from spotlight.affordance import CachedVLMClient, parse_affordance, parse_state_change
 from spotlight.affordance._parse import MAX_ANSWER_CHARS
 from spotlight.errors import InvalidInputError, SpotlightError, VLMError, VLMResponseError
+from spotlight.testing import ScriptedVLM
 
 FUZZ = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -223,13 +224,6 @@ def test_mutated_graph_documents_raise_only_invalid_input(data: st.DataObject) -
 
 
 # -- answer cache ----------------------------------------------------------------------------------------
-class _Answers:
-    model = "fuzz"
-
-    def complete(
-        self, prompt: str, images: Sequence[np.ndarray], *, schema: dict[str, Any] | None = None
-    ) -> str:
-        return '{"change": "no_change"}'
 
 
 _IMAGE = [np.zeros((4, 4, 3), np.uint8)]
@@ -244,7 +238,9 @@ def test_mutated_cache_records_are_misses_never_crashes(
     schema: dict[str, Any] | None,
 ) -> None:
     root = tmp_path_factory.mktemp("cache")
-    cache = CachedVLMClient(_Answers(), root)
+    cache = CachedVLMClient(
+        ScriptedVLM(['{"change": "no_change"}'], repeat_last=True, model="fuzz"), root
+    )
     path = cache.store("p", _IMAGE, '{"change": "on_to_off"}', schema=schema)
     path.write_bytes(_apply(path.read_bytes(), ops))
     hit = cache.lookup("p", _IMAGE, schema=schema)
@@ -256,7 +252,9 @@ def test_mutated_cache_records_are_misses_never_crashes(
 
 
 def test_cache_record_for_another_request_or_off_schema_is_not_served(tmp_path: Path) -> None:
-    cache = CachedVLMClient(_Answers(), tmp_path)
+    cache = CachedVLMClient(
+        ScriptedVLM(['{"change": "no_change"}'], repeat_last=True, model="fuzz"), tmp_path
+    )
     path = cache.store("p", _IMAGE, '{"change": "on_to_off"}', schema=_SCHEMA)
     assert cache.lookup("p", _IMAGE, schema=_SCHEMA) == '{"change": "on_to_off"}'
     record = json.loads(path.read_text())
@@ -281,12 +279,19 @@ def test_cache_folder_problems_are_typed(tmp_path: Path) -> None:
     a_file = tmp_path / "file"
     a_file.write_text("x")
     with pytest.raises(InvalidInputError) as err:
-        CachedVLMClient(_Answers(), a_file)
+        CachedVLMClient(
+            ScriptedVLM(['{"change": "no_change"}'], repeat_last=True, model="fuzz"), a_file
+        )
     assert err.value.argument == "directory"
     with pytest.raises(InvalidInputError) as err:
-        CachedVLMClient(_Answers(), a_file / "below")
+        CachedVLMClient(
+            ScriptedVLM(['{"change": "no_change"}'], repeat_last=True, model="fuzz"),
+            a_file / "below",
+        )
     assert err.value.argument == "directory"
-    cache = CachedVLMClient(_Answers(), tmp_path / "cache")
+    cache = CachedVLMClient(
+        ScriptedVLM(['{"change": "no_change"}'], repeat_last=True, model="fuzz"), tmp_path / "cache"
+    )
     path = cache.store("p", _IMAGE, "x")
     path.unlink()
     path.mkdir()  # a folder where the record belongs
@@ -297,7 +302,9 @@ def test_cache_folder_problems_are_typed(tmp_path: Path) -> None:
 
 
 def test_cache_stores_any_str(tmp_path: Path) -> None:
-    cache = CachedVLMClient(_Answers(), tmp_path)
+    cache = CachedVLMClient(
+        ScriptedVLM(['{"change": "no_change"}'], repeat_last=True, model="fuzz"), tmp_path
+    )
     cache.store("p\ud800", _IMAGE, "answer \udfff")
     assert cache.lookup("p\ud800", _IMAGE) == "answer \udfff"
 

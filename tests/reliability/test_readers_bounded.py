@@ -30,6 +30,7 @@ from spotlight import sim
 from spotlight.affordance import CachedVLMClient
 from spotlight.explore import WiringConfig, discover_wiring
 from spotlight.pipeline import PipelineConfig
+from spotlight.testing import ScriptedVLM
 
 CAP_MB = 512
 MAX_CPU_S = 1.0
@@ -156,13 +157,8 @@ def _originals(root: Path) -> tuple[dict[str, bytes], Path]:
     config = WiringConfig(progress=False)
     discover_wiring(toy.ToyRobot(world), world.graph(), toy.ToyVLM(), config, journal=journal)
 
-    class Answer:
-        model = "m"
-
-        def complete(self, prompt: str, images: Any, *, schema: Any = None) -> str:
-            return '{"switch_type": "push_button", "button_count": 1}'
-
-    cache = CachedVLMClient(Answer(), root / "cache", mode="record", model="m")
+    answer = ScriptedVLM(['{"switch_type": "push_button", "button_count": 1}'], model="m")
+    cache = CachedVLMClient(answer, root / "cache", mode="record", model="m")
     cache.complete(PROMPT, [IMAGE])
     (record,) = (root / "cache").rglob("*.json")
     return {

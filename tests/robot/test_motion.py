@@ -19,6 +19,7 @@ from spotlight.robot.motion import (
     stand_off_pose,
 )
 from spotlight.scene_graph import OrientedBox
+from spotlight.testing import FakeRobot
 from spotlight.types import ElementPose, MotionPrimitive
 
 WALL_SWITCH = ElementPose([0.0, 0.0, 1.1], [1.0, 0.0, 0.0])
@@ -91,27 +92,17 @@ def test_gaze_pose_looks_at_target_from_height() -> None:
 
 
 def test_drive_near_tries_candidates_until_one_is_reachable() -> None:
-    class Blocked:
-        def __init__(self, free_after: int) -> None:
-            self.tries, self.free_after = 0, free_after
-
-        def move_base(self, pose, *, timeout_s=30.0):
-            self.tries += 1
-            ok = self.tries > self.free_after
-            return InteractionOutcome(
-                OutcomeStatus.SUCCESS if ok else OutcomeStatus.UNREACHABLE, "" if ok else "bed"
-            )
-
-    robot = Blocked(free_after=3)
-    outcome, base = drive_near(robot, WALL_SWITCH, distance=1.5)  # type: ignore[arg-type]
+    bed = InteractionOutcome(OutcomeStatus.UNREACHABLE, "bed")
+    robot = FakeRobot(outcomes=[bed, bed, bed, InteractionOutcome(OutcomeStatus.SUCCESS)])
+    outcome, base = drive_near(robot, WALL_SWITCH, distance=1.5)
     assert outcome.ok
-    assert robot.tries == 4
+    assert len(robot.calls_to("move_base")) == 4
     assert base == base_pose_candidates(WALL_SWITCH, distance=1.5)[3]
-    never = Blocked(free_after=10**6)
-    outcome, _ = drive_near(never, WALL_SWITCH, distance=1.5)  # type: ignore[arg-type]
+    never = FakeRobot(outcomes=[bed])
+    outcome, _ = drive_near(never, WALL_SWITCH, distance=1.5)
     assert not outcome.ok
     assert outcome.reason == "bed"
-    assert never.tries == len(base_pose_candidates(WALL_SWITCH, distance=1.5))
+    assert len(never.calls) == len(base_pose_candidates(WALL_SWITCH, distance=1.5))
 
 
 def test_footprint_keeps_bases_off_obstacles_and_the_wall() -> None:

@@ -5,8 +5,9 @@ A robot that replays frames and outcomes, a VLM that replays answers; both recor
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from spotlight._typing import ImageU8
@@ -158,16 +159,17 @@ def _outcome_source(
     return lambda call: next_outcome()
 
 
-Answer = str | Callable[[str, Sequence[ImageU8]], str]
+Answer = str | BaseException | Callable[[str, Sequence[ImageU8]], str]
 
 
-@dataclass
 class ScriptedVLM:
-    """A ``VLMClient`` that answers from a script and records every request.
+    """A ``VLMClient`` that answers from a script and records every request (thread-safe).
 
     Args:
-        answers: The answers in order: texts, or functions of ``(prompt, images)`` returning one.
+        answers: The answers in order: texts, exceptions to raise (a ``VLMTimeoutError`` on the
+            second call, say), or functions of ``(prompt, images)`` returning a text.
         repeat_last: After the script ends, repeat its last answer (default: raise).
+        model: The model name a cache or a log sees (``client.model``).
 
     A request after the script ends raises :class:`~spotlight.errors.VLMError`, so a test
     notices a script that is too short.
@@ -178,25 +180,34 @@ class ScriptedVLM:
         ('yes', 1)
     """
 
-    answers: Iterable[Answer]
-    repeat_last: bool = False
-    calls: list[VLMCall] = field(default_factory=list, init=False)
-
-    def __post_init__(self) -> None:
-        self.answers = list(self.answers)
-        if not self.answers or not all(isinstance(a, str) or callable(a) for a in self.answers):
+    def __init__(
+        self, answers: Iterable[Answer], *, repeat_last: bool = False, model: str = "scripted"
+    ) -> None:
+        self.answers: list[Answer] = list(answers)
+        if not self.answers or not all(
+            isinstance(a, (str, BaseException)) or callable(a) for a in self.answers
+        ):
             raise InvalidInputError(
-                "answers: expected a non-empty sequence of texts or callables", argument="answers"
+                "answers: expected a non-empty sequence of texts, exceptions or callables",
+                argument="answers",
             )
+        self.repeat_last = repeat_last
+        self.model = model
+        self.calls: list[VLMCall] = []
+        self._lock = threading.Lock()
 
     def complete(
         self, prompt: str, images: Sequence[ImageU8], *, schema: Mapping[str, Any] | None = None
     ) -> str:
         """The next scripted answer to ``prompt`` about ``images``."""
-        self.calls.append(VLMCall(prompt, tuple(images), schema))
-        script = list(self.answers)
-        i = len(self.calls) - 1
-        if i >= len(script) and not self.repeat_last:
-            raise VLMError(f"ScriptedVLM: request {i + 1} but the script has {len(script)} answers")
-        answer = script[min(i, len(script) - 1)]
+        with self._lock:
+            self.calls.append(VLMCall(prompt, tuple(images), schema))
+            i = len(self.calls) - 1
+        if i >= len(self.answers) and not self.repeat_last:
+            raise VLMError(
+                f"ScriptedVLM: request {i + 1} but the script has {len(self.answers)} answers"
+            )
+        answer = self.answers[min(i, len(self.answers) - 1)]
+        if isinstance(answer, BaseException):
+            raise answer
         return answer if isinstance(answer, str) else answer(prompt, images)
