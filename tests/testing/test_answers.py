@@ -39,3 +39,9 @@ def test_not_a_switch_and_errors() -> None:
     with pytest.raises(InvalidInputError) as err:
         vlm_answer("rocker")  # type: ignore[arg-type]
     assert err.value.argument == "affordance"
+
+
+def test_wording_repeats_for_a_seed_and_varies_across_seeds() -> None:
+    a = AFFORDANCES[5]
+    assert vlm_answer(a, style="prose", seed=1) == vlm_answer(a, style="prose", seed=1)
+    assert len({vlm_answer(a, style="prose", seed=s) for s in range(10)}) > 1

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,16 @@ def test_impossible_point_clouds_are_refused(kwargs: dict[str, object], argument
     with pytest.raises(InvalidInputError) as err:
         plane_points(**kwargs)  # type: ignore[arg-type]
     assert err.value.argument == argument
+
+
+@pytest.mark.parametrize(
+    "factory",
+    [
+        lambda seed: plane_points(200, outlier_fraction=0.1, seed=seed)[0],
+        lambda seed: plate_points(200, outlier_fraction=0.1, seed=seed)[0],
+    ],
+    ids=["plane_points", "plate_points"],
+)
+def test_point_clouds_repeat_for_a_seed(factory: Callable[[int], np.ndarray]) -> None:
+    assert factory(5).tobytes() == factory(5).tobytes()
+    assert factory(5).tobytes() != factory(6).tobytes()
