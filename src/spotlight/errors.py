@@ -207,6 +207,10 @@ class RobotFailure(str, enum.Enum):
     UNREGISTERED_DEPTH = "unregistered_depth"  # depth not registered to the colour image
     BAD_SOURCE = "bad_source"  # no pinhole model, focal length or depth scale not positive
     MISSING_FRAME = "missing_frame"  # a transforms snapshot does not connect two frames
+    FRAME_CYCLE = "frame_cycle"  # a transforms snapshot's parent edges form a loop
+    REFUSED = "refused"  # the robot refused a command (invalid, unsupported, unknown frame …)
+    LEASE = "lease"  # the lease is held by another client, revoked or never acquired
+    ESTOPPED = "estopped"  # the robot is e-stopped, powered off, faulted or frozen
     NOT_CONFIGURED = "not_configured"  # the adapter's config lacks what the call needs
 
 

@@ -18,7 +18,13 @@ from spotlight._deps import require
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, as_transform
 from spotlight.robot import SE2Pose
-from spotlight.robot.spot._config import FORCE_CAP_N, TORQUE_CAP_NM, SpotConfig
+from spotlight.robot.spot._config import (
+    CLAW_OPEN_ANGLE_RAD,
+    FORCE_CAP_N,
+    TORQUE_CAP_NM,
+    WRIST_TFORM_HAND_M,
+    SpotConfig,
+)
 from spotlight.robot.spot._plan import PlanStep, PrimitivePlan, StepKind, plan_primitive
 from spotlight.robot.spot._sdk import sdk, se3_pose_proto
 from spotlight.types import ElementPose, MotionPrimitive
@@ -38,10 +44,9 @@ __all__ = [
     "build_se2_trajectory_command",
     "build_stop_command",
     "build_stow_command",
+    "plan_tool",
+    "with_body_assist",
 ]
-
-CLAW_OPEN_ANGLE_RAD = -1.5708
-"""Claw joint angle when fully open (closed is 0), as in ``RobotCommandBuilder``."""
 
 FeedbackPart = Literal["mobility", "arm_cartesian", "arm_impedance", "arm_named", "gripper"]
 
@@ -56,8 +61,9 @@ class CommandStep:
         parts: Feedback parts that must all report done.
         duration_s: Nominal duration of the motion, seconds.
         contact: Whether the tool touches the element during or after this step.
-        stall_ok: Whether a STALLED report means "done" for this step (impedance presses
-            stopped by the surface).
+        stall_ok: Whether a STALLED report means "done" for this step (impedance presses and
+            turns stopped by the surface; their contact check decides).
+        check: The plan step's contact check (see :class:`~spotlight.robot.spot.PlanStep`).
     """
 
     name: str
@@ -66,6 +72,7 @@ class CommandStep:
     duration_s: float
     contact: bool = False
     stall_ok: bool = False
+    check: str = ""
 
 
 def _duration(seconds: float) -> Any:
@@ -88,6 +95,36 @@ def _robot_command(**synchro: Any) -> Any:
     return s.robot_command_pb2.RobotCommand(
         synchronized_command=s.synchronized_command_pb2.SynchronizedCommand.Request(**synchro)
     )
+
+
+def _mobility_params(**fields: Any) -> Any:
+    """``MobilityParams`` with a valid locomotion hint (``HINT_AUTO``, never ``HINT_UNKNOWN``)."""
+    s = sdk()
+    return s.spot_command_pb2.MobilityParams(locomotion_hint=s.spot_command_pb2.HINT_AUTO, **fields)
+
+
+def with_body_assist(command: Any) -> Any:
+    """``command`` plus a stand with hip-height and body-yaw assist for manipulation.
+
+    The SDK's ``arm_impedance_control`` example sends its arm commands this way, so the body
+    follows the arm; the stand's own feedback is not waited on.
+    """
+    s = sdk()
+    spot = s.spot_command_pb2
+    assist = spot.BodyControlParams.BodyAssistForManipulation(
+        enable_hip_height_assist=True, enable_body_yaw_assist=True
+    )
+    params = _mobility_params(
+        body_control=spot.BodyControlParams(body_assist_for_manipulation=assist)
+    )
+    mobility = s.mobility_command_pb2.MobilityCommand.Request(
+        stand_request=s.basic_command_pb2.StandCommand.Request()
+    )
+    mobility.params.Pack(params)
+    out = s.robot_command_pb2.RobotCommand()
+    out.CopyFrom(command)
+    out.synchronized_command.mobility_command.CopyFrom(mobility)
+    return out
 
 
 def build_image_requests(
@@ -177,16 +214,16 @@ def build_se2_trajectory_command(
         max_vel=g.SE2Velocity(linear=g.Vec2(x=v, y=v), angular=w),
         min_vel=g.SE2Velocity(linear=g.Vec2(x=-v, y=-v), angular=-w),
     )
-    params = s.spot_command_pb2.MobilityParams(vel_limit=limit)
+    params = _mobility_params(vel_limit=limit)
     mobility = s.mobility_command_pb2.MobilityCommand.Request(se2_trajectory_request=request)
     mobility.params.Pack(params)
     return _robot_command(mobility_command=mobility)
 
 
-def _wrist_tform_tool(wrist_to_tool_m: float) -> Any:
-    d = check_finite_number("wrist_to_tool_m", wrist_to_tool_m)
+def _wrist_tform_tool(wrist_tform_tool_m: Sequence[float]) -> Any:
+    t = as_array("wrist_tform_tool_m", wrist_tform_tool_m, (3,))
     M = np.eye(4)
-    M[0, 3] = d
+    M[:3, 3] = t
     return se3_pose_proto(M)
 
 
@@ -218,7 +255,9 @@ def build_arm_cartesian_command(
     duration_s: float = 2.0,
     max_linear_velocity_mps: float = 0.5,
     max_angular_velocity_rps: float = 1.5,
-    wrist_to_tool_m: float = 0.19557,
+    wrist_tform_tool_m: Sequence[float] = WRIST_TFORM_HAND_M,
+    max_pos_tracking_error_m: float | None = None,
+    max_rot_tracking_error_rad: float | None = None,
 ) -> Any:
     """An ``ArmCartesianCommand`` moving the tool frame to one pose.
 
@@ -228,7 +267,9 @@ def build_arm_cartesian_command(
         duration_s: When the goal should be reached after the command starts (s).
         max_linear_velocity_mps: Tool speed limit (m/s).
         max_angular_velocity_rps: Tool angular speed limit (rad/s).
-        wrist_to_tool_m: Tool frame offset along the wrist x axis (m).
+        wrist_tform_tool_m: (3,) tool origin in ``arm0.link_wr1`` (m); axes as the wrist's.
+        max_pos_tracking_error_m: The robot cancels the move beyond this tracking error (m).
+        max_rot_tracking_error_rad: Likewise for the orientation (rad).
 
     Returns:
         ``RobotCommand`` with ``synchronized_command.arm_command.arm_cartesian_command``.
@@ -239,9 +280,17 @@ def build_arm_cartesian_command(
     request = s.arm_command_pb2.ArmCartesianCommand.Request(
         root_frame_name=_frame(frame_name),
         root_tform_task=se3_pose_proto(np.eye(4)),
-        wrist_tform_tool=_wrist_tform_tool(wrist_to_tool_m),
+        wrist_tform_tool=_wrist_tform_tool(wrist_tform_tool_m),
         pose_trajectory_in_task=_se3_trajectory([T], [t]),
     )
+    if max_pos_tracking_error_m is not None:
+        request.max_pos_tracking_error.value = check_positive(
+            "max_pos_tracking_error_m", max_pos_tracking_error_m
+        )
+    if max_rot_tracking_error_rad is not None:
+        request.max_rot_tracking_error.value = check_positive(
+            "max_rot_tracking_error_rad", max_rot_tracking_error_rad
+        )
     request.max_linear_velocity.value = check_positive(
         "max_linear_velocity_mps", max_linear_velocity_mps
     )
@@ -260,7 +309,7 @@ def build_hand_camera_command(
     duration_s: float = 2.0,
     max_linear_velocity_mps: float = 0.5,
     max_angular_velocity_rps: float = 1.5,
-    wrist_to_tool_m: float = 0.19557,
+    wrist_tform_hand_m: Sequence[float] = WRIST_TFORM_HAND_M,
 ) -> Any:
     """An ``ArmCartesianCommand`` that puts the hand camera at ``T_world_camera``.
 
@@ -270,12 +319,12 @@ def build_hand_camera_command(
     Args:
         T_world_camera: Desired camera pose (OpenCV camera frame) in ``frame_name``.
         T_hand_camera: The camera sensor frame in the hand frame (from an image response's
-            transforms snapshot: ``hand`` → ``frame_name_image_sensor``).
+            robot-state snapshot's ``hand`` joined to the image's sensor chain).
         frame_name: Root frame (``"vision"`` or ``"odom"``).
         duration_s: Move duration (s).
         max_linear_velocity_mps: Tool speed limit (m/s).
         max_angular_velocity_rps: Tool angular speed limit (rad/s).
-        wrist_to_tool_m: Wrist → hand offset (m).
+        wrist_tform_hand_m: (3,) ``hand`` origin in ``arm0.link_wr1`` (m).
     """
     T_wc = as_transform(T_world_camera, "T_world_camera")
     T_hc = as_transform(T_hand_camera, "T_hand_camera")
@@ -286,7 +335,7 @@ def build_hand_camera_command(
         duration_s=duration_s,
         max_linear_velocity_mps=max_linear_velocity_mps,
         max_angular_velocity_rps=max_angular_velocity_rps,
-        wrist_to_tool_m=wrist_to_tool_m,
+        wrist_tform_tool_m=wrist_tform_hand_m,
     )
 
 
@@ -300,7 +349,7 @@ def build_impedance_command(
     wrench: Sequence[float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     max_force_n: float = 20.0,
     max_torque_nm: float = 5.0,
-    wrist_to_tool_m: float = 0.19557,
+    wrist_tform_tool_m: Sequence[float] = WRIST_TFORM_HAND_M,
 ) -> Any:
     """An ``ArmImpedanceCommand`` following a tool trajectory with a feed-forward wrench.
 
@@ -315,7 +364,7 @@ def build_impedance_command(
             (N, N·m); ``fx > 0`` pushes out of the jaws.
         max_force_n: Force magnitude limit, ``0 < max_force_n <= FORCE_CAP_N`` (N).
         max_torque_nm: Torque magnitude limit, ``0 < max_torque_nm <= TORQUE_CAP_NM`` (N·m).
-        wrist_to_tool_m: Wrist → tool offset (m).
+        wrist_tform_tool_m: (3,) tool origin in ``arm0.link_wr1`` (m).
 
     Returns:
         ``RobotCommand`` with ``synchronized_command.arm_command.arm_impedance_command``.
@@ -344,7 +393,7 @@ def build_impedance_command(
     request = s.arm_command_pb2.ArmImpedanceCommand.Request(
         root_frame_name=_frame(frame_name),
         root_tform_task=se3_pose_proto(np.eye(4)),
-        wrist_tform_tool=_wrist_tform_tool(wrist_to_tool_m),
+        wrist_tform_tool=_wrist_tform_tool(wrist_tform_tool_m),
         task_tform_desired_tool=_se3_trajectory(list(poses), list(times_s)),
         feed_forward_wrench_at_tool_in_desired_tool=g.Wrench(
             force=g.Vec3(x=W[0], y=W[1], z=W[2]), torque=g.Vec3(x=W[3], y=W[4], z=W[5])
@@ -401,39 +450,75 @@ def build_stow_command(*, close_gripper: bool = True) -> Any:
     return _robot_command(arm_command=arm, gripper_command=gripper)
 
 
-def _step_command(step: PlanStep, cfg: SpotConfig, *, stall_ok: bool) -> CommandStep:
-    frame = cfg.world_frame
+def _arm_move(T: Transform, duration_s: float, cfg: SpotConfig, tool: Sequence[float]) -> Any:
+    return build_arm_cartesian_command(
+        T,
+        frame_name=cfg.world_frame,
+        duration_s=duration_s,
+        max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
+        max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
+        wrist_tform_tool_m=tool,
+        max_pos_tracking_error_m=cfg.arm_max_pos_tracking_error_m,
+        max_rot_tracking_error_rad=cfg.arm_max_rot_tracking_error_rad,
+    )
+
+
+def _claw(open_fraction: float, cfg: SpotConfig) -> Any:
+    return build_gripper_command(
+        open_fraction,
+        max_velocity_rps=cfg.gripper_max_velocity_rps,
+        max_torque_nm=cfg.gripper_max_torque_nm,
+    )
+
+
+def _assisted(cmd: Any, cfg: SpotConfig) -> Any:
+    return with_body_assist(cmd) if cfg.body_assist else cmd
+
+
+def _step_command(step: PlanStep, cfg: SpotConfig, tool: Sequence[float]) -> CommandStep:
+    c = step.contact
     if step.kind is StepKind.GRIPPER:
-        cmd = build_gripper_command(
-            step.open_fraction,
-            max_velocity_rps=cfg.gripper_max_velocity_rps,
-            max_torque_nm=cfg.gripper_max_torque_nm,
+        cmd = _claw(step.open_fraction, cfg)
+        return CommandStep(
+            step.name, cmd, ("gripper",), cfg.gripper_duration_s, c, check=step.check
         )
-        return CommandStep(step.name, cmd, ("gripper",), cfg.gripper_duration_s, step.contact)
     if step.kind is StepKind.MOVE:
-        cmd = build_arm_cartesian_command(
-            step.poses[0],
-            frame_name=frame,
-            duration_s=step.times_s[0],
-            max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
-            max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
-            wrist_to_tool_m=cfg.wrist_to_tool_m,
-        )
-        return CommandStep(step.name, cmd, ("arm_cartesian",), step.duration_s, step.contact)
+        cmd = _arm_move(step.poses[0], step.times_s[0], cfg, tool)
+        parts: tuple[FeedbackPart, ...] = ("arm_cartesian",)
+        duration = step.duration_s
+        if step.gripper is not None:
+            claw = _claw(step.gripper, cfg).synchronized_command.gripper_command
+            cmd.synchronized_command.gripper_command.CopyFrom(claw)
+            parts, duration = ("arm_cartesian", "gripper"), max(duration, cfg.gripper_duration_s)
+        return CommandStep(step.name, _assisted(cmd, cfg), parts, duration, c, check=step.check)
+    stiffness = list(cfg.stiffness)
+    if step.push_stiffness is not None:
+        stiffness[0] = step.push_stiffness
     cmd = build_impedance_command(
         step.poses,
         step.times_s,
-        frame_name=frame,
-        stiffness=cfg.stiffness,
+        frame_name=cfg.world_frame,
+        stiffness=stiffness,
         damping=cfg.damping,
         wrench=step.wrench,
         max_force_n=cfg.max_force_n,
         max_torque_nm=cfg.max_torque_nm,
-        wrist_to_tool_m=cfg.wrist_to_tool_m,
+        wrist_tform_tool_m=tool,
     )
     return CommandStep(
-        step.name, cmd, ("arm_impedance",), step.duration_s, step.contact, stall_ok=stall_ok
+        step.name,
+        _assisted(cmd, cfg),
+        ("arm_impedance",),
+        step.duration_s,
+        c,
+        stall_ok=step.check in ("press", "turn"),
+        check=step.check,
     )
+
+
+def plan_tool(plan: PrimitivePlan, cfg: SpotConfig) -> tuple[float, float, float]:
+    """``wrist_tform_tool`` of a plan: the jaw tip, or the ``hand`` frame for grasps (m)."""
+    return cfg.wrist_tform_hand_m if plan.tool == "hand" else cfg.wrist_tform_tool_m
 
 
 def build_plan_commands(plan: PrimitivePlan, config: SpotConfig | None = None) -> list[CommandStep]:
@@ -444,17 +529,11 @@ def build_plan_commands(plan: PrimitivePlan, config: SpotConfig | None = None) -
         config: Limits, gains and frames; ``SpotConfig()`` by default.
 
     Returns:
-        One :class:`CommandStep` per plan step, in order.
+        One :class:`CommandStep` per plan step, in order; arm commands carry a body-assist
+        stand when ``config.body_assist``.
     """
     cfg = config if config is not None else SpotConfig()
-    return [
-        _step_command(
-            st,
-            cfg,
-            stall_ok=cfg.press_stall_is_contact and st.name == "press",
-        )
-        for st in plan.steps
-    ]
+    return [_step_command(st, cfg, plan_tool(plan, cfg)) for st in plan.steps]
 
 
 def build_back_off_commands(plan: PrimitivePlan, config: SpotConfig) -> list[CommandStep]:
@@ -470,23 +549,10 @@ def build_back_off_commands(plan: PrimitivePlan, config: SpotConfig) -> list[Com
     cfg = config
     steps: list[CommandStep] = []
     if plan.reopen_gripper:
-        steps.append(
-            CommandStep("release", build_gripper_command(1.0), ("gripper",), cfg.gripper_duration_s)
-        )
+        steps.append(CommandStep("release", _claw(1.0, cfg), ("gripper",), cfg.gripper_duration_s))
+    move = _arm_move(plan.retreat, cfg.arm_move_duration_s, cfg, plan_tool(plan, cfg))
     steps.append(
-        CommandStep(
-            "back_off",
-            build_arm_cartesian_command(
-                plan.retreat,
-                frame_name=cfg.world_frame,
-                duration_s=cfg.arm_move_duration_s,
-                max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
-                max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
-                wrist_to_tool_m=cfg.wrist_to_tool_m,
-            ),
-            ("arm_cartesian",),
-            cfg.arm_move_duration_s,
-        )
+        CommandStep("back_off", _assisted(move, cfg), ("arm_cartesian",), cfg.arm_move_duration_s)
     )
     return steps
 
@@ -494,10 +560,10 @@ def build_back_off_commands(plan: PrimitivePlan, config: SpotConfig) -> list[Com
 def build_primitive_commands(
     primitive: MotionPrimitive, at: ElementPose, config: SpotConfig | None = None
 ) -> list[CommandStep]:
-    """Plan ``primitive`` (push, turn or toggle) and build its ``RobotCommand`` sequence.
+    """Plan ``primitive`` (push, turn, toggle, pull or swing) and build its ``RobotCommand`` sequence.
 
     Raises:
-        UnsupportedPrimitiveError: For a pull.
+        UnsupportedPrimitiveError: For a translation along the surface.
     """
     cfg = config if config is not None else SpotConfig()
     return build_plan_commands(plan_primitive(primitive, at, cfg), cfg)

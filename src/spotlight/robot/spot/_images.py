@@ -9,13 +9,16 @@ import numpy as np
 
 from spotlight._typing import ImageU8
 from spotlight.errors import RobotError, RobotFailure
-from spotlight.geometry import HAND, WORLD, CameraIntrinsics, Transform
+from spotlight.geometry import WORLD, CameraIntrinsics, Transform
+from spotlight.robot import HAND_CAMERA
 from spotlight.robot.spot._builders import build_image_requests
 from spotlight.robot.spot._config import CameraSources, SpotConfig
-from spotlight.robot.spot._sdk import call_sdk, sdk, transform_from_se3_proto
+from spotlight.robot.spot._frames import hand_tform_sensor, snapshot_transform
+from spotlight.robot.spot._sdk import call_sdk, sdk
 from spotlight.types import RGBDFrame
 
 __all__ = [
+    "IMAGE_STATUS_FAILURES",
     "decode_color",
     "decode_depth",
     "frame_from_image_responses",
@@ -24,26 +27,45 @@ __all__ = [
     "read_body_pose",
     "read_hand_camera_extrinsics",
     "read_image_pair",
-    "snapshot_transform",
 ]
 
 logger = logging.getLogger(__name__)
 
 
+IMAGE_STATUS_FAILURES: dict[str, RobotFailure | None] = {
+    "STATUS_OK": None,
+    "STATUS_UNKNOWN": RobotFailure.SOURCE_STATUS,
+    "STATUS_UNKNOWN_CAMERA": RobotFailure.NOT_CONFIGURED,
+    "STATUS_SOURCE_DATA_ERROR": RobotFailure.BAD_SOURCE,
+    "STATUS_IMAGE_DATA_ERROR": RobotFailure.BAD_IMAGE,
+    "STATUS_UNSUPPORTED_IMAGE_FORMAT_REQUESTED": RobotFailure.REFUSED,
+    "STATUS_UNSUPPORTED_PIXEL_FORMAT_REQUESTED": RobotFailure.REFUSED,
+    "STATUS_UNSUPPORTED_RESIZE_RATIO_REQUESTED": RobotFailure.REFUSED,
+    "STATUS_CUSTOM_PARAMS_ERROR": RobotFailure.REFUSED,
+}
+"""``ImageResponse.Status`` name → the ``RobotError.failure`` it raises (``None``: usable).
+
+A status this table does not know (a newer SDK) raises ``SOURCE_STATUS``."""
+
+
 def _check_ok(response: Any) -> None:
-    image = sdk().image_pb2
-    if response.status != image.ImageResponse.STATUS_OK:
-        name = image.ImageResponse.Status.Name(response.status)
-        raise RobotError(
-            f"image source {response.source.name!r} answered {name}",
-            failure=RobotFailure.SOURCE_STATUS,
-        )
+    statuses = sdk().image_pb2.ImageResponse.Status
+    code = int(response.status)
+    name = statuses.Name(code) if code in statuses.values() else f"status {code}"
+    failure = IMAGE_STATUS_FAILURES.get(name, RobotFailure.SOURCE_STATUS)
+    if failure is not None:
+        raise RobotError(f"image source {response.source.name!r} answered {name}", failure=failure)
 
 
 def _cv2() -> Any:
     from spotlight._deps import require
 
     return require("cv2", extra="core")
+
+
+def _enum_name(enum: Any, value: int) -> str:
+    """An enum value's name, or ``"<number>"`` for a value this SDK does not define."""
+    return str(enum.Name(value)) if int(value) in enum.values() else f"<{int(value)}>"
 
 
 def decode_color(image: Any) -> ImageU8:
@@ -76,7 +98,7 @@ def decode_color(image: Any) -> ImageU8:
         }.get(image.pixel_format)
         if channels is None:
             raise RobotError(
-                f"colour image: unsupported pixel format {pb.PixelFormat.Name(image.pixel_format)}",
+                f"colour image: unsupported pixel format {_enum_name(pb.PixelFormat, image.pixel_format)}",
                 failure=RobotFailure.BAD_IMAGE,
             )
         flat = np.frombuffer(image.data, dtype=np.uint8)
@@ -89,7 +111,7 @@ def decode_color(image: Any) -> ImageU8:
         rgb = np.repeat(arr, 3, axis=2) if channels == 1 else arr[:, :, :3]
     else:
         raise RobotError(
-            f"colour image: unsupported format {pb.Format.Name(image.format)}",
+            f"colour image: unsupported format {_enum_name(pb.Format, image.format)}",
             failure=RobotFailure.BAD_IMAGE,
         )
     if rows and cols and rgb.shape[:2] != (rows, cols):
@@ -109,8 +131,8 @@ def decode_depth(image: Any) -> np.ndarray:
     pb = sdk().image_pb2.Image
     if image.format != pb.FORMAT_RAW or image.pixel_format != pb.PIXEL_FORMAT_DEPTH_U16:
         raise RobotError(
-            f"depth image: expected RAW DEPTH_U16, got {pb.Format.Name(image.format)} "
-            f"{pb.PixelFormat.Name(image.pixel_format)}",
+            f"depth image: expected RAW DEPTH_U16, got {_enum_name(pb.Format, image.format)} "
+            f"{_enum_name(pb.PixelFormat, image.pixel_format)}",
             failure=RobotFailure.BAD_IMAGE,
         )
     rows, cols = int(image.rows), int(image.cols)
@@ -154,21 +176,6 @@ def intrinsics_from_source(source: Any, width: int, height: int) -> CameraIntrin
     cx = (k.principal_point.x + 0.5) * sx - 0.5
     cy = (k.principal_point.y + 0.5) * sy - 0.5
     return CameraIntrinsics(fx, fy, cx, cy, int(width), int(height))
-
-
-def snapshot_transform(snapshot: Any, parent: str, child: str) -> Transform:
-    """``T_parent_child`` from a ``FrameTreeSnapshot``.
-
-    Raises:
-        RobotError: If the snapshot does not connect the two frames.
-    """
-    pose = sdk().frame_helpers.get_a_tform_b(snapshot, parent, child)
-    if pose is None:
-        raise RobotError(
-            f"transforms snapshot does not connect {parent!r} and {child!r}",
-            failure=RobotFailure.MISSING_FRAME,
-        )
-    return transform_from_se3_proto(pose)
 
 
 def frame_from_image_responses(color: Any, depth: Any, *, world_frame: str = "vision") -> RGBDFrame:
@@ -221,10 +228,22 @@ def frame_from_image_responses(color: Any, depth: Any, *, world_frame: str = "vi
     )
 
 
-def hand_camera_extrinsics(color: Any) -> Transform:
-    """``T_hand_camera`` from a hand colour ``ImageResponse``'s transforms snapshot."""
+def hand_camera_extrinsics(color: Any, state: Any) -> Transform:
+    """``T_hand_camera``: the robot state's ``hand`` joined to a colour image's sensor chain.
+
+    Args:
+        color: A hand colour ``ImageResponse`` (its snapshot chains the sensor to the wrist).
+        state: A ``RobotState`` (its kinematic snapshot holds ``hand``).
+
+    Raises:
+        RobotError: ``MISSING_FRAME`` / ``FRAME_CYCLE`` when the snapshots do not join.
+    """
     shot = color.shot
-    return snapshot_transform(shot.transforms_snapshot, HAND, shot.frame_name_image_sensor)
+    return hand_tform_sensor(
+        state.kinematic_state.transforms_snapshot,
+        shot.transforms_snapshot,
+        shot.frame_name_image_sensor,
+    )
 
 
 def read_image_pair(image: Any, sources: CameraSources, config: SpotConfig) -> tuple[Any, Any]:
@@ -252,17 +271,13 @@ def read_image_pair(image: Any, sources: CameraSources, config: SpotConfig) -> t
     return by_name[sources.color], by_name[sources.depth]
 
 
-def read_hand_camera_extrinsics(image: Any, config: SpotConfig) -> Transform:
-    """``T_hand_camera`` from one hand colour image (its transforms snapshot).
+def read_hand_camera_extrinsics(image: Any, state: Any, config: SpotConfig) -> Transform:
+    """``T_hand_camera`` from one hand colour image and the robot state.
 
     Raises:
-        RobotError: If ``config.cameras`` has no ``"hand"``, the SDK call fails or no image came.
+        RobotError: If the SDK call fails, no image came, or the snapshots do not join.
     """
-    sources = config.cameras.get("hand")
-    if sources is None:
-        raise RobotError(
-            "move_camera: config.cameras has no 'hand' camera", failure=RobotFailure.NOT_CONFIGURED
-        )
+    sources = config.cameras[HAND_CAMERA]
     request = build_image_requests(
         sources.color, sources.depth, quality_percent=config.image_quality_percent
     )[:1]
@@ -271,7 +286,8 @@ def read_hand_camera_extrinsics(image: Any, config: SpotConfig) -> Transform:
         raise RobotError(
             f"get_image: no response for {sources.color!r}", failure=RobotFailure.NO_RESPONSE
         )
-    return hand_camera_extrinsics(responses[0])
+    _check_ok(responses[0])
+    return hand_camera_extrinsics(responses[0], call_sdk("get_robot_state", state.get_robot_state))
 
 
 def read_body_pose(state: Any, world_frame: str) -> Transform:

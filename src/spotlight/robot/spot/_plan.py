@@ -1,7 +1,9 @@
 """Pure numpy plans for the motion primitives: which tool poses, forces and gripper moves.
 
 Nothing here needs the SDK; ``_builders`` turns a plan into ``RobotCommand`` protos. Spot's tool
-frame has x pointing out of the jaws, z up when the gripper is level.
+frame has x pointing out of the jaws, z up when the gripper is level; presses, turns and toggles
+place the lower jaw's tip (``SpotConfig.wrist_tform_tool_m``), grasps the ``hand`` frame between
+the jaws (``wrist_tform_hand_m``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from spotlight._typing import Vec3
+from spotlight.articulated import gripper_frame
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform, as_transform, rotation_about_axis
 from spotlight.robot.spot._config import SpotConfig
@@ -31,13 +34,15 @@ __all__ = [
     "plan_trajectory",
     "reach_violations",
     "tool_pose_facing",
+    "turn_about_tool_x",
 ]
 
 _PARALLEL_COS = math.cos(math.radians(30.0))  # axis within 30° of the normal: a knob
+_HINGE_M = 0.10  # a rotation axis this far from the element is a door's hinge, not a lever's pivot
 
 
 class UnsupportedPrimitiveError(InvalidInputError):
-    """A valid primitive this adapter cannot perform (e.g. a pull, which needs a grasp)."""
+    """A valid primitive this adapter cannot perform (e.g. a translation along the surface)."""
 
 
 class PrimitiveKind(str, enum.Enum):
@@ -47,6 +52,8 @@ class PrimitiveKind(str, enum.Enum):
     TURN = "turn"  # rotation about the surface normal (rotary knob)
     TOGGLE = "toggle"  # rotation about an axis in the surface plane (toggle lever)
     DRAG = "drag"  # grasp a handle and drag it along gripper waypoints (doors, drawers)
+    PULL = "pull"  # a drawer pull: a translation away from the surface, performed as a drag
+    SWING = "swing"  # a door swing: a rotation about a hinge away from the handle, as a drag
 
 
 class StepKind(str, enum.Enum):
@@ -70,6 +77,13 @@ class PlanStep:
         open_fraction: Claw opening for GRIPPER steps (0 closed … 1 open).
         contact: Whether the tool is in contact with the element during or after this step
             (used to decide what to undo when a later step fails).
+        gripper: A claw opening sent with a MOVE in the same synchronized command (``None``:
+            the claw is left as it is).
+        push_stiffness: Stiffness along tool x for an IMPEDANCE step (``None``: the config's).
+        check: What the feedback must show: ``"press"`` (resistance met, else ``NO_EFFECT``),
+            ``"turn"`` (resistance met and kept, else ``NO_EFFECT`` / ``CONTACT_LOST``),
+            ``"grasp"`` (the claw closed on something, else ``CONTACT_LOST``), ``"hold"`` (still
+            holding after the step, else ``CONTACT_LOST``), or ``""``.
     """
 
     kind: StepKind
@@ -79,10 +93,13 @@ class PlanStep:
     wrench: tuple[float, float, float, float, float, float] = (0.0,) * 6
     open_fraction: float = 1.0
     contact: bool = False
+    gripper: float | None = None
+    push_stiffness: float | None = None
+    check: str = ""
 
     @property
     def duration_s(self) -> float:
-        """Nominal duration of the step (last trajectory time), seconds; 0 for GRIPPER."""
+        """Nominal duration of the motion (last trajectory time), seconds; 0 for GRIPPER."""
         return self.times_s[-1] if self.times_s else 0.0
 
 
@@ -96,6 +113,7 @@ class PrimitivePlan:
     reopen_gripper: bool = False
     label: str = ""
     targets: tuple[Transform, ...] = field(default=(), repr=False)
+    tool: str = "tip"  # "tip" (lower jaw tip) or "hand" (between the jaws, for grasps)
 
     @property
     def duration_s(self) -> float:
@@ -137,23 +155,29 @@ def _rotated_about(T: Transform, axis: Vec3, origin: Vec3, angle_rad: float) -> 
 def classify_primitive(primitive: MotionPrimitive, at: ElementPose) -> PrimitiveKind:
     """Decide how a primitive is performed.
 
-    A translation is a push when it moves into the surface (``-axis`` opposes ``at.normal``);
-    a rotation about an axis within 30° of the normal is a knob turn, otherwise a toggle.
+    A translation is a push when it moves into the surface (``-axis`` opposes ``at.normal``) and
+    a drawer pull when it moves away from it. A rotation about an axis within 30° of the normal
+    is a knob turn; about another axis through a point more than 10 cm from the element (off
+    the axis) a door swing about that hinge; otherwise a toggle about a lever's pivot.
 
     Raises:
-        UnsupportedPrimitiveError: For a translation that moves away from the surface (a pull).
+        UnsupportedPrimitiveError: For a translation along the surface.
     """
     n = at.normal
     if primitive.type is MotionType.TRANSLATION:
-        if float(primitive.axis @ n) <= 1e-6:  # moving along -axis must go into the surface
+        along = float(primitive.axis @ n)
+        if abs(along) <= 1e-6:
             raise UnsupportedPrimitiveError(
-                "primitive: a translation away from the surface (a pull) needs a grasp, which the "
-                "Spot adapter does not perform",
+                "primitive: a translation along the surface is neither a press nor a pull",
                 argument="primitive",
             )
-        return PrimitiveKind.PUSH
+        return PrimitiveKind.PUSH if along > 0 else PrimitiveKind.PULL
     if abs(float(primitive.axis @ n)) >= _PARALLEL_COS:
         return PrimitiveKind.TURN
+    offset = at.center - primitive.origin
+    off_axis = offset - (offset @ primitive.axis) * primitive.axis
+    if float(np.linalg.norm(off_axis)) > _HINGE_M:
+        return PrimitiveKind.SWING
     return PrimitiveKind.TOGGLE
 
 
@@ -162,21 +186,26 @@ def plan_primitive(
 ) -> PrimitivePlan:
     """Plan the tool motion for ``primitive`` performed on the element at ``at``.
 
-    Push (authors' ``push_light_switch``): open the claw to ``push_gripper_open_fraction``, move
-    to ``push_approach_m`` in front of the contact point, impedance-press to ``push_depth_m``
-    past it with ``push_force_n`` along tool x, retreat to ``push_retreat_m``.
+    Push (authors' ``push_light_switch``): move the jaw tip to ``push_approach_m`` in front of the
+    contact point while the claw opens to ``push_gripper_open_fraction``, impedance-press towards
+    ``push_depth_m`` past it (``push_force_n`` on the plate at the surface: feed-forward plus the
+    soft ``push_stiffness_n_per_m`` spring), retreat to ``push_retreat_m``.
 
-    Turn (authors' ``turn_light_switch``): move to ``turn_approach_m`` in front, close the claw,
-    impedance move onto the knob and roll ``turn_angle_deg`` about the primitive axis, open,
-    retreat ``turn_retreat_m``.
+    Turn (authors' ``turn_light_switch``): move to ``turn_approach_m`` in front while the claw
+    closes to a fist, impedance move onto the knob (``turn_depth_m`` past its face) and roll
+    ``turn_angle_deg`` right-handed about the approach axis (tool x, into the surface: the
+    authors' +70°, whatever the sign of the primitive's axis), retreat ``turn_retreat_m``.
 
     Toggle: move in front of the lever tip (``toggle_lever_m`` out from the pivot, ``toggle_lead_deg``
-    before its rest angle), close the claw, impedance-sweep ``toggle_lead_deg + toggle_angle_deg``
+    before its rest angle) with the claw closed, impedance-sweep ``toggle_lead_deg + toggle_angle_deg``
     about the primitive axis through the pivot, retreat along the normal.
+
+    Pull (drawer) and swing (door): grasp the handle at ``at`` and drag it ``pull_distance_m``
+    along ``-axis`` or ``pull_angle_deg`` about the hinge (:func:`plan_trajectory`).
 
     Args:
         primitive: World-frame primitive; ``origin`` is the contact point (push), the knob
-            centre (turn) or the lever pivot (toggle).
+            centre (turn), the lever pivot (toggle) or a point on the hinge (swing).
         at: The element's pose; its normal sets the approach direction.
         config: Parameters; defaults to ``SpotConfig()``.
 
@@ -184,7 +213,7 @@ def plan_primitive(
         A :class:`PrimitivePlan` whose poses are ``T_world_tool``.
 
     Raises:
-        UnsupportedPrimitiveError: For a pull.
+        UnsupportedPrimitiveError: For a translation along the surface.
         InvalidInputError: If ``primitive`` or ``at`` have the wrong type.
     """
     if not isinstance(primitive, MotionPrimitive):
@@ -198,7 +227,9 @@ def plan_primitive(
         return _plan_push(primitive, cfg, offset)
     if kind is PrimitiveKind.TURN:
         return _plan_turn(primitive, at, cfg, offset)
-    return _plan_toggle(primitive, at, cfg, offset)
+    if kind is PrimitiveKind.TOGGLE:
+        return _plan_toggle(primitive, at, cfg, offset)
+    return _plan_pull(primitive, at, cfg, kind)
 
 
 def _plan_push(p: MotionPrimitive, cfg: SpotConfig, offset: Vec3) -> PrimitivePlan:
@@ -207,16 +238,24 @@ def _plan_push(p: MotionPrimitive, cfg: SpotConfig, offset: Vec3) -> PrimitivePl
     approach = tool_pose_facing(contact - cfg.push_approach_m * d, d)
     pressed = tool_pose_facing(contact + cfg.push_depth_m * d, d)
     retreat = tool_pose_facing(contact - cfg.push_retreat_m * d, d)
+    move = max(cfg.arm_move_duration_s, cfg.gripper_duration_s)
     steps = (
-        PlanStep(StepKind.GRIPPER, "open", open_fraction=cfg.push_gripper_open_fraction),
-        PlanStep(StepKind.MOVE, "approach", (approach,), (cfg.arm_move_duration_s,)),
+        PlanStep(
+            StepKind.MOVE,
+            "approach",
+            (approach,),
+            (move,),
+            gripper=cfg.push_gripper_open_fraction,
+        ),
         PlanStep(
             StepKind.IMPEDANCE,
             "press",
             (pressed,),
             (cfg.push_duration_s,),
-            wrench=(cfg.push_force_n, 0.0, 0.0, 0.0, 0.0, 0.0),
+            wrench=(cfg.push_feed_forward_n, 0.0, 0.0, 0.0, 0.0, 0.0),
             contact=True,
+            push_stiffness=cfg.push_stiffness_n_per_m,
+            check="press",
         ),
         PlanStep(StepKind.MOVE, "retreat", (retreat,), (cfg.arm_move_duration_s,)),
     )
@@ -225,32 +264,38 @@ def _plan_push(p: MotionPrimitive, cfg: SpotConfig, offset: Vec3) -> PrimitivePl
     )
 
 
+def turn_about_tool_x(T: Transform, angle_rad: float) -> Transform:
+    """``T`` rolled by ``angle_rad`` right-handed about its own x axis (through its origin)."""
+    M = T.matrix.copy()
+    M[:3, :3] = M[:3, :3] @ rotation_about_axis(np.array([1.0, 0.0, 0.0]), angle_rad)
+    return Transform(M, "world", "tool")
+
+
 def _plan_turn(p: MotionPrimitive, at: ElementPose, cfg: SpotConfig, offset: Vec3) -> PrimitivePlan:
     n = at.normal
     centre = p.origin + offset
-    grip = tool_pose_facing(centre, -n)
+    grip = tool_pose_facing(centre - cfg.turn_depth_m * n, -n)
     approach = tool_pose_facing(centre + cfg.turn_approach_m * n, -n)
-    turned = _rotated_about(grip, p.axis, centre, math.radians(cfg.turn_angle_deg))
+    turned = turn_about_tool_x(grip, math.radians(cfg.turn_angle_deg))
     retreat = tool_pose_facing(centre + cfg.turn_retreat_m * n, -n)
     settle = min(1.0, cfg.turn_duration_s / 4)
+    move = max(cfg.arm_move_duration_s, cfg.gripper_duration_s)
     steps = (
-        PlanStep(StepKind.MOVE, "approach", (approach,), (cfg.arm_move_duration_s,)),
-        PlanStep(StepKind.GRIPPER, "close", open_fraction=0.0),
+        PlanStep(StepKind.MOVE, "approach", (approach,), (move,), gripper=0.0),
         PlanStep(
             StepKind.IMPEDANCE,
             "turn",
             (grip, turned),
             (settle, cfg.turn_duration_s),
             contact=True,
+            check="turn",
         ),
-        PlanStep(StepKind.GRIPPER, "open", open_fraction=1.0, contact=True),
         PlanStep(StepKind.MOVE, "retreat", (retreat,), (cfg.arm_move_duration_s,)),
     )
     return PrimitivePlan(
         PrimitiveKind.TURN,
         steps,
         retreat,
-        reopen_gripper=True,
         label=p.label,
         targets=(approach, grip, turned, retreat),
     )
@@ -278,9 +323,9 @@ def _plan_toggle(
     r_m = sweep_poses[-1].matrix.copy()
     r_m[:3, 3] = r_m[:3, 3] + cfg.toggle_retreat_m * n
     retreat = Transform(r_m, "world", "tool")
+    move = max(cfg.arm_move_duration_s, cfg.gripper_duration_s)
     steps = (
-        PlanStep(StepKind.GRIPPER, "close", open_fraction=0.0),
-        PlanStep(StepKind.MOVE, "approach", (approach,), (cfg.arm_move_duration_s,)),
+        PlanStep(StepKind.MOVE, "approach", (approach,), (move,), gripper=0.0),
         PlanStep(StepKind.MOVE, "contact", (start,), (cfg.arm_move_duration_s,), contact=True),
         PlanStep(StepKind.IMPEDANCE, "sweep", sweep_poses, times, contact=True),
         PlanStep(StepKind.MOVE, "retreat", (retreat,), (cfg.arm_move_duration_s,)),
@@ -294,6 +339,30 @@ def _plan_toggle(
     )
 
 
+def _plan_pull(
+    p: MotionPrimitive, at: ElementPose, cfg: SpotConfig, kind: PrimitiveKind
+) -> PrimitivePlan:
+    """A drawer pull along ``-axis`` or a door swing about the hinge, as a grasp-and-drag."""
+    grasp = Transform(gripper_frame(at).matrix, "world", "tool")
+    path = [grasp]
+    for k in range(1, cfg.pull_steps + 1):
+        f = k / cfg.pull_steps
+        if kind is PrimitiveKind.PULL:
+            M = grasp.matrix.copy()
+            M[:3, 3] = M[:3, 3] - f * cfg.pull_distance_m * p.axis
+        else:
+            R = rotation_about_axis(p.axis, f * math.radians(cfg.pull_angle_deg))
+            H = np.eye(4)
+            H[:3, :3] = R
+            H[:3, 3] = p.origin - R @ p.origin
+            M = H @ grasp.matrix
+        path.append(Transform(M, "world", "tool"))
+    plan = plan_trajectory(path, cfg)
+    return PrimitivePlan(
+        kind, plan.steps, plan.retreat, True, p.label, plan.targets, tool=plan.tool
+    )
+
+
 def _backed_off(T: Transform, distance: float) -> Transform:
     """``T`` moved ``distance`` m back along its own x axis (out of the jaws' way)."""
     M = T.matrix.copy()
@@ -304,11 +373,13 @@ def _backed_off(T: Transform, distance: float) -> Transform:
 def plan_trajectory(waypoints: Sequence[Transform], cfg: SpotConfig) -> PrimitivePlan:
     """The plan of a grasp-and-drag along ``T_world_tool`` ``waypoints`` (the grasp first).
 
-    Open the claw, approach ``turn_approach_m`` behind the grasp, reach it, close the claw, follow
+    Approach ``grasp_approach_m`` behind the grasp while the claw opens, reach it, close the
+    claw (it must close on the handle: ``STATUS_APPLYING_FORCE``, else ``CONTACT_LOST``), follow
     the remaining waypoints as one compliant impedance trajectory (no feed-forward wrench, so the
-    door or drawer steers the tool) at ``trajectory_speed_mps``, release and retreat
-    ``turn_retreat_m`` along the tool's x axis. The tool frame is
-    :func:`spotlight.articulated.gripper_frame`'s (x into the handle, z up at zero roll).
+    door or drawer steers the tool) at ``trajectory_speed_mps`` (the claw must still hold the
+    handle after it), release and retreat ``turn_retreat_m`` along the tool's x axis. The tool
+    is the ``hand`` frame between the jaws, oriented as
+    :func:`spotlight.articulated.gripper_frame` (x into the handle, z up at zero roll).
 
     Raises:
         InvalidInputError: Fewer than 2 waypoints or a non-rigid one.
@@ -324,7 +395,7 @@ def plan_trajectory(waypoints: Sequence[Transform], cfg: SpotConfig) -> Primitiv
             f"waypoints: need the grasp pose and at least one more, got {len(poses)}",
             argument="waypoints",
         )
-    approach = _backed_off(poses[0], cfg.turn_approach_m)
+    approach = _backed_off(poses[0], cfg.grasp_approach_m)
     retreat = _backed_off(poses[-1], cfg.turn_retreat_m)
     segments = [
         float(np.linalg.norm(b.translation - a.translation)) for a, b in itertools.pairwise(poses)
@@ -335,11 +406,16 @@ def plan_trajectory(waypoints: Sequence[Transform], cfg: SpotConfig) -> Primitiv
     )
     move = cfg.arm_move_duration_s
     steps = (
-        PlanStep(StepKind.GRIPPER, "open", open_fraction=1.0),
-        PlanStep(StepKind.MOVE, "approach", (approach,), (move,)),
+        PlanStep(
+            StepKind.MOVE,
+            "approach",
+            (approach,),
+            (max(move, cfg.gripper_duration_s),),
+            gripper=1.0,
+        ),
         PlanStep(StepKind.MOVE, "reach", (poses[0],), (move,)),
-        PlanStep(StepKind.GRIPPER, "grasp", open_fraction=0.0, contact=True),
-        PlanStep(StepKind.IMPEDANCE, "drag", tuple(poses[1:]), times, contact=True),
+        PlanStep(StepKind.GRIPPER, "grasp", open_fraction=0.0, contact=True, check="grasp"),
+        PlanStep(StepKind.IMPEDANCE, "drag", tuple(poses[1:]), times, contact=True, check="hold"),
         PlanStep(StepKind.GRIPPER, "release", open_fraction=1.0, contact=True),
         PlanStep(StepKind.MOVE, "retreat", (retreat,), (move,)),
     )
@@ -350,6 +426,7 @@ def plan_trajectory(waypoints: Sequence[Transform], cfg: SpotConfig) -> Primitiv
         reopen_gripper=True,
         label="trajectory",
         targets=(approach, *poses, retreat),
+        tool="hand",
     )
 
 

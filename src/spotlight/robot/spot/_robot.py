@@ -11,12 +11,13 @@ from typing import Any
 from spotlight._checks import check_positive
 from spotlight.errors import InvalidInputError, RobotError, RobotFailure
 from spotlight.geometry import Transform, as_transform
-from spotlight.robot import InteractionOutcome, OutcomeStatus, SE2Pose
+from spotlight.robot import HAND_CAMERA, InteractionOutcome, OutcomeStatus, SE2Pose
 from spotlight.robot.spot._builders import (
     CommandStep,
     build_hand_camera_command,
+    build_plan_commands,
     build_se2_trajectory_command,
-    build_stow_command,
+    with_body_assist,
 )
 from spotlight.robot.spot._config import SpotConfig
 from spotlight.robot.spot._feedback import StepState
@@ -34,8 +35,8 @@ from spotlight.robot.spot._plan import (
     plan_trajectory,
     reach_violations,
 )
-from spotlight.robot.spot._runner import CommandRunner
-from spotlight.robot.spot._sdk import sdk
+from spotlight.robot.spot._runner import CommandRunner, step_budget_s
+from spotlight.robot.spot._sdk import call_sdk, sdk
 from spotlight.types import ElementPose, MotionPrimitive, RGBDFrame
 
 __all__ = ["SpotClients", "SpotRobot"]
@@ -48,6 +49,9 @@ _STATUS = {
     StepState.CANCELLED: OutcomeStatus.CANCELLED,
     StepState.TIMEOUT: OutcomeStatus.TIMEOUT,
     StepState.FAILED: OutcomeStatus.FAILED,
+    StepState.NO_EFFECT: OutcomeStatus.NO_EFFECT,
+    StepState.CONTACT_LOST: OutcomeStatus.CONTACT_LOST,
+    StepState.FROZEN: OutcomeStatus.FAILED,  # raised as RobotError(ESTOPPED) before it gets here
 }
 
 
@@ -139,27 +143,38 @@ class SpotRobot:
         self.config = config
         self.clients = clients
         self._clock = clock
-        self._runner = CommandRunner(config, clients.command, clock, sleep, wall_clock)
+        self._runner = CommandRunner(
+            config, clients.command, clients.state, clock, sleep, wall_clock
+        )
         self._T_hand_camera: Transform | None = None
 
     # -- Robot verbs --------------------------------------------------------------------------
     def capture(self, camera: str) -> RGBDFrame:
-        """Capture a registered RGB-D frame from a configured camera (``"hand"``, ``"frontleft"`` …).
+        """Capture a registered RGB-D frame from a camera of ``config.cameras``.
+
+        ``camera`` is a name of :mod:`spotlight.robot`'s vocabulary
+        (:data:`~spotlight.robot.HAND_CAMERA` for the gripper camera, mapped to
+        ``hand_color_image`` + ``hand_depth_in_hand_color_frame``). A hand capture also reads
+        the robot state to relate the camera to the ``hand`` frame (for :meth:`move_camera`).
 
         Raises:
-            InvalidInputError: For a camera name that is not in ``config.cameras``.
+            InvalidInputError: For a camera name that is not in ``config.cameras`` (the message
+                lists the available ones).
             RobotError: If the SDK call fails or the image responses cannot be used.
         """
         sources = self.config.cameras.get(camera) if isinstance(camera, str) else None
         if sources is None:
             raise InvalidInputError(
-                f"camera: unknown camera {camera!r}; configured: {sorted(self.config.cameras)}",
+                f"camera: unknown camera {camera!r}; available: {sorted(self.config.cameras)}",
                 argument="camera",
+                expected=f"one of {sorted(self.config.cameras)}",
+                got=camera,
             )
         color, depth = read_image_pair(self.clients.image, sources, self.config)
         frame = frame_from_image_responses(color, depth, world_frame=self.config.world_frame)
-        if camera == "hand":
-            self._T_hand_camera = hand_camera_extrinsics(color)
+        if camera == HAND_CAMERA:
+            state = call_sdk("get_robot_state", self.clients.state.get_robot_state)
+            self._T_hand_camera = hand_camera_extrinsics(color, state)
         return frame
 
     def move_base(self, pose: SE2Pose, *, timeout_s: float = 30.0) -> InteractionOutcome:
@@ -181,9 +196,9 @@ class SpotRobot:
             max_linear_velocity_mps=cfg.base_max_linear_velocity_mps,
             max_angular_velocity_rps=cfg.base_max_angular_velocity_rps,
         )
-        step = CommandStep("move_base", cmd, ("mobility",), budget)
-        state, reason = self._runner.run(step, start + budget, stop_parts=("mobility",))
-        return self._outcome(state, reason, start)
+        step = CommandStep("move_base", cmd, ("mobility",), max(budget - cfg.feedback_slack_s, 0.0))
+        result = self._runner.run(step, start + budget, stop_parts=("mobility",))
+        return self._outcome(result.state, result.reason, start)
 
     def move_camera(
         self, T_world_camera: Transform, *, timeout_s: float = 10.0
@@ -212,28 +227,34 @@ class SpotRobot:
             duration_s=cfg.arm_move_duration_s,
             max_linear_velocity_mps=cfg.arm_max_linear_velocity_mps,
             max_angular_velocity_rps=cfg.arm_max_angular_velocity_rps,
-            wrist_to_tool_m=cfg.wrist_to_tool_m,
+            wrist_tform_hand_m=cfg.wrist_tform_hand_m,
         )
+        if cfg.body_assist:
+            cmd = with_body_assist(cmd)
         step = CommandStep("move_camera", cmd, ("arm_cartesian",), cfg.arm_move_duration_s)
-        state, reason = self._runner.run(step, start + budget, stop_parts=("arm",))
-        return self._outcome(state, reason, start)
+        result = self._runner.run(step, start + budget, stop_parts=("arm",))
+        return self._outcome(result.state, result.reason, start)
 
     def execute(
         self, primitive: MotionPrimitive, *, at: ElementPose, timeout_s: float = 15.0
     ) -> InteractionOutcome:
-        """Push, turn or toggle the element at ``at`` (see :func:`plan_primitive`).
+        """Push, turn, toggle, pull (drawer) or swing (door) the element at ``at``.
 
-        Before anything moves, every planned tool pose is checked against the reach shell; if
-        one is outside, the outcome is ``UNREACHABLE``. When a step fails after the tool touched
-        the element, the adapter re-opens the claw (turns) and retreats before returning the
-        failing step's outcome.
+        See :func:`plan_primitive`. Before anything moves, every planned tool pose is checked
+        against the reach shell (``UNREACHABLE``) and the plan's nominal duration against
+        ``timeout_s`` (``TIMEOUT``, nothing moved). Each command then runs within its own
+        budget (its duration plus ``feedback_slack_s``). Impedance feedback decides contact: a
+        press or turn that met no resistance is ``NO_EFFECT``, a turn that lost it or a grasp
+        that lost the handle ``CONTACT_LOST``. After a failure in contact the claw re-opens and
+        the tool retreats; after any failure the arm stows.
 
         Returns:
-            ``SUCCESS``, ``UNREACHABLE``, ``STALLED``, ``CANCELLED``, ``TIMEOUT`` or ``FAILED``
-            (unsupported primitive, e.g. a pull; or the robot froze).
+            ``SUCCESS``, ``UNREACHABLE``, ``NO_EFFECT``, ``CONTACT_LOST``, ``STALLED``,
+            ``CANCELLED``, ``TIMEOUT`` or ``FAILED`` (a translation along the surface).
 
         Raises:
-            RobotError: A lost connection or lease, or any other SDK error.
+            RobotError: A refused command, a lost lease, an e-stopped robot, a lost connection
+                (``failure`` says which), after a best-effort stop and stow.
         """
         start = self._clock()
         budget = check_positive("timeout_s", timeout_s)
@@ -241,10 +262,7 @@ class SpotRobot:
             plan = plan_primitive(primitive, at, self.config)
         except UnsupportedPrimitiveError as exc:
             return InteractionOutcome(OutcomeStatus.FAILED, str(exc), 0.0)
-        unreachable = self._reach_check(plan.targets)
-        if unreachable:
-            return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
-        return self._perform(plan, start, budget)
+        return self._checked_perform(plan, start, budget)
 
     def follow_trajectory(
         self, waypoints: Sequence[Transform], *, timeout_s: float = 30.0
@@ -268,29 +286,40 @@ class SpotRobot:
         start = self._clock()
         budget = check_positive("timeout_s", timeout_s)
         plan = plan_trajectory(waypoints, self.config)
-        unreachable = self._reach_check(plan.targets)
-        if unreachable:
-            return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
-        return self._perform(plan, start, budget)
+        return self._checked_perform(plan, start, budget)
 
     def stow(self) -> InteractionOutcome:
-        """Close the claw and stow the arm (one synchronized command).
+        """Close the claw and stow the arm (one synchronized command, ``stow_timeout_s``).
 
         Raises:
             RobotError: A lost connection or lease, or any other SDK error.
         """
         start = self._clock()
-        step = CommandStep(
-            "stow", build_stow_command(), ("arm_named", "gripper"), self.config.stow_timeout_s
-        )
-        state, reason = self._runner.run(
-            step, start + self.config.stow_timeout_s, stop_parts=("arm",)
-        )
-        return self._outcome(state, reason, start)
+        step = self._runner.stow_step()
+        result = self._runner.run(step, start + step.duration_s, stop_parts=("arm",))
+        return self._outcome(result.state, result.reason, start)
 
     # -- internals ----------------------------------------------------------------------------
+    def plan_budget_s(self, plan: PrimitivePlan) -> tuple[float, float]:
+        """A plan's nominal duration and its budget (each step's duration plus slack), seconds."""
+        steps = build_plan_commands(plan, self.config)
+        nominal = sum(st.duration_s for st in steps)
+        return nominal, sum(step_budget_s(st, self.config) for st in steps)
+
+    def _checked_perform(
+        self, plan: PrimitivePlan, start: float, timeout: float
+    ) -> InteractionOutcome:
+        unreachable = self._reach_check(plan.targets)
+        if unreachable:
+            return InteractionOutcome(OutcomeStatus.UNREACHABLE, unreachable, 0.0)
+        nominal, budget = self.plan_budget_s(plan)
+        if nominal > timeout:
+            why = f"the {plan.kind.value} needs {nominal:.1f} s > timeout {timeout:.1f} s; not started"
+            return InteractionOutcome(OutcomeStatus.TIMEOUT, why, 0.0)
+        return self._perform(plan, start, budget)
+
     def _perform(self, plan: PrimitivePlan, start: float, budget: float) -> InteractionOutcome:
-        """Run a plan's commands in order; back off after a failure in contact."""
+        """Run a plan's commands in order, each within its budget; back off after a failure."""
         state, reason = self._runner.run_plan(plan, start + budget)
         if state is StepState.DONE:
             logger.info("%s %r done in %.1f s", plan.kind.value, plan.label, self._clock() - start)
@@ -313,5 +342,7 @@ class SpotRobot:
     def _hand_camera_extrinsics(self) -> Transform:
         """``T_hand_camera``: from the last hand capture, else from one hand colour image."""
         if self._T_hand_camera is None:
-            self._T_hand_camera = read_hand_camera_extrinsics(self.clients.image, self.config)
+            self._T_hand_camera = read_hand_camera_extrinsics(
+                self.clients.image, self.clients.state, self.config
+            )
         return self._T_hand_camera

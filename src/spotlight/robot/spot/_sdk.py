@@ -14,7 +14,7 @@ from spotlight._typing import Mat4
 from spotlight.errors import RobotError, RobotFailure
 from spotlight.geometry import Transform, project_to_rotation
 
-__all__ = ["Sdk", "call_sdk", "sdk", "se3_pose_proto", "transform_from_se3_proto"]
+__all__ = ["Sdk", "call_sdk", "failure_of", "sdk", "se3_pose_proto", "transform_from_se3_proto"]
 
 _T = TypeVar("_T")
 
@@ -35,6 +35,9 @@ class Sdk:
     trajectory_pb2: Any
     frame_helpers: Any
     errors: tuple[type[BaseException], ...]
+    lease_errors: tuple[type[BaseException], ...] = ()
+    refused_errors: tuple[type[BaseException], ...] = ()
+    estop_errors: tuple[type[BaseException], ...] = ()
 
 
 @functools.cache
@@ -44,6 +47,7 @@ def sdk() -> Sdk:
     api = "bosdyn.api."
     exceptions = require("bosdyn.client.exceptions", extra="spot")
     lease = require("bosdyn.client.lease", extra="spot")
+    rc = require("bosdyn.client.robot_command", extra="spot")
     return Sdk(
         arm_command_pb2=require(api + "arm_command_pb2", extra="spot"),
         basic_command_pb2=require(api + "basic_command_pb2", extra="spot"),
@@ -57,7 +61,30 @@ def sdk() -> Sdk:
         trajectory_pb2=require(api + "trajectory_pb2", extra="spot"),
         frame_helpers=require("bosdyn.client.frame_helpers", extra="spot"),
         errors=(exceptions.Error, lease.Error),
+        lease_errors=(exceptions.LeaseUseError, lease.Error, lease.LeaseResponseError),
+        refused_errors=(
+            exceptions.InvalidRequestError,
+            rc.UnsupportedError,
+            rc.TooDistantError,
+            rc.UnknownFrameError,
+            rc.ExpiredError,
+            rc.DockedError,
+            rc.NoTimeSyncError,
+        ),
+        estop_errors=(rc.NotPoweredOnError, rc.BehaviorFaultError, rc.NotClearedError),
     )
+
+
+def failure_of(exc: BaseException) -> RobotFailure:
+    """The :class:`RobotFailure` an SDK exception stands for (``SDK`` when none fits)."""
+    s = sdk()
+    if isinstance(exc, s.lease_errors):
+        return RobotFailure.LEASE
+    if isinstance(exc, s.estop_errors):
+        return RobotFailure.ESTOPPED
+    if isinstance(exc, s.refused_errors):
+        return RobotFailure.REFUSED
+    return RobotFailure.SDK
 
 
 def call_sdk(what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
@@ -65,7 +92,7 @@ def call_sdk(what: str, fn: Callable[..., _T], *args: Any, **kwargs: Any) -> _T:
     try:
         return fn(*args, **kwargs)
     except sdk().errors as exc:
-        raise RobotError(f"{what}: {exc}", failure=RobotFailure.SDK) from exc
+        raise RobotError(f"{what}: {exc}", failure=failure_of(exc)) from exc
 
 
 def _quat_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
