@@ -38,16 +38,25 @@ class FakeCommandClient:
     """
 
     def __init__(
-        self, scripts: Sequence[Sequence[Any]], *, send_error: BaseException | None = None
+        self,
+        scripts: Sequence[Sequence[Any]],
+        *,
+        send_error: BaseException | None = None,
+        send_errors: dict[int, BaseException] | None = None,
     ):
         self.scripts = [list(s) for s in scripts]
         self.sent: list[tuple[Any, float | None]] = []
         self.polls: dict[int, int] = {}
         self.send_error = send_error
+        self.send_errors = dict(send_errors or {})  # 1-based send number -> error
+        self.attempts = 0
 
     def robot_command(self, command: Any, end_time_secs: float | None = None, **_: Any) -> int:
+        self.attempts += 1
         if self.send_error is not None:
             raise self.send_error
+        if self.attempts in self.send_errors:
+            raise self.send_errors[self.attempts]
         self.sent.append((command, end_time_secs))
         return len(self.sent)
 
@@ -70,6 +79,29 @@ class FakeStateClient:
     def get_robot_state(self, **_: Any) -> Any:
         self.calls += 1
         return self.state
+
+
+def kinds(sent: Sequence[tuple[Any, Any]]) -> list[str]:
+    """What each sent RobotCommand does: ``"move"``, ``"move+claw"``, ``"impedance"``,
+    ``"claw"``, ``"stow"``, ``"stop"``, ``"walk"``."""
+    out = []
+    for cmd, _ in sent:
+        sc = cmd.synchronized_command
+        arm = sc.arm_command.WhichOneof("command") if sc.HasField("arm_command") else None
+        claw = sc.HasField("gripper_command")
+        if arm == "arm_stop_command" or sc.mobility_command.WhichOneof("command") == "stop_request":
+            out.append("stop")
+        elif arm == "named_arm_position_command":
+            out.append("stow")
+        elif arm == "arm_cartesian_command":
+            out.append("move+claw" if claw else "move")
+        elif arm == "arm_impedance_command":
+            out.append("impedance")
+        elif claw:
+            out.append("claw")
+        else:
+            out.append("walk")
+    return out
 
 
 class FakeImageClient:
@@ -104,22 +136,47 @@ def make_snapshot(
     return snap
 
 
-def robot_state(T_world_body: Transform, world: str = "vision") -> Any:
+T_BODY_WR1 = np.array(
+    [[1.0, 0.0, 0.0, 0.55], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.35], [0.0, 0.0, 0.0, 1.0]]
+)
+T_WR1_HAND = np.array(
+    [[1.0, 0.0, 0.0, 0.19557], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
+
+
+def robot_state(
+    T_world_body: Transform, world: str = "vision", *, holding: bool | None = None
+) -> Any:
+    """A RobotState shaped as a Spot sends it: ``body`` the root, the world frame, the wrist and
+    ``hand`` below it; ``holding`` sets ``manipulator_state.is_gripper_holding_item``."""
     from bosdyn.api import robot_state_pb2
 
     state = robot_state_pb2.RobotState()
     state.kinematic_state.transforms_snapshot.CopyFrom(
-        make_snapshot({"body": (world, T_world_body)}, root=world)
+        make_snapshot(
+            {
+                world: ("body", T_world_body.inverse()),
+                "arm0.link_wr1": ("body", T_BODY_WR1),
+                "hand": ("arm0.link_wr1", T_WR1_HAND),
+            },
+            root="body",
+        )
     )
+    if holding is not None:
+        state.manipulator_state.is_gripper_holding_item = holding
     return state
 
 
 def feedback(part: str, name: str = "", *, generic: str = "", **extra: Any) -> Any:
-    """A RobotCommandFeedbackResponse with one part set.
+    """A RobotCommandFeedbackResponse with one or more parts set.
 
-    ``part``: mobility | arm_cartesian | arm_impedance | arm_named | gripper | stow.
+    ``part``: mobility | arm_cartesian | arm_impedance | arm_named | gripper | stow, or several
+    joined by ``+`` (``"arm_cartesian+gripper"``: a move with the claw in one command; ``name``
+    goes to the arm part, ``gripper=`` to the claw).
     ``name``: the part's specific status enum name; ``generic``: a RobotCommandFeedbackStatus
     name for the part's ``status`` field (default STATUS_PROCESSING).
+    ``force``: impedance measured force along tool x (N); ``tracking``: tool x in the
+    desired-tool frame (m).
     """
     from bosdyn.api import (
         arm_command_pb2,
@@ -131,7 +188,8 @@ def feedback(part: str, name: str = "", *, generic: str = "", **extra: Any) -> A
     gen = basic_command_pb2.RobotCommandFeedbackStatus.Status.Value(generic or "STATUS_PROCESSING")
     resp = robot_command_pb2.RobotCommandFeedbackResponse()
     sf = resp.feedback.synchronized_feedback
-    if part == "mobility":
+    parts = part.split("+")
+    if "mobility" in parts:
         cls = basic_command_pb2.SE2TrajectoryCommand.Feedback
         mf = sf.mobility_command_feedback
         mf.status = gen
@@ -143,27 +201,37 @@ def feedback(part: str, name: str = "", *, generic: str = "", **extra: Any) -> A
         fb.final_goal_status = cls.FinalGoalStatus.Value(
             extra.get("final", "FINAL_GOAL_STATUS_IN_PROGRESS")
         )
-        return resp
-    if part in ("gripper", "stow"):
+    if "gripper" in parts or "stow" in parts:
         gf = sf.gripper_command_feedback
         gf.status = gen
         cls_g = gripper_command_pb2.ClawGripperCommand.Feedback
+        only = parts == ["gripper"]
         gf.claw_gripper_feedback.status = cls_g.Status.Value(
-            extra.get("gripper", name if part == "gripper" and name else "STATUS_AT_GOAL")
+            extra.get("gripper", name if only and name else "STATUS_AT_GOAL")
         )
-        if part == "gripper":
-            return resp
+    arm = [p for p in parts if p not in ("mobility", "gripper")]
+    if not arm:
+        return resp
     af = sf.arm_command_feedback
     af.status = gen
-    if part == "arm_cartesian":
+    kind = arm[0]
+    if kind == "arm_cartesian":
         af.arm_cartesian_feedback.status = (
             arm_command_pb2.ArmCartesianCommand.Feedback.Status.Value(name or "STATUS_IN_PROGRESS")
         )
-    elif part == "arm_impedance":
-        af.arm_impedance_feedback.status = (
-            arm_command_pb2.ArmImpedanceCommand.Feedback.Status.Value(name or "STATUS_IN_PROGRESS")
+    elif kind == "arm_impedance":
+        imp = af.arm_impedance_feedback
+        imp.status = arm_command_pb2.ArmImpedanceCommand.Feedback.Status.Value(
+            name or "STATUS_IN_PROGRESS"
         )
-    elif part in ("arm_named", "stow"):
+        imp.total_measured_wrench_at_tool_in_desired_tool.force.x = extra.get("force", 0.0)
+        if "tracking" in extra:
+            T = np.eye(4)
+            T[0, 3] = extra["tracking"]
+            imp.transforms_snapshot.CopyFrom(
+                make_snapshot({"desired_tool": ("vision", np.eye(4)), "tool": ("desired_tool", T)})
+            )
+    elif kind in ("arm_named", "stow"):
         af.named_arm_position_feedback.status = (
             arm_command_pb2.NamedArmPositionsCommand.Feedback.Status.Value(
                 name or "STATUS_IN_PROGRESS"

@@ -24,23 +24,35 @@ from .conftest import make_snapshot
 
 H, W = 48, 64
 SENSOR = "hand_color_image_sensor"
+WR1 = "arm0.link_wr1"
+# A robot-shaped tree: ``body`` is the root, odom and vision hang below it, and the image chains
+# its sensor to the wrist link; no ``hand`` node (only the robot-state snapshot has one).
 T_VISION_BODY = Transform.from_rt(rotation_about_axis([0, 0, 1], 0.4), [2.0, 1.0, 0.5])
-T_BODY_HAND = Transform.from_rt(np.eye(3), [0.7, 0.0, 0.3])
-T_HAND_SENSOR = Transform.from_rt(
-    np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]), [0.02, 0.0, 0.01]
-)
 T_VISION_ODOM = Transform.from_rt(rotation_about_axis([0, 0, 1], -0.2), [0.3, -0.1, 0.0])
+T_BODY_WR1 = Transform.from_rt(rotation_about_axis([0, 1, 0], 0.3), [0.5, 0.05, 0.3])
+T_WR1_HAND = Transform.from_rt(np.eye(3), [0.19557, 0.0, 0.0])
+T_WR1_SENSOR = Transform.from_rt(
+    np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]), [0.215, 0.0, 0.01]
+)
+T_HAND_SENSOR = T_WR1_HAND.inverse() @ T_WR1_SENSOR  # the composed truth
+T_BODY_HAND = T_BODY_WR1 @ T_WR1_HAND
+
+
+def _body_edges() -> dict:
+    return {
+        "vision": ("body", T_VISION_BODY.inverse()),
+        "odom": ("body", (T_VISION_ODOM.inverse() @ T_VISION_BODY).inverse()),
+        WR1: ("body", T_BODY_WR1),
+    }
 
 
 def _snapshot():
-    return make_snapshot(
-        {
-            "odom": ("vision", T_VISION_ODOM),
-            "body": ("vision", T_VISION_BODY),
-            "hand": ("body", T_BODY_HAND),
-            SENSOR: ("hand", T_HAND_SENSOR),
-        }
-    )
+    return make_snapshot({**_body_edges(), SENSOR: (WR1, T_WR1_SENSOR)}, root="body")
+
+
+def state_snapshot():
+    """The robot-state snapshot of the same instant: ``hand`` below the wrist."""
+    return make_snapshot({**_body_edges(), "hand": (WR1, T_WR1_HAND)}, root="body")
 
 
 def _source(name: str, *, fx=50.0, fy=51.0, cx=31.5, cy=23.5, depth_scale=0.0, model="pinhole"):
@@ -120,7 +132,7 @@ def test_frame_from_responses(fmt: str, rng: np.random.Generator) -> None:
     assert not frame.valid_depth()[0, 0]
     K = frame.intrinsics
     assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (50.0, 51.0, 31.5, 23.5, W, H)
-    expected = T_VISION_BODY.matrix @ T_BODY_HAND.matrix @ T_HAND_SENSOR.matrix
+    expected = T_VISION_BODY.matrix @ T_BODY_WR1.matrix @ T_WR1_SENSOR.matrix
     np.testing.assert_allclose(frame.T_world_camera.matrix, expected, atol=1e-9)
     assert frame.timestamp == pytest.approx(1700000000.25)
 
@@ -133,8 +145,8 @@ def test_world_frame_odom(rng: np.random.Generator) -> None:
     expected = (
         T_VISION_ODOM.inverse().matrix
         @ T_VISION_BODY.matrix
-        @ T_BODY_HAND.matrix
-        @ T_HAND_SENSOR.matrix
+        @ T_BODY_WR1.matrix
+        @ T_WR1_SENSOR.matrix
     )
     np.testing.assert_allclose(frame.T_world_camera.matrix, expected, atol=1e-9)
 
@@ -173,7 +185,7 @@ def test_bad_responses_raise_robot_error(rng: np.random.Generator) -> None:
     bad.status = image_pb2.ImageResponse.STATUS_UNKNOWN_CAMERA
     with pytest.raises(RobotError) as err:
         frame_from_image_responses(bad, depth_response(depth))
-    assert err.value.failure is RobotFailure.SOURCE_STATUS
+    assert err.value.failure is RobotFailure.NOT_CONFIGURED
     with pytest.raises(RobotError) as err:
         frame_from_image_responses(color_response(rgb), depth_response(depth[:, :-2].copy()))
     assert err.value.failure is RobotFailure.UNREGISTERED_DEPTH
