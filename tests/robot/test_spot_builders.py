@@ -239,27 +239,31 @@ def test_push_commands() -> None:
     p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center)
     cfg = SpotConfig(world_frame="odom")
     steps = build_primitive_commands(p, WALL, cfg)
-    assert [s.name for s in steps] == ["open", "approach", "press", "retreat"]
+    assert [s.name for s in steps] == ["approach", "press", "retreat"]
     assert [s.parts for s in steps] == [
-        ("gripper",),
-        ("arm_cartesian",),
+        ("arm_cartesian", "gripper"),
         ("arm_impedance",),
         ("arm_cartesian",),
     ]
+    assert steps[0].duration_s == pytest.approx(cfg.gripper_duration_s)  # the claw is slower
     claw = steps[0].command.synchronized_command.gripper_command.claw_gripper_command
     assert claw.trajectory.points[0].point == pytest.approx(CLAW_OPEN_ANGLE_RAD)
-    press = steps[2].command.synchronized_command.arm_command.arm_impedance_command
+    press = steps[1].command.synchronized_command.arm_command.arm_impedance_command
     assert press.root_frame_name == "odom"
-    assert press.feed_forward_wrench_at_tool_in_desired_tool.force.x == 8.0
-    assert list(press.diagonal_stiffness_matrix.values) == list(cfg.stiffness)
+    ff = press.feed_forward_wrench_at_tool_in_desired_tool.force.x
+    k = list(press.diagonal_stiffness_matrix.values)
+    assert k == [cfg.push_stiffness_n_per_m, *cfg.stiffness[1:]]
+    assert ff + k[0] * cfg.push_depth_m == pytest.approx(8.0)  # the paper's force at the surface
     assert press.max_force_mag.value == cfg.max_force_n
+    tool = press.wrist_tform_tool.position
+    assert (tool.x, tool.y, tool.z) == pytest.approx(cfg.wrist_tform_tool_m)
     target = _T(press.task_tform_desired_tool.points[0].pose)
     np.testing.assert_allclose(target[:3, 3], [1.04, 0.0, 1.0], atol=1e-9)
     np.testing.assert_allclose(target[:3, 0], [1.0, 0.0, 0.0], atol=1e-9)  # tool x into the wall
     assert press.task_tform_desired_tool.points[0].time_since_reference.seconds == 6
-    assert steps[2].stall_ok
-    assert steps[2].contact
-    retreat = steps[3].command.synchronized_command.arm_command.arm_cartesian_command
+    assert steps[1].stall_ok
+    assert steps[1].contact
+    retreat = steps[2].command.synchronized_command.arm_command.arm_cartesian_command
     np.testing.assert_allclose(
         _T(retreat.pose_trajectory_in_task.points[0].pose)[:3, 3], [0.9, 0, 1], atol=1e-9
     )
@@ -267,24 +271,25 @@ def test_push_commands() -> None:
 
 def test_turn_commands() -> None:
     p = MotionPrimitive(MotionType.ROTATION, WALL.normal, WALL.center)
-    steps = build_primitive_commands(p, WALL, SpotConfig(press_stall_is_contact=True))
-    assert [s.name for s in steps] == ["approach", "close", "turn", "open", "retreat"]
-    close = steps[1].command.synchronized_command.gripper_command.claw_gripper_command
+    steps = build_primitive_commands(p, WALL, SpotConfig())
+    assert [s.name for s in steps] == ["approach", "turn", "retreat"]
+    close = steps[0].command.synchronized_command.gripper_command.claw_gripper_command
     assert close.trajectory.points[0].point == 0.0
     assert close.maximum_open_close_velocity.value == 0.75
-    turn = steps[2].command.synchronized_command.arm_command.arm_impedance_command
+    turn = steps[1].command.synchronized_command.arm_command.arm_impedance_command
     a, b = (_T(pt.pose) for pt in turn.task_tform_desired_tool.points)
     rel = a[:3, :3].T @ b[:3, :3]
     assert math.degrees(math.acos((np.trace(rel) - 1) / 2)) == pytest.approx(70.0)
+    assert rel[2, 1] > 0.9  # +70° about tool x: y turns into z
     w = turn.feed_forward_wrench_at_tool_in_desired_tool
     assert (w.force.x, w.torque.x) == (0.0, 0.0)
-    assert not steps[2].stall_ok  # only presses may stall against the surface
+    assert steps[1].stall_ok  # the knob stops the fist short of its target; contact decides
 
 
 def test_toggle_commands() -> None:
     p = MotionPrimitive(MotionType.ROTATION, [0.0, 1.0, 0.0], WALL.center)
     steps = build_primitive_commands(p, WALL)
-    assert [s.name for s in steps] == ["close", "approach", "contact", "sweep", "retreat"]
-    sweep = steps[3].command.synchronized_command.arm_command.arm_impedance_command
+    assert [s.name for s in steps] == ["approach", "contact", "sweep", "retreat"]
+    sweep = steps[2].command.synchronized_command.arm_command.arm_impedance_command
     assert len(sweep.task_tform_desired_tool.points) == 4
     assert _which_arm(steps[1].command) == "arm_cartesian_command"

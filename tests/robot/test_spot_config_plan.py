@@ -14,9 +14,11 @@ from hypothesis import strategies as st
 
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import Transform
+from spotlight.robot import HAND_CAMERA
 from spotlight.robot.spot import (
     FORCE_CAP_N,
     SDK_DEFAULT_MAX_FORCE_N,
+    WRIST_TFORM_JAW_TIP_M,
     PrimitiveKind,
     SpotConfig,
     StepKind,
@@ -39,8 +41,8 @@ def test_defaults_follow_the_authors() -> None:
     assert c.push_force_n == 8.0
     assert (c.push_approach_m, c.push_depth_m, c.push_retreat_m) == (0.05, 0.04, 0.10)
     assert (c.turn_approach_m, c.turn_angle_deg, c.turn_retreat_m) == (0.045, 70.0, 0.15)
-    assert c.cameras["hand"].color == "hand_color_image"
-    assert c.cameras["hand"].depth == "hand_depth_in_hand_color_frame"
+    assert c.cameras[HAND_CAMERA].color == "hand_color_image"
+    assert c.cameras[HAND_CAMERA].depth == "hand_depth_in_hand_color_frame"
     assert c.world_frame == "vision"
     assert FORCE_CAP_N <= SDK_DEFAULT_MAX_FORCE_N / 2
     assert c.max_force_n <= FORCE_CAP_N
@@ -63,7 +65,9 @@ def test_defaults_follow_the_authors() -> None:
         ({"feedback_period_s": -1.0}, "feedback_period_s"),
         ({"min_reach_m": 0.9}, "min_reach_m"),
         ({"cameras": {}}, "cameras"),
-        ({"cameras": {"hand": {"color": "", "depth": "d"}}}, "cameras.hand"),
+        ({"cameras": {HAND_CAMERA: {"color": "", "depth": "d"}}}, f"cameras.{HAND_CAMERA}"),
+        ({"cameras": {"hand": {"color": "c", "depth": "d"}}}, "cameras"),  # no hand_camera
+        ({"push_stiffness_n_per_m": 300.0}, "push_stiffness_n_per_m"),  # 12 N > 8 N at 4 cm
         ({"not_a_field": 1}, "not_a_field"),
     ],
     ids=lambda v: v if isinstance(v, str) else None,
@@ -137,20 +141,20 @@ def test_push_plan_matches_the_authors_sequence() -> None:
     p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center, label="top push")
     plan = plan_primitive(p, WALL)
     assert plan.kind is PrimitiveKind.PUSH
+    assert plan.tool == "tip"  # the lower jaw's tip touches the switch
     kinds = [(s.kind, s.name) for s in plan.steps]
     assert kinds == [
-        (StepKind.GRIPPER, "open"),
         (StepKind.MOVE, "approach"),
         (StepKind.IMPEDANCE, "press"),
         (StepKind.MOVE, "retreat"),
     ]
-    open_, approach, press, retreat = plan.steps
-    assert open_.open_fraction == 1.0
+    approach, press, retreat = plan.steps
+    assert approach.gripper == 1.0  # the claw opens during the approach (one command)
     np.testing.assert_allclose(approach.poses[0].translation, [0.95, 0.0, 1.0], atol=1e-12)
     np.testing.assert_allclose(press.poses[0].translation, [1.04, 0.0, 1.0], atol=1e-12)
     np.testing.assert_allclose(retreat.poses[0].translation, [0.90, 0.0, 1.0], atol=1e-12)
-    assert press.wrench == (8.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert press.times_s == (6.0,)
+    assert press.check == "press"
     for step in (approach, press, retreat):
         np.testing.assert_allclose(_x_axes(step.poses[0]), [1.0, 0.0, 0.0], atol=1e-12)
         np.testing.assert_allclose(step.poses[0].rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
@@ -159,34 +163,63 @@ def test_push_plan_matches_the_authors_sequence() -> None:
     assert plan.label == "top push"
 
 
+def test_the_press_holds_the_papers_8_n_without_spring_stretch_reaching_the_cap() -> None:
+    c = SpotConfig()
+    plan = plan_primitive(
+        MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center), WALL, c
+    )
+    press = plan.steps[1]
+    k_x = press.push_stiffness
+    assert k_x == c.push_stiffness_n_per_m
+    # With the jaw tip on the estimated surface: feed-forward + spring pull = 8 N (the paper's).
+    depth = float(np.linalg.norm(press.poses[0].translation - WALL.center))
+    assert press.wrench[0] + k_x * depth == pytest.approx(8.0, abs=1e-9)
+    assert press.wrench[1:] == (0.0,) * 5
+    # A wall 2 cm nearer than estimated (a pose error) still presses far below the 20 N cap.
+    assert press.wrench[0] + k_x * (depth + 0.02) < 0.6 * c.max_force_n
+    # The old hand-frame tool 4 cm behind the jaw tip with the full 200 N/m spring hit the cap.
+    assert 8.0 + c.stiffness[0] * (depth + 0.04) > c.max_force_n - 1e-9
+
+
+def test_the_tool_frame_is_the_jaw_tip_from_the_sdk_example() -> None:
+    c = SpotConfig()
+    assert c.wrist_tform_tool_m == WRIST_TFORM_JAW_TIP_M == (0.23589, 0.0, -0.03943)
+    forward = c.wrist_tform_tool_m[0] - c.wrist_tform_hand_m[0]
+    assert forward == pytest.approx(0.0403, abs=1e-4)  # ~4 cm ahead of the hand frame
+    assert c.wrist_tform_tool_m[2] == pytest.approx(-0.039, abs=1e-3)  # 3.9 cm lower
+    assert c.contact_offset_z_m == 0.0
+
+
 def test_push_at_an_offset_origin_and_z_offset() -> None:
     # A rocker/toggle half or a multi-gang button: the primitive origin is the contact point.
     origin = WALL.center + np.array([0.0, 0.0, 0.015])
     p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, origin, label="toggle top")
     plan = plan_primitive(p, WALL, SpotConfig(contact_offset_z_m=0.045))
-    press = plan.steps[2]
+    press = plan.steps[1]
     np.testing.assert_allclose(press.poses[0].translation, [1.04, 0.0, 1.06], atol=1e-12)
 
 
-def test_turn_plan_rolls_about_the_axis_through_the_knob() -> None:
-    p = MotionPrimitive(MotionType.ROTATION, WALL.normal, WALL.center, label="turn")
-    plan = plan_primitive(p, WALL)
+@pytest.mark.parametrize("axis_sign", [1.0, -1.0], ids=["axis=+n", "axis=-n"])
+def test_turn_is_plus_70_degrees_about_the_approach_axis(axis_sign: float) -> None:
+    p = MotionPrimitive(MotionType.ROTATION, axis_sign * WALL.normal, WALL.center, label="turn")
+    c = SpotConfig()
+    plan = plan_primitive(p, WALL, c)
     assert plan.kind is PrimitiveKind.TURN
-    assert plan.reopen_gripper
-    names = [s.name for s in plan.steps]
-    assert names == ["approach", "close", "turn", "open", "retreat"]
-    approach, close, turn, open_, retreat = plan.steps
-    assert close.open_fraction == 0.0
-    assert open_.open_fraction == 1.0
+    assert [s.name for s in plan.steps] == ["approach", "turn", "retreat"]
+    approach, turn, retreat = plan.steps
+    assert approach.gripper == 0.0  # a fist, as the authors closed the claw in front
+    assert turn.check == "turn"
     np.testing.assert_allclose(approach.poses[0].translation, [0.955, 0.0, 1.0], atol=1e-12)
     grip, turned = turn.poses
-    np.testing.assert_allclose(grip.translation, WALL.center, atol=1e-12)
-    np.testing.assert_allclose(turned.translation, WALL.center, atol=1e-12)
-    # Relative rotation grip → turned is 70° about the tool x axis (= -normal = -axis).
-    R_rel = grip.rotation.T @ turned.rotation
-    angle = math.degrees(math.acos((np.trace(R_rel) - 1) / 2))
-    assert angle == pytest.approx(70.0)
-    np.testing.assert_allclose(R_rel[:, 0], [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(grip.translation, [1.0 + c.turn_depth_m, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(turned.translation, grip.translation, atol=1e-12)
+    # grip → turned is exactly R_x(+70°) in the tool frame, tool x = the approach axis (-normal).
+    np.testing.assert_allclose(grip.rotation[:, 0], -WALL.normal, atol=1e-12)
+    a = math.radians(70.0)
+    Rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    np.testing.assert_allclose(grip.rotation.T @ turned.rotation, Rx, atol=1e-12)
+    # Seen from the robot (looking along +x), tool z (up) turns towards world -y: clockwise.
+    assert turned.rotation[1, 2] < -0.9
     np.testing.assert_allclose(retreat.poses[0].translation, [0.85, 0.0, 1.0], atol=1e-12)
     assert turn.times_s[-1] == 6.0
 
@@ -203,7 +236,7 @@ def test_toggle_plan_sweeps_about_the_in_plane_axis() -> None:
     for T in sweep.poses:  # every sweep pose stays on the lever-tip circle around the pivot
         assert np.linalg.norm(T.translation - WALL.center) == pytest.approx(r)
         assert T.translation[1] == pytest.approx(0.0)
-    first = plan.steps[2].poses[0].translation - WALL.center
+    first = plan.steps[1].poses[0].translation - WALL.center
     last = sweep.poses[-1].translation - WALL.center
     angle = math.acos(np.clip(first @ last / (r * r), -1, 1))
     assert angle == pytest.approx(total)
@@ -211,10 +244,24 @@ def test_toggle_plan_sweeps_about_the_in_plane_axis() -> None:
     assert list(sweep.times_s) == sorted(sweep.times_s)
 
 
-def test_pull_is_unsupported_and_types_are_checked() -> None:
+def test_pulls_are_planned_and_types_are_checked() -> None:
     pull = MotionPrimitive(MotionType.TRANSLATION, -WALL.normal, WALL.center)
+    plan = plan_primitive(pull, WALL)
+    assert plan.kind is PrimitiveKind.PULL
+    assert plan.tool == "hand"
+    assert [s.name for s in plan.steps] == [
+        "approach",
+        "reach",
+        "grasp",
+        "drag",
+        "release",
+        "retreat",
+    ]
+    swing = MotionPrimitive(MotionType.ROTATION, [0.0, 0.0, 1.0], [1.0, -0.6, 1.0])
+    assert classify_primitive(swing, WALL) is PrimitiveKind.SWING
+    slide = MotionPrimitive(MotionType.TRANSLATION, [0.0, 1.0, 0.0], WALL.center)
     with pytest.raises(UnsupportedPrimitiveError) as err:
-        plan_primitive(pull, WALL)
+        plan_primitive(slide, WALL)
     assert err.value.argument == "primitive"
     with pytest.raises(InvalidInputError) as err:
         plan_primitive("push", WALL)  # type: ignore[arg-type]
