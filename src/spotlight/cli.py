@@ -1,4 +1,4 @@
-"""The ``spotlight`` command: ``demo``, ``eval``, ``detect``, ``refine``, ``train``, ``val``, ``export``.
+"""The ``spotlight`` command: ``demo``, ``eval``, ``detect``, ``refine``, ``train``, ``val``, ``export``, ``spot check``.
 
 User errors (bad arguments, missing files, invalid configs) exit with status 2 and a one-line
 message; everything else is a bug and keeps its traceback.
@@ -10,7 +10,7 @@ import argparse
 import json
 import logging
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -168,6 +168,121 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- spot check ----------------------------------------------------------------------------------
+class _NoVLM:
+    """The check never asks a VLM; ``Pipeline.observe`` does not either."""
+
+    def complete(
+        self, prompt: str, images: Sequence[Any], *, schema: Mapping[str, Any] | None = None
+    ) -> str:
+        raise SpotlightError("spot check does not use a VLM")
+
+
+def _spot_credentials() -> tuple[str, str]:
+    import os
+
+    user = os.environ.get("BOSDYN_CLIENT_USERNAME", "")
+    password = os.environ.get("BOSDYN_CLIENT_PASSWORD", "")
+    if not user or not password:
+        raise SpotlightError("set BOSDYN_CLIENT_USERNAME and BOSDYN_CLIENT_PASSWORD")
+    return user, password
+
+
+def _write_frame(out: Path, frame: Any, spot: Any) -> None:
+    """``hand_rgb.png``, ``hand_depth_mm.png`` (uint16 mm) and ``hand_frame.json``."""
+    import cv2
+    import numpy as np
+
+    out.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out / "hand_rgb.png"), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
+    depth_mm = np.nan_to_num(frame.depth * 1000.0).clip(0, 65535).astype(np.uint16)
+    cv2.imwrite(str(out / "hand_depth_mm.png"), depth_mm)
+    K = frame.intrinsics
+    record = {
+        "world_frame": spot.config.world_frame,
+        "intrinsics": {
+            "fx": K.fx,
+            "fy": K.fy,
+            "cx": K.cx,
+            "cy": K.cy,
+            "width": K.width,
+            "height": K.height,
+        },
+        "T_world_camera": frame.T_world_camera.matrix.tolist(),
+        "T_hand_camera": None if spot.T_hand_camera is None else spot.T_hand_camera.matrix.tolist(),
+        "timestamp": frame.timestamp,
+    }
+    (out / "hand_frame.json").write_text(json.dumps(record, indent=2))
+
+
+def _spot_pose(frame: Any, args: argparse.Namespace) -> list[dict[str, Any]]:
+    """Detect switches in the frame and estimate each one's pose (``Pipeline.observe``)."""
+    from spotlight.pipeline import Pipeline, PipelineConfig
+
+    pipe = Pipeline(PipelineConfig(), _load_detector(args.weights), _NoVLM())
+    _, candidates = pipe.observe(frame)
+    return [
+        {
+            "label": c.detection.label,
+            "score": round(c.detection.score, 4),
+            "box": c.bbox.xyxy().round(1).tolist(),
+            "center": c.pose.center.round(4).tolist(),
+            "normal": c.pose.normal.round(4).tolist(),
+        }
+        for c in candidates
+    ]
+
+
+def _spot_move(robot: Any, spot: Any) -> None:
+    """With ``--move``: take the lease, power on, stand, stow the arm, sit and power off."""
+    from bosdyn.client.lease import LeaseClient, LeaseKeepAlive
+    from bosdyn.client.robot_command import RobotCommandClient, blocking_stand
+
+    lease_client = robot.ensure_client(LeaseClient.default_service_name)
+    with LeaseKeepAlive(lease_client, must_acquire=True, return_at_exit=True):
+        robot.power_on(timeout_sec=20)
+        blocking_stand(robot.ensure_client(RobotCommandClient.default_service_name), timeout_sec=10)
+        print(f"stand: ok; stow: {spot.stow().status.value}")
+        robot.power_off(cut_immediately=False, timeout_sec=20)
+        print("powered off")
+
+
+def _cmd_spot_check(args: argparse.Namespace) -> int:
+    from spotlight.robot import HAND_CAMERA
+    from spotlight.robot.spot import SpotClients, SpotConfig, SpotRobot, connect_spot
+
+    config = SpotConfig.from_file(args.config) if args.config else SpotConfig()
+    user, password = _spot_credentials()
+    cert = Path(args.cert).read_bytes() if args.cert else None
+    robot = connect_spot(args.hostname, username=user, password=password, port=args.port, cert=cert)
+    print(f"authenticated to {args.hostname}; time sync established")
+    spot = SpotRobot(config, SpotClients.from_robot(robot))
+    names = sorted(src.name for src in spot.clients.image.list_image_sources())
+    print(f"image sources ({len(names)}): {', '.join(names)}")
+    wanted = config.cameras[HAND_CAMERA]
+    missing = [n for n in (wanted.color, wanted.depth) if n not in names]
+    if missing:
+        raise SpotlightError(f"the robot has no image source {missing}; is an arm attached?")
+    frame = spot.capture(HAND_CAMERA)
+    out = Path(args.out)
+    _write_frame(out, frame, spot)
+    print(f"hand frame {frame.intrinsics.width}x{frame.intrinsics.height} written to {out}")
+    if not args.no_detect:
+        poses = _spot_pose(frame, args)
+        (out / "switches.json").write_text(json.dumps(poses, indent=2))
+        for p in poses:
+            print(
+                f"switch {p['label']} at {p['center']} normal {p['normal']} ({config.world_frame})"
+            )
+        if not poses:
+            print("no switch in view")
+    if args.move:
+        _spot_move(robot, spot)
+    else:
+        print("moved nothing (pass --move to stand, stow the arm and power off)")
+    return 0
+
+
 # -- parser --------------------------------------------------------------------------------------
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -252,6 +367,24 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--weights", default=None)
     ex.add_argument("--imgsz", type=int, default=640)
     ex.set_defaults(handler=_cmd_export)
+
+    spot = sub.add_parser("spot", help="a Boston Dynamics Spot (extra 'spot')")
+    spot_sub = spot.add_subparsers(dest="spot_command", required=True)
+    chk = spot_sub.add_parser(
+        "check",
+        help="authenticate, time-sync, list cameras, capture one hand RGB-D frame, find switches",
+    )
+    chk.add_argument("--hostname", required=True, help="the robot's address")
+    chk.add_argument("--port", type=int, default=None, help="gRPC port (default: the SDK's 443)")
+    chk.add_argument("--cert", default=None, help="PEM root certificate (default: the SDK's)")
+    chk.add_argument("--config", default=None, help="SpotConfig .json/.yaml")
+    chk.add_argument("--out", default="spot-check", help="output folder (default: %(default)s)")
+    chk.add_argument("--weights", default=None, help="detector weights (default: packaged)")
+    chk.add_argument("--no-detect", action="store_true", help="skip detection and pose")
+    chk.add_argument(
+        "--move", action="store_true", help="take the lease, stand, stow the arm, power off"
+    )
+    chk.set_defaults(handler=_cmd_spot_check)
     return p
 
 

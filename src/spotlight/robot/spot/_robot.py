@@ -148,6 +148,11 @@ class SpotRobot:
         )
         self._T_hand_camera: Transform | None = None
 
+    @property
+    def T_hand_camera(self) -> Transform | None:
+        """``T_hand_camera`` from the last hand capture (``None`` before one)."""
+        return self._T_hand_camera
+
     # -- Robot verbs --------------------------------------------------------------------------
     def capture(self, camera: str) -> RGBDFrame:
         """Capture a registered RGB-D frame from a camera of ``config.cameras``.
