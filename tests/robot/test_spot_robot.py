@@ -21,7 +21,13 @@ from spotlight.articulated import (
 from spotlight.errors import InvalidInputError, RobotError, RobotFailure
 from spotlight.geometry import Transform, look_at
 from spotlight.robot import HAND_CAMERA, OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
-from spotlight.robot.spot import SpotClients, SpotConfig, SpotRobot
+from spotlight.robot.spot import (
+    SpotClients,
+    SpotConfig,
+    SpotRobot,
+    build_plan_commands,
+    plan_primitive,
+)
 from spotlight.robot.spot._sdk import transform_from_se3_proto
 from spotlight.types import ElementPose, MotionPrimitive, MotionType
 
@@ -216,8 +222,6 @@ def test_execute_complete(primitive, parts, clock: FakeClock) -> None:
 
 def _timed_script(robot: SpotRobot, primitive, done_of) -> list[list]:
     """Each command in progress for its own nominal duration, then done (a robot on time)."""
-    from spotlight.robot.spot import build_plan_commands, plan_primitive
-
     steps = build_plan_commands(plan_primitive(primitive, WALL, robot.config), robot.config)
     period = robot.config.feedback_period_s
     out = []
@@ -235,12 +239,8 @@ def test_a_primitive_on_time_fits_the_pipeline_budget(primitive, clock: FakeCloc
     t0 = clock.now
     out = robot.execute(primitive, at=WALL, timeout_s=15.0)  # Pipeline's default per motion
     assert out.status is OutcomeStatus.SUCCESS, out.reason
-    nominal, budget = robot.plan_budget_s(
-        __import__("spotlight.robot.spot", fromlist=["plan_primitive"]).plan_primitive(
-            primitive, WALL, robot.config
-        )
-    )
-    assert nominal <= 15.0 < budget + 10
+    nominal, budget = robot.plan_budget_s(plan_primitive(primitive, WALL, robot.config))
+    assert nominal <= 15.0 < budget  # the blanket 15 s would have cut the slack-padded plan
     assert clock.now - t0 == pytest.approx(nominal, abs=0.5)
 
 
