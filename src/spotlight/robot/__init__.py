@@ -1,8 +1,9 @@
 """The one small interface every robot implements, and the outcome of what it did.
 
 The camera vocabulary is one name: :data:`HAND_CAMERA`, what :class:`~spotlight.Pipeline` and
-:mod:`~spotlight.explore` capture from; every adapter maps it to its own source (the Spot
-adapter to the gripper camera).
+:mod:`~spotlight.explore` capture from; every adapter maps it to its own sources (the simulator
+to its hand camera, the Spot adapter to ``hand_color_image`` + ``hand_depth_in_hand_color_frame``)
+and answers any other name with an ``InvalidInputError`` listing the names it has.
 
 A robot is anything with these verbs (structural typing: no inheritance needed). The
 simulated robot (``spotlight.sim.SimulatedRobot``) and the Spot adapter
