@@ -187,10 +187,11 @@ class SpotRobot:
 
         Returns:
             ``SUCCESS`` at the goal (settled when ``base_require_settled``), ``STALLED`` when the
-            path is blocked, ``CANCELLED`` when overridden, ``TIMEOUT``, or ``FAILED``.
+            path is blocked (the base is then stopped: the robot would resume when the path
+            clears), ``CANCELLED`` when overridden, ``TIMEOUT`` (stopped), or ``FAILED``.
 
         Raises:
-            RobotError: A lost connection or lease, or any other SDK error (its message kept).
+            RobotError: ``LEASE``, ``ESTOPPED``, ``REFUSED`` or ``SDK`` (the SDK's message kept).
         """
         start = self._clock()
         budget = check_positive("timeout_s", timeout_s)
