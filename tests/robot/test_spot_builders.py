@@ -293,3 +293,31 @@ def test_toggle_commands() -> None:
     sweep = steps[2].command.synchronized_command.arm_command.arm_impedance_command
     assert len(sweep.task_tform_desired_tool.points) == 4
     assert _which_arm(steps[1].command) == "arm_cartesian_command"
+
+
+def test_the_lower_jaw_tip_lands_on_the_switch_centre() -> None:
+    """Where the physical jaw tip is when the press's desired tool pose meets the wall plane."""
+    from spotlight.robot.spot import WRIST_TFORM_JAW_TIP_M
+
+    p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center)
+    press = build_primitive_commands(p, WALL)[1]
+    imp = press.command.synchronized_command.arm_command.arm_impedance_command
+    tool = imp.wrist_tform_tool.position
+    wrist_T_tool = np.eye(4)
+    wrist_T_tool[:3, 3] = (tool.x, tool.y, tool.z)
+    T_tool = _T(imp.task_tform_desired_tool.points[0].pose)
+    T_wrist = T_tool @ np.linalg.inv(wrist_T_tool)
+    tip_in_wrist = np.array([*WRIST_TFORM_JAW_TIP_M, 1.0])
+    tip = (T_wrist @ tip_in_wrist)[:3]
+    direction = T_tool[:3, 0]  # the press moves the tip along tool x, into the wall
+    # The tip's path crosses the wall plane (x = 1) at the switch centre.
+    s = (WALL.center[0] - tip[0]) / direction[0]
+    landing = tip + s * direction
+    assert np.linalg.norm(landing - WALL.center) < 1e-9  # < 5 mm with room to spare
+    # With the hand frame as the tool (the old default) the jaw tip landed 3.9 cm low.
+    wrist_T_hand = np.eye(4)
+    wrist_T_hand[0, 3] = 0.19557
+    T_wrist_old = T_tool @ np.linalg.inv(wrist_T_hand)
+    tip_old = (T_wrist_old @ tip_in_wrist)[:3]
+    landing_old = tip_old + (WALL.center[0] - tip_old[0]) / direction[0] * direction
+    assert np.linalg.norm(landing_old - WALL.center) == pytest.approx(0.03943, abs=1e-6)
