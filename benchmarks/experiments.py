@@ -29,6 +29,7 @@ from spotlight.eval._experiments import PAPER_SUCCESS_RATES
 from spotlight.eval._noise import BoxNoise
 from spotlight.eval._report import format_table, save_figure
 from spotlight.pipeline import PipelineConfig
+from spotlight.robot import HAND_CAMERA
 
 
 def _paper_config() -> PipelineConfig:
@@ -134,7 +135,7 @@ def closeup_box_errors(seed: int = 0) -> dict[str, Any]:
         cand = Candidate(None, None, el.pose, max(el.plate_size), horizontal_fov(robot.intrinsics))  # type: ignore[arg-type]
         for T in pipe._viewpoints(cand):
             robot.move_camera(T)
-            frame = robot.capture("hand_camera")
+            frame = robot.capture(HAND_CAMERA)
             assert robot.last_render is not None
             truth = next(t for t in robot.last_render.truth if t.element_id == el.element_id)
             dets = pipe.detector.detect(frame.rgb, **pipe.config.detect.model_dump())

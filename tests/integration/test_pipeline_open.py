@@ -18,7 +18,7 @@ from spotlight.pipeline import (
     PipelineConfig,
     Stage,
 )
-from spotlight.robot import InteractionOutcome, OutcomeStatus
+from spotlight.robot import HAND_CAMERA, InteractionOutcome, OutcomeStatus
 from spotlight.types import ElementPose
 
 
@@ -101,7 +101,7 @@ def test_configs_reject_impossible_values(config, field: str, value: float) -> N
 
 def test_oracle_detects_only_the_last_capture(apartment) -> None:
     _, robot, _, pipe = apartment
-    robot.capture("hand_camera")
+    robot.capture(HAND_CAMERA)
     with pytest.raises(InvalidInputError) as err:
         pipe.articulated_detector.detect(np.zeros((4, 4, 3), np.uint8))
     assert err.value.argument == "rgb"

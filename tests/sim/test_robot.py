@@ -9,7 +9,7 @@ from spotlight import sim
 from spotlight.articulated import opening_trajectory
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at, orthonormal_basis
-from spotlight.robot import OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
+from spotlight.robot import HAND_CAMERA, OutcomeStatus, Robot, SE2Pose, SupportsTrajectory
 from spotlight.sim._articulation import true_articulation
 from spotlight.types import MotionPrimitive, MotionType
 
@@ -237,7 +237,7 @@ def test_localization_error_in_reported_pose() -> None:
         world, sim.SimulatedRobotConfig(localization_noise=0.02, heading_noise_deg=1.0), seed=3
     )
     assert robot.move_base(SE2Pose(1.0, 0.1, math.pi)).ok
-    frame = robot.capture("hand_camera")
+    frame = robot.capture(HAND_CAMERA)
     err = np.linalg.norm(frame.T_world_camera.translation - robot.true_T_world_camera.translation)
     assert 1e-4 < err < 0.2
     assert robot.base_pose == SE2Pose(1.0, 0.1, math.pi)

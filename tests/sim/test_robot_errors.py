@@ -11,7 +11,7 @@ import pytest
 from spotlight import sim
 from spotlight.errors import InvalidInputError
 from spotlight.geometry import look_at, orthonormal_basis
-from spotlight.robot import SE2Pose
+from spotlight.robot import HAND_CAMERA, SE2Pose
 from spotlight.types import MotionPrimitive, MotionType
 
 OFF: dict[str, Any] = {
@@ -129,7 +129,7 @@ def test_capture_renders_from_the_erroneous_camera(rig: sim.World) -> None:
     noisy = _robot(rig, seed=3, arm_position_noise=0.01, arm_rotation_noise_deg=1.0)
     for r in (ideal, noisy):
         assert r.move_camera(T).ok
-    f0, f1 = ideal.capture("hand_camera"), noisy.capture("hand_camera")
+    f0, f1 = ideal.capture(HAND_CAMERA), noisy.capture(HAND_CAMERA)
     np.testing.assert_allclose(f0.T_world_camera.matrix, f1.T_world_camera.matrix)
     # same reported pose, different true pose: the depth images differ beyond the noise
     valid = (f0.depth > 0) & (f1.depth > 0)

@@ -296,7 +296,7 @@ class SimulatedRobot:
         """Render the hand camera (from its true pose; the frame reports the believed one).
 
         Raises:
-            InvalidInputError: For a camera name other than ``"hand_camera"``.
+            InvalidInputError: For a camera name other than :data:`~spotlight.robot.HAND_CAMERA`.
         """
         _check_camera(camera)
         self.counters["capture"] += 1
