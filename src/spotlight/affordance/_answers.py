@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from typing import Any, Literal, TypeAlias, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_serializer, field_validator, model_validator
 
 __all__ = [
+    "AFFORDANCE_FIELDS",
     "ARRANGEMENTS",
     "CHANGES",
     "SWITCH_TYPES",
@@ -35,13 +36,18 @@ ARRANGEMENTS: tuple[str, ...] = get_args(Arrangement)
 SYMBOL_HINTS: tuple[str, ...] = get_args(SymbolHint)
 CHANGES: tuple[str, ...] = get_args(Change)
 
+#: The four answer fields of :class:`SwitchAffordance` (the names ``assumed`` may hold).
+AFFORDANCE_FIELDS: tuple[str, ...] = ("switch_type", "button_count", "arrangement", "symbol_hint")
 _MAX_BUTTONS = 4
+_NOT_IN_SCHEMA = ("assumed",)  # what the parser knows, not what a VLM is asked for
 
 
 def _inline_schema(model: type[BaseModel], name: str) -> dict[str, Any]:
     schema = model.model_json_schema()
     props: dict[str, Any] = {}
     for key, prop in schema["properties"].items():
+        if key in _NOT_IN_SCHEMA:
+            continue
         clean = {k: v for k, v in prop.items() if k not in ("title", "default")}
         props[key] = clean
     return {
@@ -64,6 +70,10 @@ class SwitchAffordance(BaseModel):
             ``side_by_side`` (a horizontal row), ``stacked`` (one above the other) or ``grid`` (2×2).
         symbol_hint: What the symbols on the switch suggest: ``top_bottom`` (press the top or bottom
             half), ``left_right`` (left or right half), ``center`` (press the middle) or ``none``.
+        assumed: The fields the answer did not state, filled in by the parser's documented
+            defaults (see :func:`~spotlight.affordance.parse_affordance`): a subset of
+            :data:`AFFORDANCE_FIELDS`, empty when the answer stated everything. Not part of
+            :meth:`json_schema` (a VLM is not asked for it); serialised as a sorted list.
 
     Normalisation (so that equal meanings compare equal): one button implies ``single``;
     ``not_a_switch`` carries ``button_count=1, arrangement="single", symbol_hint="none"``. Several
@@ -85,6 +95,22 @@ class SwitchAffordance(BaseModel):
     symbol_hint: SymbolHint = Field(
         description="Where the symbols on the switch say to press (none if no symbols)."
     )
+    assumed: frozenset[str] = Field(
+        default=frozenset(),
+        description="Fields the answer left out, filled in by the parser's defaults.",
+    )
+
+    @field_validator("assumed")
+    @classmethod
+    def _known_fields(cls, value: frozenset[str]) -> frozenset[str]:
+        unknown = sorted(value - set(AFFORDANCE_FIELDS))
+        if unknown:
+            raise ValueError(f"assumed: unknown field(s) {unknown}; allowed {AFFORDANCE_FIELDS}")
+        return value
+
+    @field_serializer("assumed")
+    def _sorted_assumed(self, value: frozenset[str]) -> list[str]:
+        return sorted(value)
 
     @model_validator(mode="before")
     @classmethod
@@ -113,8 +139,9 @@ class SwitchAffordance(BaseModel):
         return _inline_schema(cls, "switch_affordance")
 
     def describe(self) -> str:
-        """A short human-readable summary, e.g. ``"push_button ×2 side_by_side, symbols none"``."""
-        return f"{self.switch_type} ×{self.button_count} {self.arrangement}, symbols {self.symbol_hint}"
+        """A short summary, e.g. ``"push_button ×2 side_by_side, symbols none (assumed: symbol_hint)"``."""
+        text = f"{self.switch_type} ×{self.button_count} {self.arrangement}, symbols {self.symbol_hint}"
+        return f"{text} (assumed: {', '.join(sorted(self.assumed))})" if self.assumed else text
 
 
 class StateChange(BaseModel):

@@ -28,7 +28,7 @@ import json
 import logging
 import re
 import reprlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from pydantic import ValidationError
@@ -54,7 +54,6 @@ _TAG_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123
 _brief = reprlib.Repr()
 _brief.maxstring = _brief.maxother = 80
 
-_GENERIC_BUTTON = re.compile(r"(?<![\w-])buttons?(?![\w-])")
 _FIELDS = ("switch_type", "button_count", "arrangement", "symbol_hint")
 _KEY_ALIASES: dict[str, str] = {}
 for _field, _names in {
@@ -285,6 +284,18 @@ def _json_candidates(text: str) -> Iterator[Any]:
             i = stripped.find("{", i + 1)
 
 
+_COUNT_KEY = re.compile(
+    r"(?:(?:number|no|num|count|quantity) of (?:[a-z]+ )?|how many )?"
+    r"(?:buttons?|rockers?|paddles?|levers?|toggles?|knobs?|dials?|gangs?|keys?|switches)"
+    r"(?: count| number| quantity)?"
+)
+_SYMBOL_KEY = re.compile(r"(?:[a-z]+ )?(?:symbols?|markings?|marks?|labels?|icons?|arrows?)(?: hints?)?")
+_TYPE_KEY = re.compile(r"(?:light )?(?:switch|button) (?:type|kind|style)|style|switch style")
+_LAYOUT_KEY = re.compile(
+    r"(?:button |switch |rocker )?(?:arrangement|layout|placement|position|positions|orientation)"
+)
+
+
 def _norm_key(key: str) -> str:
     if len(key) > _MAX_KEY_CHARS:
         return ""
@@ -294,12 +305,30 @@ def _norm_key(key: str) -> str:
     return re.sub(r"\s+", " ", k).strip(" .")
 
 
-def _find_dict(obj: Any, keys: set[str] | dict[str, str], depth: int = 0) -> dict[str, Any] | None:
-    """The first dict (depth-first, ≤ 3 levels) with at least one recognised key."""
+def _key_field(key: str) -> str | None:
+    """The answer field a key names (``"Number of rockers"`` → ``button_count``), or None."""
+    k = _norm_key(key)
+    if k in _KEY_ALIASES:
+        return _KEY_ALIASES[k]
+    for pattern, field in (
+        (_COUNT_KEY, "button_count"),
+        (_SYMBOL_KEY, "symbol_hint"),
+        (_TYPE_KEY, "switch_type"),
+        (_LAYOUT_KEY, "arrangement"),
+    ):
+        if pattern.fullmatch(k):
+            return field
+    return None
+
+
+def _find_dict(
+    obj: Any, known: Callable[[str], bool], depth: int = 0
+) -> dict[str, Any] | None:
+    """The first dict (depth-first, ≤ 3 levels) with at least one key that ``known`` accepts."""
     if depth > 3:
         return None
     if isinstance(obj, dict):
-        if any(isinstance(k, str) and _norm_key(k) in keys for k in obj):
+        if any(isinstance(k, str) and known(k) for k in obj):
             return obj
         children: list[Any] = list(obj.values())
     elif isinstance(obj, list):
@@ -307,7 +336,7 @@ def _find_dict(obj: Any, keys: set[str] | dict[str, str], depth: int = 0) -> dic
     else:
         return None
     for child in children:
-        found = _find_dict(child, keys, depth + 1)
+        found = _find_dict(child, known, depth + 1)
         if found is not None:
             return found
     return None
@@ -458,6 +487,8 @@ def _field_value(field: str, value: Any, raw: str) -> Any:
             return vocab.NUMBER_WORDS[v]
         if v in ("none", "n/a", "na", "0", "zero"):
             return None
+        if v in ("multi", "multiple", "several", "many"):
+            return _MULTI
         plural, singular = _count_in(vocab.normalise(value))
         if len(plural) == 1:
             return next(iter(plural))
@@ -492,53 +523,105 @@ def _field_value(field: str, value: Any, raw: str) -> Any:
     return _UNSET if found is None else found
 
 
-def _build(fields: dict[str, Any], raw: str, source: str) -> SwitchAffordance:
-    data = dict(fields)
-    st = data.get("switch_type", _UNSET)
-    if st is _UNSET or st is None:
-        raise _fail(f"switch_type: not determined by the {source}", raw)
+_DEFAULT_COUNT = {"grid": 4, "side_by_side": 2, "stacked": 2}
+_MULTI = "multi"  # "several buttons": more than one, the number unsaid
+
+
+def _missing(value: Any) -> bool:
+    return value is _UNSET or value is None
+
+
+def _default_arrangement(count: int, symbol: Any) -> str:
+    """The layout assumed for ``count`` ≥ 2 buttons whose layout the answer leaves out.
+
+    The one the symbols can act on (halves across the row: left/right halves ⇒ a column,
+    otherwise a row); four buttons ⇒ a 2 × 2 grid.
+    """
+    if symbol == "left_right":
+        return "stacked"
+    return "grid" if count == 4 else "side_by_side"
+
+
+def _build(
+    fields: dict[str, Any], raw: str, source: str, *, names_switch: bool = True
+) -> SwitchAffordance:
+    """Validate the fields read from an answer and fill the omitted ones with the defaults.
+
+    Defaults (each recorded in ``assumed``): type ``push_button`` when the answer describes
+    buttons but not their kind (``names_switch``; otherwise the answer is refused); count from the
+    layout (grid 4, row or column 2, else 1); layout of several buttons from the symbols
+    (:func:`_default_arrangement`); symbols ``none`` (press the centre).
+    """
+    assumed: set[str] = set()
+    st = fields.get("switch_type", _UNSET)
+    if _missing(st):
+        if not names_switch:
+            raise _fail(f"switch_type: the {source} names no switch", raw)
+        st = "push_button"
+        assumed.add("switch_type")
     if st == "not_a_switch":
         return SwitchAffordance(
             switch_type="not_a_switch", button_count=1, arrangement="single", symbol_hint="none"
         )
-    count = data.get("button_count", _UNSET)
-    if count is _UNSET or count is None:
-        raise _fail(f"button_count: not determined by the {source}", raw)
+    arrangement = fields.get("arrangement", _UNSET)
+    symbol = fields.get("symbol_hint", _UNSET)
+    count = fields.get("button_count", _UNSET)
+    if _missing(count) or count == _MULTI:
+        fallback = 2 if count == _MULTI else 1
+        count = fallback if _missing(arrangement) else _DEFAULT_COUNT.get(arrangement, fallback)
+        assumed.add("button_count")
     if not isinstance(count, int) or not 1 <= count <= 4:
         raise _fail(f"button_count: {count!r} is outside 1..4", raw)
-    arrangement = data.get("arrangement", _UNSET)
     if count == 1:
         arrangement = "single"
-    elif arrangement is _UNSET or arrangement is None or arrangement == "single":
-        what = "contradicts" if arrangement == "single" else "is not determined by"
-        raise _fail(f"arrangement: {count} buttons but the arrangement {what} the {source}", raw)
-    symbol = data.get("symbol_hint", _UNSET)
-    if symbol is _UNSET or symbol is None:
-        if st in ("rotary", "toggle"):
-            symbol = "none"
-        else:
-            raise _fail(f"symbol_hint: not determined by the {source}", raw)
+    elif arrangement == "single":
+        raise _fail(f"arrangement: {count} buttons but the {source} says single", raw)
+    elif _missing(arrangement):
+        arrangement = _default_arrangement(count, symbol)
+        assumed.add("arrangement")
+    if _missing(symbol):
+        symbol = "none"
+        assumed.add("symbol_hint")
     try:
         return SwitchAffordance(
-            switch_type=st, button_count=count, arrangement=arrangement, symbol_hint=symbol
+            switch_type=st,
+            button_count=count,
+            arrangement=arrangement,
+            symbol_hint=symbol,
+            assumed=frozenset(assumed),
         )
     except ValidationError as exc:
         raise _fail(f"invalid affordance ({exc.errors()[0]['msg']})", raw) from exc
 
 
-def _from_mapping(obj: dict[str, Any], raw: str, source: str) -> SwitchAffordance:
+def _count_from_values(obj: dict[str, Any] | list[tuple[str, Any]], raw: str) -> dict[str, Any]:
+    """A count stated inside another field's value ("Arrangement: two levers side by side")."""
+    values = [v for _, v in (obj.items() if isinstance(obj, dict) else obj) if isinstance(v, str)]
+    text = vocab.normalise("\n".join(values))
+    count = _prose_count(text, raw, [0]) if text.strip() else None
+    return {} if count is None else {"button_count": count}
+
+
+def _from_mapping(
+    obj: dict[str, Any] | list[tuple[str, Any]], raw: str, source: str
+) -> SwitchAffordance:
     fields: dict[str, Any] = {}
-    for key, value in obj.items():
+    for key, value in obj.items() if isinstance(obj, dict) else obj:
         if not isinstance(key, str):
             continue
-        field = _KEY_ALIASES.get(_norm_key(key))
-        if field is None or field in fields:
+        field = _key_field(key)
+        if field is None:
             continue
         got = _field_value(field, value, raw)
         if got is _UNSET:
             raise _fail(f"{field}: cannot read the value {_repr(value)}", raw)
+        if field in fields and fields[field] != got:
+            raise _fail(f"{field}: the {source} gives two values ({fields[field]!r}, {got!r})", raw)
         fields[field] = got
-    return _build(fields, raw, source)
+    if _missing(fields.get("button_count", _UNSET)):
+        fields.update(_count_from_values(obj, raw))
+    names_switch = any(not _missing(fields.get(f, _UNSET)) for f in ("button_count", "arrangement"))
+    return _build(fields, raw, source, names_switch=names_switch)
 
 
 # the value is ``(.+)`` stripped in Python: ``(.+?)\s*$`` retries ``\s*$`` at every character
@@ -546,12 +629,12 @@ def _from_mapping(obj: dict[str, Any], raw: str, source: str) -> SwitchAffordanc
 _KV_LINE = re.compile(r"^\s*(?:[-*•]\s*|\d+[.)]\s*)?([A-Za-z][A-Za-z _.()!-]{1,60}?)\s*[:=](.+)$")
 
 
-def _key_value_lines(text: str) -> dict[str, str]:
-    out: dict[str, str] = {}
+def _key_value_lines(text: str) -> list[tuple[str, str]]:
+    out: list[tuple[str, str]] = []
     for line in text.splitlines():
         m = _KV_LINE.match(line.replace("*", "").replace("`", "").replace("__", ""))
-        if m and _norm_key(m.group(1)) in _KEY_ALIASES:
-            out.setdefault(m.group(1), m.group(2).strip())
+        if m and _key_field(m.group(1)) is not None:
+            out.append((m.group(1), m.group(2).strip()))
     return out
 
 
@@ -591,11 +674,11 @@ def parse_affordance(text: str) -> SwitchAffordance:
     if not raw.strip():
         raise _fail("empty answer", raw)
     for obj in _json_candidates(raw):
-        found = _find_dict(obj, _KEY_ALIASES)
+        found = _find_dict(obj, lambda k: _key_field(k) is not None)
         if found is not None:
             return _from_mapping(found, raw, "JSON answer")
     kv = _key_value_lines(raw)
-    if len(kv) >= 2:
+    if len({_key_field(k) for k, _ in kv}) >= 2:
         return _from_mapping(kv, raw, "key-value answer")
     parts = _comma_format(raw)
     if parts is not None:
@@ -611,18 +694,112 @@ def parse_affordance(text: str) -> SwitchAffordance:
     return _from_prose(raw)
 
 
+Match = tuple[int, int, str]
+
+
+def _segment_of(starts: list[int], pos: int) -> int:
+    return bisect.bisect_right(starts, pos) - 1
+
+
+def _latest(matches: list[Match], starts: list[int]) -> list[Match]:
+    """The matches that lie in the last correction segment holding any of them.
+
+    "It's a rocker. Actually, it's a push button": the segment after "actually" wins; without a
+    correction marker there is one segment and every match counts.
+    """
+    if len(starts) == 1 or not matches:
+        return matches
+    last = max(_segment_of(starts, s) for s, _, _ in matches)
+    return [m for m in matches if _segment_of(starts, m[0]) == last]
+
+
+def _prose_values(text: str, table: Table, starts: list[int]) -> set[str]:
+    found = [
+        m for m in _raw_matches(text, table) if not _negated(text, m[0], starts[_segment_of(starts, m[0])])
+    ]
+    return {v for _, _, v in _drop_contained(_latest(found, starts))}
+
+
+_GROUP_NOUN = re.compile(r"(?:switch(?:es)?|panels?|plates?|gangs?)$")
+
+
+def _prose_count(text: str, raw: str, starts: list[int]) -> int | str | None:
+    """The button count the prose states (the last correction segment that states one)."""
+    plural: list[Match] = []
+    singular: list[Match] = []
+    for m in vocab.COUNT_PATTERN.finditer(text):
+        if vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
+            continue
+        n = vocab.NUMBER_WORDS[m.group("num")]
+        (plural if n >= 2 else singular).append((m.start(), m.end(), str(n)))
+    firm: list[Match] = []
+    for m in vocab.COUNT_PATTERN.finditer(text):
+        if m.group("num") in vocab.FIRM_SINGLE and not _GROUP_NOUN.search(m.group(0)):
+            if not vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
+                firm.append((m.start(), m.end(), "1"))
+    plural += [
+        (m.start(), m.end(), m.group("num"))
+        for m in vocab.COUNT_AFTER.finditer(text)
+        if m.group("num") != "1"
+    ]
+    plural += [(m.start(), m.end(), "2") for m in vocab.BARE_DOUBLE.finditer(text)]
+    plural += [
+        (m.start(), m.end(), str(vocab.NUMBER_WORDS[m.group("num")]))
+        for m in vocab.BARE_COUNT.finditer(text)
+        if _fragment_start(text, m.start())
+    ]
+    if not plural:
+        singular += [(m.start(), m.end(), "1") for m in vocab.SINGULAR_PATTERN.finditer(text)]
+        singular += [(m.start(), m.end(), "1") for m in vocab.BARE_SINGLE.finditer(text)]
+    all_counts = _latest(plural + singular + firm, starts)
+    stated = {int(v) for _, _, v in all_counts if v != "1"} or {int(v) for _, _, v in all_counts}
+    if stated and min(stated) > 1 and any(m in all_counts for m in firm):
+        stated.add(1)  # "a single rocker ... two rockers side by side"
+    if len(stated) > 1:
+        names = ", ".join(map(str, sorted(stated)))
+        raise _fail(f"button_count: ambiguous, the answer names {names}", raw)
+    if stated:
+        return next(iter(stated))
+    return _MULTI if vocab.MULTI.search(text) else None
+
+
+def _fragment_start(text: str, pos: int) -> bool:
+    """Whether ``pos`` starts a fragment: only blanks since the text start or a ``.;,:`` or newline."""
+    i = pos - 1
+    while i >= 0 and text[i] in " \t":
+        i -= 1
+    return i < 0 or text[i] in ".;,:\n"
+
+
+_BARE_LAYOUT = {"left and right": "side_by_side", "up and down": "stacked", "top and bottom": "stacked"}
+
+
+def _bare_layouts(text: str) -> set[str]:
+    """Layouts given as a whole fragment ("Two. Left and right. No symbols.")."""
+    return {
+        _BARE_LAYOUT[m.group("layout")]
+        for m in vocab.BARE_LAYOUT.finditer(text)
+        if _fragment_start(text, m.start())
+    }
+
+
 def _from_prose(raw: str) -> SwitchAffordance:
     text = vocab.normalise(raw)
+    starts = [0, *(m.end() for m in vocab.CORRECTION.finditer(text))]
     fields: dict[str, Any] = {
-        "switch_type": _resolve_type(_values(text, vocab.TYPE_PATTERNS), raw),
-        "button_count": _resolve_count(text, raw),
-        "arrangement": _resolve_arrangement(_values(text, vocab.ARRANGEMENT_PATTERNS), raw),
-        "symbol_hint": _resolve_symbol(_values(text, vocab.SYMBOL_PATTERNS), raw),
+        "switch_type": _resolve_type(_prose_values(text, vocab.TYPE_PATTERNS, starts), raw),
+        "button_count": _prose_count(text, raw, starts),
+        "arrangement": _resolve_arrangement(
+            _prose_values(text, vocab.ARRANGEMENT_PATTERNS, starts) or _bare_layouts(text), raw
+        ),
+        "symbol_hint": _resolve_symbol(_prose_values(text, vocab.SYMBOL_PATTERNS, starts), raw),
     }
-    if fields["switch_type"] is None and _GENERIC_BUTTON.search(text):
-        # "a switch with two buttons": a button that is not a rocker, knob or lever is pressed.
-        fields["switch_type"] = "push_button"
-    return _build(fields, raw, "answer")
+    # A switch whose kind goes unnamed is read as push buttons when the answer describes buttons
+    # (a count above one or a layout; one button only when the answer does not say it cannot tell).
+    count, layout = fields["button_count"], fields["arrangement"]
+    several = not _missing(layout) or count == _MULTI or (isinstance(count, int) and count > 1)
+    one = count == 1 and vocab.CANNOT_TELL.search(text) is None
+    return _build(fields, raw, "answer", names_switch=several or one)
 
 
 # -- state change ------------------------------------------------------------------------------------
@@ -707,7 +884,7 @@ def parse_state_change(text: str) -> StateChange:
     if not raw.strip():
         raise _fail("empty answer", raw)
     for obj in _json_candidates(raw):
-        found = _find_dict(obj, _STATE_KEYS)
+        found = _find_dict(obj, lambda k: _norm_key(k) in _STATE_KEYS)
         if found is None:
             continue
         for key, value in found.items():

@@ -126,7 +126,23 @@ _BUTTON_NOUN = (
     r"levers?|toggles?|switch(?:es)?|rocker switch(?:es)?|panels?|pads?|controls?)"
 )
 COUNT_PATTERN = WordPattern(
-    rf"{_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?[- ]{_BUTTON_NOUN}(?![\w])", not_after="."
+    rf"{_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?(?:[- ]| - ){_BUTTON_NOUN}(?![\w])", not_after="."
+)
+# "several rockers", "multi-gang": more than one, how many unsaid (read as 2, marked assumed).
+MULTI = WordPattern(
+    rf"(?:multi|multiple|several|many|a few|a number of|a row of|some)(?:[- ][a-z]+)?[- ]{_BUTTON_NOUN}(?![\w])|multi(?:-gang)?(?=\s*(?:[.;,\n]|$))"
+)
+# "push button x2", "rockers ×3": the count after the noun.
+COUNT_AFTER = WordPattern(rf"{_BUTTON_NOUN} ?[x×] ?(?P<num>[1-4])(?![\w])")
+#: Words of a count that states exactly one, firmly enough to contradict a plural count.
+FIRM_SINGLE = frozenset({"single", "1", "mono", "a single"})
+# A count or a layout given as a bare fragment, as in "Push button. Two. Side by side." (the
+# authors' field order without their commas).
+BARE_COUNT = WordPattern(
+    r"(?P<num>two|three|four|double|triple|[234])(?=\s*(?:[.;,\n]|$))", not_after=".-/"
+)
+BARE_LAYOUT = WordPattern(
+    r"(?P<layout>left and right|up and down|top and bottom)(?=\s*(?:[.;\n]|$))"
 )
 # "a push button", "a knob" (the button itself, not "a ... switch"): one button.
 SINGULAR_PATTERN = WordPattern(
@@ -205,6 +221,10 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"(?:a|one)(?: [a-z]+)? on the left(?: side)?,? and (?:one|another|a|the other)(?: [a-z]+)? on the right",
             r"left and right (?:buttons|paddles|rockers|keys|switches)",
             r"(?:left|right) (?:one|button|paddle|rocker) and (?:the )?(?:left|right) (?:one|button|paddle|rocker)",
+            r"(?:arranged|placed|positioned|laid out|set|sit|sitting) (?:left and right|left-right|left to right)",
+            r"(?:buttons|rockers|paddles|switches|keys|levers|toggles|knobs|they) are (?:left and right|on the left and (?:on )?the right)",
+            r"(?:a|one|in a|in one) (?:horizontal |single )?row of",
+            r"left(?: and |-| to )right (?:arrangement|layout|configuration|positions?)",
         ],
         "stacked": [
             r"stacked(?: vertically)?",
@@ -217,6 +237,10 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"(?:a|one)(?: [a-z]+)? (?:at|on) the top,? and (?:one|another|a|the other)(?: [a-z]+)? (?:at|on) the bottom",
             r"upper and lower (?:buttons|paddles|rockers|keys|switches)",
             r"(?:top|upper) (?:one|button|paddle|rocker) and (?:the )?(?:bottom|lower) (?:one|button|paddle|rocker)",
+            r"(?:arranged|placed|positioned|laid out|set|sit|sitting) (?:up and down|top to bottom|one (?:above|over|on top of) (?:the other|another))",
+            r"(?:buttons|rockers|paddles|switches|keys|levers|toggles|knobs|they) are (?:up and down|one above the other|at the top and (?:at )?the bottom)",
+            r"(?:a|one|in a|in one) (?:vertical |single )?column of",
+            r"(?:up(?: and |-)down|top(?: and |-| to )bottom) (?:arrangement|layout|configuration|positions?)",
         ],
         "grid": [
             r"grid",
@@ -224,6 +248,7 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"two ?(?:x|×|by) ?two",
             r"two rows of two",
             r"2 rows of 2",
+            r"(?:two|2) rows and (?:two|2) columns",
             r"square (?:arrangement|layout|pattern|formation)",
             r"matrix",
         ],
@@ -233,6 +258,14 @@ ARRANGEMENT_PATTERNS = compile_table(
 # Symbols ----------------------------------------------------------------------------------------
 _PRESS = r"(?:push|press|tap|hit)(?:es|ed|ing)?"
 _SYMBOL = r"(?:symbols?|markings?|marks?|arrows?|icons?|labels?|indicators?|pictograms?|signs?|glyphs?|engravings?|printing)"
+_POINTER = r"(?:arrows?|arrowheads?|triangles?|chevrons?)"
+_SYM_NOUN = (
+    r"(?:arrows?|arrowheads?|triangles?|chevrons?|symbols?|markings?|marks?|icons?|labels?|"
+    r"indicators?|signs?|lines?|text|letters?|lettering|printing|engravings?)"
+)
+_TOP = r"(?:top|upper|upper half|top half|upper end|top end|upper part|top part|top edge|upper edge)"
+_BOTTOM = r"(?:bottom|lower|lower half|bottom half|lower end|bottom end|lower part|bottom part|bottom edge|lower edge)"
+_AND_AT = r",? (?:and|&|/|or)(?: (?:another|one|a|an)(?: [a-z]+)?)?(?: at| on| near)?(?: the| its| their)?"
 SYMBOL_PATTERNS = compile_table(
     {
         "top_bottom": [
@@ -245,9 +278,17 @@ SYMBOL_PATTERNS = compile_table(
             r"up ?(?:/|and|&|-) ?down(?:ward)? (?:arrows?|symbols?|markings?|triangles?|chevrons?)",
             r"(?:upward|up) (?:and|&) (?:downward|down) (?:pointing )?(?:arrows?|triangles?|chevrons?)",
             r"vertical (?:push|press|rocking|rocker action|toggle action)",
+            r"up ?/ ?down(?! (?:arrangement|layout|configuration|positions?))",
             r"rocks? (?:up and down|vertically)",
             r"(?:\u25b2|\u2191|\u25b3).{0,3}(?:\u25bc|\u2193|\u25bd)",
             r"on ?/ ?off (?:marks|markings|labels|symbols) (?:at|on) (?:the )?top and bottom",
+            rf"{_SYM_NOUN}(?: [a-z]+){{0,3}}? (?:at|on|near)(?: the| its| their)? {_TOP}{_AND_AT} {_BOTTOM}",
+            rf"{_SYM_NOUN}(?: [a-z]+){{0,2}}? above and below",
+            rf"(?:up|upward|upwards|up-pointing|upward-pointing)(?: pointing)? {_POINTER}[^.!?\n]{{0,60}}?(?:down|downward|downwards|down-pointing|downward-pointing)(?: pointing)? {_POINTER}",
+            rf"{_POINTER} pointing (?:up|upwards?)[^.!?\n]{{0,60}}?pointing (?:down|downwards?)",
+            rf"{_POINTER}(?: [a-z]+){{0,3}}? (?:pointing |facing )?(?:up and down|upwards? and downwards?)",
+            rf"['\"](?:on|i|1|\|)['\"](?: [a-z]+){{0,3}}? (?:(?:at|on|near)(?: the| its)? {_TOP}|above)[^.!?\n]{{0,40}}?['\"](?:off|o|0)['\"](?: [a-z]+){{0,3}}? (?:(?:at|on|near)(?: the| its)? {_BOTTOM}|below)",
+            rf"(?:top|upper) and (?:bottom|lower) {_POINTER}",
             r"i ?/ ?o (?:marks|markings|symbols) (?:at|on) (?:the )?top and bottom",
         ],
         "left_right": [
@@ -260,12 +301,17 @@ SYMBOL_PATTERNS = compile_table(
             r"horizontal (?:push|press|rocking|rocker action|toggle action)",
             r"rocks? (?:left and right|sideways|horizontally)",
             r"(?:\u25c0|\u2190|\u25c1).{0,3}(?:\u25b6|\u2192|\u25b7)",
+            rf"{_SYM_NOUN}(?: [a-z]+){{0,3}}? (?:at|on|near)(?: the| its| their)? left(?: half| end| part| edge| side| sides| edges)?{_AND_AT} right",
+            rf"left(?:-pointing)? {_POINTER}[^.!?\n]{{0,60}}?right(?:-pointing)? {_POINTER}",
+            rf"{_POINTER} pointing left[^.!?\n]{{0,60}}?pointing right",
+            rf"left (?:and|&) (?:a |an )?right {_POINTER}",
+            rf"{_POINTER}(?: [a-z]+){{0,3}}? (?:pointing |facing )?(?:left and right|leftwards? and rightwards?)",
         ],
         "center": [
             r"cent(?:er|re)[- ]?(?:push|press)(?:es|ed)?",
             rf"{_PRESS}(?: it)?(?: in| at| on)?(?: the| its)? (?:very )?(?:cent(?:er|re)|middle)",
-            r"cent(?:er|re)d? (?:dot|mark|symbol|marking|point)",
-            r"(?:dot|mark|symbol|marking) in the (?:cent(?:er|re)|middle)",
+            r"cent(?:er|re)d? (?:dots?|marks?|symbols?|markings?|points?|circles?)",
+            r"(?:dots?|marks?|symbols?|markings?|circles?|rings?|points?)(?: [a-z]+){0,2}? (?:in|at|on)(?: the| their| its| his)? (?:very )?(?:cent(?:er|re)s?|middle)",
             r"central (?:push|press|dot|mark|symbol)",
             r"middle (?:push|press)",
         ],
@@ -281,6 +327,9 @@ SYMBOL_PATTERNS = compile_table(
             r"plain",
             r"blank",
             r"no visible (?:symbols?|markings?|arrows?)",
+            rf"(?:don't|do not|cannot|can't|can not|couldn't|could not|didn't|did not) (?:see|make out|spot|find|notice|detect|identify)(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            rf"(?:neither|none)(?: of them| of the [a-z]+)? (?:has|have|carries|carry|shows|show|bears|bear)(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            r"nothing (?:indicates|suggests|shows) (?:pressing|where to press|a press)",
             r"none visible",
         ],
     }
@@ -367,4 +416,17 @@ NEGATION_BEFORE = re.compile(
     r"(?:\bnot|n't|\bno|\bnever|\bwithout|\bnor|\bneither|\brather than|\binstead of|\bunlike|"
     r"(?:n't|\bnot) (?:think|believe|say) (?:it|this|that)(?: is|'s)|(?:n't|\bnot) (?:look|seem) like)"
     r"(?: (?:a|an|the|any|really|quite|actually|exactly|just|simply))?(?: [a-z-]+)? ?$"
+)
+
+# A correction: what follows replaces what came before ("it's a rocker. actually, a push button").
+CORRECTION = WordPattern(
+    r"(?:actually|correction|on (?:closer|second) (?:look|inspection|glance)|looking (?:again|more closely|closer)|"
+    r"wait|scratch that|i mean|rather|no,|no -|no;)(?![\w])"
+)
+# The answer says it cannot make the switch out (refused unless it still names a switch type).
+CANNOT_TELL = WordPattern(
+    r"(?:can't|cannot|can not|couldn't|could not|unable to|not able to|impossible to|hard to) "
+    r"(?:really |clearly |reliably )?(?:tell|determine|identify|see|make out|say|describe|distinguish)|"
+    r"not (?:enough|sufficient) (?:information|detail)|too (?:dark|blurry|blurred|small|low)|"
+    r"(?:i'm |i am )?sorry|no idea|not sure what"
 )
