@@ -300,18 +300,43 @@ def test_parse_affordance_refuses_to_guess(text: str, fragment: str) -> None:
 
 
 DEFAULT_CASES: list[tuple[str, str, tuple[str, int, str, str], set[str]]] = [
-    ("no-count", "It's a rocker switch.", (R, 1, "single", "none"), {"button_count", "symbol_hint"}),
-    ("no-arrangement", "Two push buttons, no symbols.", (P, 2, "side_by_side", "none"), {"arrangement"}),
+    (
+        "no-count",
+        "It's a rocker switch.",
+        (R, 1, "single", "none"),
+        {"button_count", "symbol_hint"},
+    ),
+    (
+        "no-arrangement",
+        "Two push buttons, no symbols.",
+        (P, 2, "side_by_side", "none"),
+        {"arrangement"},
+    ),
     (
         "no-arrangement-left-right",
         "Two push buttons with left and right arrows.",
         (P, 2, "stacked", "left_right"),
         {"arrangement"},
     ),
-    ("no-arrangement-four", "Four push buttons, no symbols.", (P, 4, "grid", "none"), {"arrangement"}),
+    (
+        "no-arrangement-four",
+        "Four push buttons, no symbols.",
+        (P, 4, "grid", "none"),
+        {"arrangement"},
+    ),
     ("no-symbol", "A single push button.", (P, 1, "single", "none"), {"symbol_hint"}),
-    ("issue-stacked-pair", "A stacked pair of push buttons.", (P, 2, "stacked", "none"), {"symbol_hint"}),
-    ("count-from-layout", "Rockers in a 2x2 grid.", (R, 4, "grid", "none"), {"button_count", "symbol_hint"}),
+    (
+        "issue-stacked-pair",
+        "A stacked pair of push buttons.",
+        (P, 2, "stacked", "none"),
+        {"symbol_hint"},
+    ),
+    (
+        "count-from-layout",
+        "Rockers in a 2x2 grid.",
+        (R, 4, "grid", "none"),
+        {"button_count", "symbol_hint"},
+    ),
     (
         "no-type",
         "A switch with two buttons next to each other, no symbols.",
@@ -330,14 +355,26 @@ DEFAULT_CASES: list[tuple[str, str, tuple[str, int, str, str], set[str]]] = [
         (P, 2, "side_by_side", "none"),
         {"button_count", "arrangement"},
     ),
-    ("prose-several", "Several rockers side by side, no symbols.", (R, 2, "side_by_side", "none"), {"button_count"}),
-    ("json-partial", '{"switch_type": "rotary"}', (ROT, 1, "single", "none"), {"button_count", "symbol_hint"}),
+    (
+        "prose-several",
+        "Several rockers side by side, no symbols.",
+        (R, 2, "side_by_side", "none"),
+        {"button_count"},
+    ),
+    (
+        "json-partial",
+        '{"switch_type": "rotary"}',
+        (ROT, 1, "single", "none"),
+        {"button_count", "symbol_hint"},
+    ),
     ("stated", "A single rocker with up/down arrows.", (R, 1, "single", "top_bottom"), set()),
 ]
 
 
 @pytest.mark.parametrize(
-    ("text", "expected", "assumed"), [c[1:] for c in DEFAULT_CASES], ids=[c[0] for c in DEFAULT_CASES]
+    ("text", "expected", "assumed"),
+    [c[1:] for c in DEFAULT_CASES],
+    ids=[c[0] for c in DEFAULT_CASES],
 )
 def test_omitted_fields_take_the_documented_defaults(
     text: str, expected: tuple[str, int, str, str], assumed: set[str]
@@ -357,7 +394,14 @@ def test_omitted_fields_take_the_documented_defaults(
         ("This is a single rocker. It has two rockers side by side.", "button_count"),
         ("Type: rocker\nButtons: 2\nButtons: 3", "button_count"),
     ],
-    ids=["cannot-tell", "cannot-see", "json-no-switch", "two-after-correction", "single-and-two", "kv-twice"],
+    ids=[
+        "cannot-tell",
+        "cannot-see",
+        "json-no-switch",
+        "two-after-correction",
+        "single-and-two",
+        "kv-twice",
+    ],
 )
 def test_answers_that_name_no_switch_or_contradict_themselves_are_refused(
     text: str, fragment: str
@@ -372,17 +416,25 @@ def test_answers_that_name_no_switch_or_contradict_themselves_are_refused(
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
-        ("It's a rocker. Actually, it's a push button with one button, no symbols.", (P, 1, "single", "none")),
+        (
+            "It's a rocker. Actually, it's a push button with one button, no symbols.",
+            (P, 1, "single", "none"),
+        ),
         ("Not a rocker — it's a push button, one button, unmarked.", (P, 1, "single", "none")),
         (
             "There are two — no, three — push buttons in a row, no symbols.",
             (P, 3, "side_by_side", "none"),
         ),
-        ("A rocker switch... wait, no, a toggle with one lever and no labels.", (TOG, 1, "single", "none")),
+        (
+            "A rocker switch... wait, no, a toggle with one lever and no labels.",
+            (TOG, 1, "single", "none"),
+        ),
     ],
     ids=["actually", "not-x-its-y", "dash-no", "wait-no"],
 )
-def test_corrections_replace_what_came_before(text: str, expected: tuple[str, int, str, str]) -> None:
+def test_corrections_replace_what_came_before(
+    text: str, expected: tuple[str, int, str, str]
+) -> None:
     aff = parse_affordance(text)
     assert (aff.switch_type, aff.button_count, aff.arrangement, aff.symbol_hint) == expected
     assert aff.assumed == frozenset()
@@ -396,7 +448,11 @@ def test_assumed_is_validated_serialised_and_left_out_of_the_schema() -> None:
     assert "(assumed: arrangement, symbol_hint)" in aff.describe()
     with pytest.raises(ValueError, match="assumed"):
         SwitchAffordance(
-            switch_type=R, button_count=1, arrangement="single", symbol_hint="none", assumed={"colour"}
+            switch_type=R,
+            button_count=1,
+            arrangement="single",
+            symbol_hint="none",
+            assumed={"colour"},
         )
 
 

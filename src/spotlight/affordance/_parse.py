@@ -289,7 +289,9 @@ _COUNT_KEY = re.compile(
     r"(?:buttons?|rockers?|paddles?|levers?|toggles?|knobs?|dials?|gangs?|keys?|switches)"
     r"(?: count| number| quantity)?"
 )
-_SYMBOL_KEY = re.compile(r"(?:[a-z]+ )?(?:symbols?|markings?|marks?|labels?|icons?|arrows?)(?: hints?)?")
+_SYMBOL_KEY = re.compile(
+    r"(?:[a-z]+ )?(?:symbols?|markings?|marks?|labels?|icons?|arrows?)(?: hints?)?"
+)
 _TYPE_KEY = re.compile(r"(?:light )?(?:switch|button) (?:type|kind|style)|style|switch style")
 _LAYOUT_KEY = re.compile(
     r"(?:button |switch |rocker )?(?:arrangement|layout|placement|position|positions|orientation)"
@@ -321,9 +323,7 @@ def _key_field(key: str) -> str | None:
     return None
 
 
-def _find_dict(
-    obj: Any, known: Callable[[str], bool], depth: int = 0
-) -> dict[str, Any] | None:
+def _find_dict(obj: Any, known: Callable[[str], bool], depth: int = 0) -> dict[str, Any] | None:
     """The first dict (depth-first, ≤ 3 levels) with at least one key that ``known`` accepts."""
     if depth > 3:
         return None
@@ -416,7 +416,9 @@ def _values(text: str, table: Table) -> set[str]:
     return {v for _, _, v in _drop_contained(_matches(text, table))}
 
 
-def _resolve_type(found: set[str], raw: str) -> str | None:
+def _resolve_type(found: set[str], raw: str, *, hedged: bool = False) -> str | None:
+    if hedged and len(found) > 1:
+        raise _fail(f"switch_type: ambiguous, the answer offers {', '.join(sorted(found))}", raw)
     if "rocker" in found and "push_button" in found:
         found = found - {"push_button"}  # a rocker is pushed; "rocker" is the more specific word
     if "not_a_switch" in found and len(found) > 1:
@@ -629,9 +631,13 @@ def _from_mapping(
 _KV_LINE = re.compile(r"^\s*(?:[-*•]\s*|\d+[.)]\s*)?([A-Za-z][A-Za-z _.()!-]{1,60}?)\s*[:=](.+)$")
 
 
+_INLINE_KEY = re.compile(r"(?<=[.;])[ \t]+(?=[A-Za-z][A-Za-z ]{0,40}:)")
+
+
 def _key_value_lines(text: str) -> list[tuple[str, str]]:
+    """``(key, value)`` of the lines (or ``". Key: value"`` sentences) that name an answer field."""
     out: list[tuple[str, str]] = []
-    for line in text.splitlines():
+    for line in _INLINE_KEY.sub("\n", text).splitlines():
         m = _KV_LINE.match(line.replace("*", "").replace("`", "").replace("__", ""))
         if m and _key_field(m.group(1)) is not None:
             out.append((m.group(1), m.group(2).strip()))
@@ -715,7 +721,9 @@ def _latest(matches: list[Match], starts: list[int]) -> list[Match]:
 
 def _prose_values(text: str, table: Table, starts: list[int]) -> set[str]:
     found = [
-        m for m in _raw_matches(text, table) if not _negated(text, m[0], starts[_segment_of(starts, m[0])])
+        m
+        for m in _raw_matches(text, table)
+        if not _negated(text, m[0], starts[_segment_of(starts, m[0])])
     ]
     return {v for _, _, v in _drop_contained(_latest(found, starts))}
 
@@ -723,25 +731,26 @@ def _prose_values(text: str, table: Table, starts: list[int]) -> set[str]:
 _GROUP_NOUN = re.compile(r"(?:switch(?:es)?|panels?|plates?|gangs?)$")
 
 
-def _prose_count(text: str, raw: str, starts: list[int]) -> int | str | None:
-    """The button count the prose states (the last correction segment that states one)."""
+def _count_mentions(text: str) -> tuple[list[Match], list[Match], list[Match]]:
+    """``(plural, singular, firm)`` count mentions: counts ≥ 2, counts of one, firm counts of one.
+
+    A *firm* one ("a single rocker", "1 button") contradicts a plural count; a loose one ("a
+    button", "one on the left") does not, and counts only when nothing plural is said.
+    """
     plural: list[Match] = []
     singular: list[Match] = []
+    firm: list[Match] = []
     for m in vocab.COUNT_PATTERN.finditer(text):
         if vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
             continue
         n = vocab.NUMBER_WORDS[m.group("num")]
         (plural if n >= 2 else singular).append((m.start(), m.end(), str(n)))
-    firm: list[Match] = []
-    for m in vocab.COUNT_PATTERN.finditer(text):
         if m.group("num") in vocab.FIRM_SINGLE and not _GROUP_NOUN.search(m.group(0)):
-            if not vocab.NEGATION_BEFORE.search(text[max(0, m.start() - 40) : m.start()]):
-                firm.append((m.start(), m.end(), "1"))
-    plural += [
-        (m.start(), m.end(), m.group("num"))
-        for m in vocab.COUNT_AFTER.finditer(text)
-        if m.group("num") != "1"
-    ]
+            firm.append((m.start(), m.end(), "1"))
+    for pattern in (vocab.COUNT_OF_THEM, vocab.NUMBER_OF, vocab.COUNT_AFTER):
+        for m in pattern.finditer(text):
+            n = vocab.NUMBER_WORDS[m.group("num")]
+            (plural if n >= 2 else singular).append((m.start(), m.end(), str(n)))
     plural += [(m.start(), m.end(), "2") for m in vocab.BARE_DOUBLE.finditer(text)]
     plural += [
         (m.start(), m.end(), str(vocab.NUMBER_WORDS[m.group("num")]))
@@ -751,10 +760,31 @@ def _prose_count(text: str, raw: str, starts: list[int]) -> int | str | None:
     if not plural:
         singular += [(m.start(), m.end(), "1") for m in vocab.SINGULAR_PATTERN.finditer(text)]
         singular += [(m.start(), m.end(), "1") for m in vocab.BARE_SINGLE.finditer(text)]
-    all_counts = _latest(plural + singular + firm, starts)
-    stated = {int(v) for _, _, v in all_counts if v != "1"} or {int(v) for _, _, v in all_counts}
-    if stated and min(stated) > 1 and any(m in all_counts for m in firm):
+    return plural, singular, firm
+
+
+def _offered_counts(text: str) -> list[Match]:
+    """Counts offered as alternatives: "three rockers, or maybe four", "one or two buttons"."""
+    return [
+        (m.start(), m.end(), str(vocab.NUMBER_WORDS[m.group(g)]))
+        for m in vocab.COUNT_ALT.finditer(text)
+        for g in ("num", "num2")
+        if m.group(g)
+    ]
+
+
+def _prose_count(text: str, raw: str, starts: list[int]) -> int | str | None:
+    """The button count the prose states (the last correction segment that states one).
+
+    Returns an int, ``"multi"`` for "several buttons" (how many unsaid), or None if unsaid.
+    """
+    plural, singular, firm = _count_mentions(text)
+    latest = _latest(plural + singular + firm, starts)
+    stated = {int(v) for _, _, v in latest if v != "1"} or {int(v) for _, _, v in latest}
+    if stated and min(stated) > 1 and set(firm) & set(latest):
         stated.add(1)  # "a single rocker ... two rockers side by side"
+    if stated and plural:
+        stated |= {int(v) for _, _, v in _latest(_offered_counts(text), starts)}
     if len(stated) > 1:
         names = ", ".join(map(str, sorted(stated)))
         raise _fail(f"button_count: ambiguous, the answer names {names}", raw)
@@ -771,7 +801,11 @@ def _fragment_start(text: str, pos: int) -> bool:
     return i < 0 or text[i] in ".;,:\n"
 
 
-_BARE_LAYOUT = {"left and right": "side_by_side", "up and down": "stacked", "top and bottom": "stacked"}
+_BARE_LAYOUT = {
+    "left and right": "side_by_side",
+    "up and down": "stacked",
+    "top and bottom": "stacked",
+}
 
 
 def _bare_layouts(text: str) -> set[str]:
@@ -787,7 +821,12 @@ def _from_prose(raw: str) -> SwitchAffordance:
     text = vocab.normalise(raw)
     starts = [0, *(m.end() for m in vocab.CORRECTION.finditer(text))]
     fields: dict[str, Any] = {
-        "switch_type": _resolve_type(_prose_values(text, vocab.TYPE_PATTERNS, starts), raw),
+        "switch_type": _resolve_type(
+            _prose_values(text, vocab.TYPE_PATTERNS, starts),
+            raw,
+            hedged=vocab.ALTERNATIVES.search(text) is not None
+            or vocab.CANNOT_TELL.search(text) is not None,
+        ),
         "button_count": _prose_count(text, raw, starts),
         "arrangement": _resolve_arrangement(
             _prose_values(text, vocab.ARRANGEMENT_PATTERNS, starts) or _bare_layouts(text), raw

@@ -100,6 +100,7 @@ def compile_table(table: dict[str, list[str]]) -> dict[str, list[WordPattern]]:
 
 # Numbers -----------------------------------------------------------------------------------------
 NUMBER_WORDS: dict[str, int] = {
+    "both": 2,
     "1": 1,
     "one": 1,
     "single": 1,
@@ -126,11 +127,25 @@ _BUTTON_NOUN = (
     r"levers?|toggles?|switch(?:es)?|rocker switch(?:es)?|panels?|pads?|controls?)"
 )
 COUNT_PATTERN = WordPattern(
-    rf"{_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?(?:[- ]| - ){_BUTTON_NOUN}(?![\w])", not_after="."
+    rf"{_NUM}(?:[- ](?!of\b|or\b|and\b)[a-z]+){{0,2}}?(?:[- ]| - ){_BUTTON_NOUN}(?![\w])",
+    not_after=".",
 )
 # "several rockers", "multi-gang": more than one, how many unsaid (read as 2, marked assumed).
 MULTI = WordPattern(
     rf"(?:multi|multiple|several|many|a few|a number of|a row of|some)(?:[- ][a-z]+)?[- ]{_BUTTON_NOUN}(?![\w])|multi(?:-gang)?(?=\s*(?:[.;,\n]|$))"
+)
+# "two of them", "three or maybe four": counts without a noun after them.
+COUNT_OF_THEM = WordPattern(r"(?P<num>two|three|four|both|[234]) of them(?![\w])")
+COUNT_ALT = WordPattern(
+    r"(?:(?P<num>one|two|three|four|[1-4]) )?or (?:maybe |perhaps |possibly )?(?P<num2>two|three|four|[234])(?![\w])(?! of)",
+    not_after=".",
+)
+NUMBER_OF = WordPattern(
+    rf"number of {_BUTTON_NOUN} (?:is|are|=|:) (?P<num>one|two|three|four|[1-4])(?![\w])"
+)
+# "either a rocker or a toggle", "whether ...": two switch types offered as alternatives.
+ALTERNATIVES = WordPattern(
+    r"(?:either|whether|or maybe|or perhaps|or possibly|could be|might be)(?![\w])"
 )
 # "push button x2", "rockers ×3": the count after the noun.
 COUNT_AFTER = WordPattern(rf"{_BUTTON_NOUN} ?[x×] ?(?P<num>[1-4])(?![\w])")
@@ -165,7 +180,7 @@ TYPE_PATTERNS = compile_table(
             r"no (?:light ?|wall ?)?switch(?:es)? (?:visible|present|here|in)",
             r"not a switch",
             r"(?:don't|do not|doesn't|does not) (?:think|believe) (?:this|it|that)(?: is|'s) (?:a|an) (?:light ?|wall ?)?switch(?:es)?",
-            r"(?:doesn't|does not|don't|do not) (?:look|seem) like (?:a|an) (?:light ?|wall ?)?switch(?:es)?",
+            r"(?:doesn't|does not|don't|do not) (?:look|seem|appear)(?: to be| like)? (?:a|an) (?:light ?|wall ?)?switch(?:es)?",
             r"(?:no|not any) (?:kind of )?(?:light ?|wall ?)?switch(?:es)? at all",
             r"(?:is|looks like|appears to be|shows) (?:a|an)(?: [a-z]+)? (?:power )?(?:socket|outlet|thermostat|plug|smoke detector|picture frame|doorbell)",
             r"nothing (?:that looks like|resembling) a (?:light )?switch",
@@ -177,7 +192,6 @@ TYPE_PATTERNS = compile_table(
             r"press(?:-| )?buttons?",
             r"push(?:-| )type",
             r"momentary(?: switch| button)?",
-            r"button switch(?:es)?",
             r"push ?button switch(?:es)?",
         ],
         "rocker": [
@@ -217,8 +231,8 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"(?:arranged|aligned|placed|positioned|sit|sitting|lined up|laid out|oriented|mounted|set)(?: [a-z]+)? horizontally",
             r"horizontal(?:ly)? (?:row|arrangement|layout|pair|line|alignment|configuration)",
             r"horizontally (?:arranged|aligned|placed|positioned|adjacent|side)",
-            r"in a (?:horizontal )?row",
-            r"(?:a|one)(?: [a-z]+)? on the left(?: side)?,? and (?:one|another|a|the other)(?: [a-z]+)? on the right",
+            r"in a (?:horizontal |single )?row",
+            r"(?:a|one)(?: [a-z]+){0,2}? (?:at|on) the left[^.!?\n]{0,20}? and (?:one|another|a|the other)(?: [a-z]+){0,2}? (?:at|on) the right",
             r"left and right (?:buttons|paddles|rockers|keys|switches)",
             r"(?:left|right) (?:one|button|paddle|rocker) and (?:the )?(?:left|right) (?:one|button|paddle|rocker)",
             r"(?:arranged|placed|positioned|laid out|set|sit|sitting) (?:left and right|left-right|left to right)",
@@ -234,7 +248,7 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"(?:arranged|aligned|placed|positioned|sit|sitting|lined up|laid out|oriented|mounted|set)(?: [a-z]+)? vertically",
             r"vertical(?:ly)? (?:stack|stacked|arrangement|layout|column|pair|line|alignment|configuration|arranged|aligned)",
             r"in a (?:vertical )?column",
-            r"(?:a|one)(?: [a-z]+)? (?:at|on) the top,? and (?:one|another|a|the other)(?: [a-z]+)? (?:at|on) the bottom",
+            r"(?:a|one)(?: [a-z]+){0,2}? (?:at|on) the (?:top|upper)[^.!?\n]{0,20}? and (?:one|another|a|the other)(?: [a-z]+){0,2}? (?:at|on) the (?:bottom|lower)",
             r"upper and lower (?:buttons|paddles|rockers|keys|switches)",
             r"(?:top|upper) (?:one|button|paddle|rocker) and (?:the )?(?:bottom|lower) (?:one|button|paddle|rocker)",
             r"(?:arranged|placed|positioned|laid out|set|sit|sitting) (?:up and down|top to bottom|one (?:above|over|on top of) (?:the other|another))",
@@ -263,7 +277,9 @@ _SYM_NOUN = (
     r"(?:arrows?|arrowheads?|triangles?|chevrons?|symbols?|markings?|marks?|icons?|labels?|"
     r"indicators?|signs?|lines?|text|letters?|lettering|printing|engravings?)"
 )
-_TOP = r"(?:top|upper|upper half|top half|upper end|top end|upper part|top part|top edge|upper edge)"
+_TOP = (
+    r"(?:top|upper|upper half|top half|upper end|top end|upper part|top part|top edge|upper edge)"
+)
 _BOTTOM = r"(?:bottom|lower|lower half|bottom half|lower end|bottom end|lower part|bottom part|bottom edge|lower edge)"
 _AND_AT = r",? (?:and|&|/|or)(?: (?:another|one|a|an)(?: [a-z]+)?)?(?: at| on| near)?(?: the| its| their)?"
 SYMBOL_PATTERNS = compile_table(
@@ -274,15 +290,15 @@ SYMBOL_PATTERNS = compile_table(
             r"upper ?(?:or|and|&|/) ?lower (?:half|halves|part|parts|end|ends|side|sides)",
             rf"{_PRESS}(?: on| at)?(?: the| its)? (?:top|upper)(?: half| part| end| side| edge)?,? (?:or|and|/)(?: on| at)?(?: the)? (?:bottom|lower)",
             rf"(?:top|upper)(?: half| part| end| side| edge)? (?:or|and|/) (?:bottom|lower)(?: half| part| end| side| edge)? (?:to )?{_PRESS}",
-            r"arrows?(?: [a-z]+){0,3}? (?:up and down|up ?/ ?down|up or down|upwards? and downwards?|upward and downward)",
-            r"up ?(?:/|and|&|-) ?down(?:ward)? (?:arrows?|symbols?|markings?|triangles?|chevrons?)",
+            r"arrows?(?: [a-z]+){0,3}? (?:up and down|up ?/ ?down|up or down|up down|upwards? and downwards?|upward and downward)",
+            r"up ?(?:/|and|or|&|-) ?down(?:ward)? (?:arrows?|symbols?|markings?|triangles?|chevrons?)",
             r"(?:upward|up) (?:and|&) (?:downward|down) (?:pointing )?(?:arrows?|triangles?|chevrons?)",
             r"vertical (?:push|press|rocking|rocker action|toggle action)",
             r"up ?/ ?down(?! (?:arrangement|layout|configuration|positions?))",
             r"rocks? (?:up and down|vertically)",
             r"(?:\u25b2|\u2191|\u25b3).{0,3}(?:\u25bc|\u2193|\u25bd)",
             r"on ?/ ?off (?:marks|markings|labels|symbols) (?:at|on) (?:the )?top and bottom",
-            rf"{_SYM_NOUN}(?: [a-z]+){{0,3}}? (?:at|on|near)(?: the| its| their)? {_TOP}{_AND_AT} {_BOTTOM}",
+            rf"{_SYM_NOUN}(?: [a-z]+){{0,3}}? (?:(?:at|on|near)(?: the| its| their)? )?{_TOP}{_AND_AT} {_BOTTOM}",
             rf"{_SYM_NOUN}(?: [a-z]+){{0,2}}? above and below",
             rf"(?:up|upward|upwards|up-pointing|upward-pointing)(?: pointing)? {_POINTER}[^.!?\n]{{0,60}}?(?:down|downward|downwards|down-pointing|downward-pointing)(?: pointing)? {_POINTER}",
             rf"{_POINTER} pointing (?:up|upwards?)[^.!?\n]{{0,60}}?pointing (?:down|downwards?)",
@@ -330,6 +346,8 @@ SYMBOL_PATTERNS = compile_table(
             rf"(?:don't|do not|cannot|can't|can not|couldn't|could not|didn't|did not) (?:see|make out|spot|find|notice|detect|identify)(?: any)?(?: [a-z]+)? {_SYMBOL}",
             rf"(?:neither|none)(?: of them| of the [a-z]+)? (?:has|have|carries|carry|shows|show|bears|bear)(?: any)?(?: [a-z]+)? {_SYMBOL}",
             r"nothing (?:indicates|suggests|shows) (?:pressing|where to press|a press)",
+            rf"(?:don't|do not|doesn't|does not) (?:seem|appear) to (?:be|have)(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            rf"{_SYMBOL}[^.!?\n]{{0,40}}?(?:don't|do not|can't|cannot) see any(?= ?[.,;!]|$)",
             r"none visible",
         ],
     }
