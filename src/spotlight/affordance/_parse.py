@@ -167,6 +167,11 @@ _VALUE_ALIASES: dict[str, dict[str, Any]] = {
         "vertical": "stacked",
         "vertically": "stacked",
         "column": "stacked",
+        "up and down": "stacked",
+        "top and bottom": "stacked",
+        "one above the other": "stacked",
+        "left and right": "side_by_side",
+        "next to each other": "side_by_side",
         "grid": "grid",
         "2x2": "grid",
         "2 x 2": "grid",
@@ -596,12 +601,24 @@ def _build(
         raise _fail(f"invalid affordance ({exc.errors()[0]['msg']})", raw) from exc
 
 
-def _count_from_values(obj: dict[str, Any] | list[tuple[str, Any]], raw: str) -> dict[str, Any]:
-    """A count stated inside another field's value ("Arrangement: two levers side by side")."""
+def _from_other_values(
+    obj: dict[str, Any] | list[tuple[str, Any]], fields: dict[str, Any], raw: str
+) -> dict[str, Any]:
+    """Count and layout stated inside another field's value ("Buttons: 2 (one above the other)")."""
     values = [v for _, v in (obj.items() if isinstance(obj, dict) else obj) if isinstance(v, str)]
     text = vocab.normalise("\n".join(values))
-    count = _prose_count(text, raw, [0]) if text.strip() else None
-    return {} if count is None else {"button_count": count}
+    if not text.strip():
+        return {}
+    out: dict[str, Any] = {}
+    if _missing(fields.get("button_count", _UNSET)):
+        count = _prose_count(text, raw, [0])
+        if count is not None:
+            out["button_count"] = count
+    if _missing(fields.get("arrangement", _UNSET)):
+        found = _values(text, vocab.ARRANGEMENT_PATTERNS)
+        if len(found) == 1:
+            out["arrangement"] = next(iter(found))
+    return out
 
 
 def _from_mapping(
@@ -620,8 +637,7 @@ def _from_mapping(
         if field in fields and fields[field] != got:
             raise _fail(f"{field}: the {source} gives two values ({fields[field]!r}, {got!r})", raw)
         fields[field] = got
-    if _missing(fields.get("button_count", _UNSET)):
-        fields.update(_count_from_values(obj, raw))
+    fields.update(_from_other_values(obj, fields, raw))
     names_switch = any(not _missing(fields.get(f, _UNSET)) for f in ("button_count", "arrangement"))
     return _build(fields, raw, source, names_switch=names_switch)
 
@@ -745,7 +761,11 @@ def _count_mentions(text: str) -> tuple[list[Match], list[Match], list[Match]]:
             continue
         n = vocab.NUMBER_WORDS[m.group("num")]
         (plural if n >= 2 else singular).append((m.start(), m.end(), str(n)))
-        if m.group("num") in vocab.FIRM_SINGLE and not _GROUP_NOUN.search(m.group(0)):
+        if (
+            m.group("num") in vocab.FIRM_SINGLE
+            and not _GROUP_NOUN.search(m.group(0))
+            and not vocab.POSITION_AFTER.match(text, m.end())
+        ):
             firm.append((m.start(), m.end(), "1"))
     for pattern in (vocab.COUNT_OF_THEM, vocab.NUMBER_OF, vocab.COUNT_AFTER):
         for m in pattern.finditer(text):
@@ -817,6 +837,14 @@ def _bare_layouts(text: str) -> set[str]:
     }
 
 
+def _bare_none(text: str) -> set[str]:
+    """``{"none"}`` when the answer ends on a bare "none" fragment ("Three rockers, stacked, none.")."""
+    tail = text.rstrip(" \t\n.!")
+    if tail.endswith("none") and _fragment_start(tail, len(tail) - 4):
+        return {"none"}
+    return set()
+
+
 def _from_prose(raw: str) -> SwitchAffordance:
     text = vocab.normalise(raw)
     starts = [0, *(m.end() for m in vocab.CORRECTION.finditer(text))]
@@ -831,14 +859,17 @@ def _from_prose(raw: str) -> SwitchAffordance:
         "arrangement": _resolve_arrangement(
             _prose_values(text, vocab.ARRANGEMENT_PATTERNS, starts) or _bare_layouts(text), raw
         ),
-        "symbol_hint": _resolve_symbol(_prose_values(text, vocab.SYMBOL_PATTERNS, starts), raw),
+        "symbol_hint": _resolve_symbol(
+            _prose_values(text, vocab.SYMBOL_PATTERNS, starts) | _bare_none(text), raw
+        ),
     }
     # A switch whose kind goes unnamed is read as push buttons when the answer describes buttons
     # (a count above one or a layout; one button only when the answer does not say it cannot tell).
     count, layout = fields["button_count"], fields["arrangement"]
-    several = not _missing(layout) or count == _MULTI or (isinstance(count, int) and count > 1)
-    one = count == 1 and vocab.CANNOT_TELL.search(text) is None
-    return _build(fields, raw, "answer", names_switch=several or one)
+    sure = vocab.CANNOT_TELL.search(text) is None
+    several = not _missing(layout) or (isinstance(count, int) and count > 1)
+    loose = count == 1 or count == _MULTI
+    return _build(fields, raw, "answer", names_switch=several or (loose and sure))
 
 
 # -- state change ------------------------------------------------------------------------------------

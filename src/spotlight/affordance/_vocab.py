@@ -132,7 +132,7 @@ COUNT_PATTERN = WordPattern(
 )
 # "several rockers", "multi-gang": more than one, how many unsaid (read as 2, marked assumed).
 MULTI = WordPattern(
-    rf"(?:multi|multiple|several|many|a few|a number of|a row of|some)(?:[- ][a-z]+)?[- ]{_BUTTON_NOUN}(?![\w])|multi(?:-gang)?(?=\s*(?:[.;,\n]|$))"
+    rf"(?:multi|multiple|several|a few|a number of|a row of)(?:[- ][a-z]+)?[- ]{_BUTTON_NOUN}(?![\w])|multi(?:-gang)?(?=\s*(?:[.;,\n]|$))"
 )
 # "two of them", "three or maybe four": counts without a noun after them.
 COUNT_OF_THEM = WordPattern(r"(?P<num>two|three|four|both|[234]) of them(?![\w])")
@@ -141,7 +141,13 @@ COUNT_ALT = WordPattern(
     not_after=".",
 )
 NUMBER_OF = WordPattern(
-    rf"number of {_BUTTON_NOUN} (?:is|are|=|:) (?P<num>one|two|three|four|[1-4])(?![\w])"
+    rf"(?:number of {_BUTTON_NOUN}|(?:button|rocker|paddle|gang|lever|toggle|knob) count) (?:is|are|=|:) "
+    r"(?P<num>one|two|three|four|[1-4])(?![\w])"
+)
+# What a firm "one <button>" must not be followed by: "one button on the left (and one on the
+# right)", "one rocker above the other" describe a layout, not a count.
+POSITION_AFTER = re.compile(
+    r" ?(?:is |sits |located |placed |positioned )?(?:on|at|above|below|over|under|to|beside|next|in the)\b"
 )
 # "either a rocker or a toggle", "whether ...": two switch types offered as alternatives.
 ALTERNATIVES = WordPattern(
@@ -150,7 +156,7 @@ ALTERNATIVES = WordPattern(
 # "push button x2", "rockers ×3": the count after the noun.
 COUNT_AFTER = WordPattern(rf"{_BUTTON_NOUN} ?[x×] ?(?P<num>[1-4])(?![\w])")
 #: Words of a count that states exactly one, firmly enough to contradict a plural count.
-FIRM_SINGLE = frozenset({"single", "1", "mono", "a single"})
+FIRM_SINGLE = frozenset({"single", "1", "mono", "a single", "one"})
 # A count or a layout given as a bare fragment, as in "Push button. Two. Side by side." (the
 # authors' field order without their commas).
 BARE_COUNT = WordPattern(
@@ -191,6 +197,7 @@ TYPE_PATTERNS = compile_table(
             r"push(?:-| )?switch(?:es)?",
             r"press(?:-| )?buttons?",
             r"push(?:-| )type",
+            r"(?:single|double|dual|triple) push(?=\s*(?:[,.;\n]|$))",
             r"momentary(?: switch| button)?",
             r"push ?button switch(?:es)?",
         ],
@@ -222,6 +229,7 @@ TYPE_PATTERNS = compile_table(
 )
 
 # Arrangement ------------------------------------------------------------------------------------
+_SYMBOL_WORD = r"(?:arrow|triangle|chevron|symbol|mark|marking|icon|label|dot|line|sign)s?\b"
 ARRANGEMENT_PATTERNS = compile_table(
     {
         "side_by_side": [
@@ -232,7 +240,7 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"horizontal(?:ly)? (?:row|arrangement|layout|pair|line|alignment|configuration)",
             r"horizontally (?:arranged|aligned|placed|positioned|adjacent|side)",
             r"in a (?:horizontal |single )?row",
-            r"(?:a|one)(?: [a-z]+){0,2}? (?:at|on) the left[^.!?\n]{0,20}? and (?:one|another|a|the other)(?: [a-z]+){0,2}? (?:at|on) the right",
+            rf"(?:a|one)(?: (?!{_SYMBOL_WORD})[a-z]+){{0,2}}? (?:at|on) the left[^.!?\n]{{0,20}}? and (?:one|another|a|the other)(?: [a-z]+){{0,2}}? (?:at|on) the right",
             r"left and right (?:buttons|paddles|rockers|keys|switches)",
             r"(?:left|right) (?:one|button|paddle|rocker) and (?:the )?(?:left|right) (?:one|button|paddle|rocker)",
             r"(?:arranged|placed|positioned|laid out|set|sit|sitting) (?:left and right|left-right|left to right)",
@@ -248,7 +256,7 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"(?:arranged|aligned|placed|positioned|sit|sitting|lined up|laid out|oriented|mounted|set)(?: [a-z]+)? vertically",
             r"vertical(?:ly)? (?:stack|stacked|arrangement|layout|column|pair|line|alignment|configuration|arranged|aligned)",
             r"in a (?:vertical )?column",
-            r"(?:a|one)(?: [a-z]+){0,2}? (?:at|on) the (?:top|upper)[^.!?\n]{0,20}? and (?:one|another|a|the other)(?: [a-z]+){0,2}? (?:at|on) the (?:bottom|lower)",
+            rf"(?:a|one)(?: (?!{_SYMBOL_WORD})[a-z]+){{0,2}}? (?:at|on) the (?:top|upper)[^.!?\n]{{0,20}}? and (?:one|another|a|the other)(?: [a-z]+){{0,2}}? (?:at|on) the (?:bottom|lower)",
             r"upper and lower (?:buttons|paddles|rockers|keys|switches)",
             r"(?:top|upper) (?:one|button|paddle|rocker) and (?:the )?(?:bottom|lower) (?:one|button|paddle|rocker)",
             r"(?:arranged|placed|positioned|laid out|set|sit|sitting) (?:up and down|top to bottom|one (?:above|over|on top of) (?:the other|another))",
@@ -264,6 +272,7 @@ ARRANGEMENT_PATTERNS = compile_table(
             r"2 rows of 2",
             r"(?:two|2) rows and (?:two|2) columns",
             r"square (?:arrangement|layout|pattern|formation)",
+            r"(?:arranged |laid out |placed )?in a square(?! (?:plate|frame|button|shape))",
             r"matrix",
         ],
     }
@@ -321,13 +330,13 @@ SYMBOL_PATTERNS = compile_table(
             rf"left(?:-pointing)? {_POINTER}[^.!?\n]{{0,60}}?right(?:-pointing)? {_POINTER}",
             rf"{_POINTER} pointing left[^.!?\n]{{0,60}}?pointing right",
             rf"left (?:and|&) (?:a |an )?right {_POINTER}",
-            rf"{_POINTER}(?: [a-z]+){{0,3}}? (?:pointing |facing )?(?:left and right|leftwards? and rightwards?)",
+            rf"{_POINTER}(?: [a-z]+){{0,3}}? (?:pointing |facing )?(?:left and right|leftwards? and rightwards?|to the left and (?:to )?the right)",
         ],
         "center": [
             r"cent(?:er|re)[- ]?(?:push|press)(?:es|ed)?",
             rf"{_PRESS}(?: it)?(?: in| at| on)?(?: the| its)? (?:very )?(?:cent(?:er|re)|middle)",
             r"cent(?:er|re)d? (?:dots?|marks?|symbols?|markings?|points?|circles?)",
-            r"(?:dots?|marks?|symbols?|markings?|circles?|rings?|points?)(?: [a-z]+){0,2}? (?:in|at|on)(?: the| their| its| his)? (?:very )?(?:cent(?:er|re)s?|middle)",
+            r"(?:dots?|marks?|symbols?|markings?|circles?|rings?|points?|icons?|indentations?|recess(?:es)?|depressions?|dimples?)(?: [a-z]+){0,2}? (?:in|at|on)(?: the| their| its| his)? (?:very )?(?:cent(?:er|re)s?|middle)",
             r"central (?:push|press|dot|mark|symbol)",
             r"middle (?:push|press)",
         ],
@@ -347,6 +356,8 @@ SYMBOL_PATTERNS = compile_table(
             rf"(?:neither|none)(?: of them| of the [a-z]+)? (?:has|have|carries|carry|shows|show|bears|bear)(?: any)?(?: [a-z]+)? {_SYMBOL}",
             r"nothing (?:indicates|suggests|shows) (?:pressing|where to press|a press)",
             rf"(?:don't|do not|doesn't|does not) (?:seem|appear) to (?:be|have)(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            rf"(?:don't|do not|doesn't|does not|didn't|did not) (?:have|carry|show|bear|feature)(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            rf"(?:not|n't) (?:seeing|noticing|spotting)(?: any)?(?: [a-z]+)? {_SYMBOL}",
             rf"{_SYMBOL}[^.!?\n]{{0,40}}?(?:don't|do not|can't|cannot) see any(?= ?[.,;!]|$)",
             r"none visible",
         ],
@@ -439,7 +450,7 @@ NEGATION_BEFORE = re.compile(
 # A correction: what follows replaces what came before ("it's a rocker. actually, a push button").
 CORRECTION = WordPattern(
     r"(?:actually|correction|on (?:closer|second) (?:look|inspection|glance)|looking (?:again|more closely|closer)|"
-    r"wait|scratch that|i mean|rather|no,|no -|no;)(?![\w])"
+    r"wait|scratch that|i mean|or rather|no,|no -|no;)(?![\w])"
 )
 # The answer says it cannot make the switch out (refused unless it still names a switch type).
 CANNOT_TELL = WordPattern(
