@@ -825,6 +825,10 @@ _BARE_LAYOUT = {
     "left and right": "side_by_side",
     "up and down": "stacked",
     "top and bottom": "stacked",
+    "horizontal": "side_by_side",
+    "horizontally": "side_by_side",
+    "vertical": "stacked",
+    "vertically": "stacked",
 }
 
 

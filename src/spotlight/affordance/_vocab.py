@@ -150,8 +150,10 @@ POSITION_AFTER = re.compile(
     r" ?(?:is |sits |located |placed |positioned )?(?:on|at|above|below|over|under|to|beside|next|in the)\b"
 )
 # "either a rocker or a toggle", "whether ...": two switch types offered as alternatives.
+_KIND = r"(?:rockers?|push ?buttons?|push-buttons?|toggles?|knobs?|dials?|rotary|levers?|paddles?)"
 ALTERNATIVES = WordPattern(
-    r"(?:either|whether|or maybe|or perhaps|or possibly|could be|might be)(?![\w])"
+    r"(?:either|whether|or maybe|or perhaps|or possibly|could be|might be)(?![\w])|"
+    rf"{_KIND}(?: switch(?:es)?)? or (?:an? )?{_KIND}"
 )
 # "push button x2", "rockers ×3": the count after the noun.
 COUNT_AFTER = WordPattern(rf"{_BUTTON_NOUN} ?[x×] ?(?P<num>[1-4])(?![\w])")
@@ -163,11 +165,12 @@ BARE_COUNT = WordPattern(
     r"(?P<num>two|three|four|double|triple|[234])(?=\s*(?:[.;,\n]|$))", not_after=".-/"
 )
 BARE_LAYOUT = WordPattern(
-    r"(?P<layout>left and right|up and down|top and bottom)(?=\s*(?:[.;\n]|$))"
+    r"(?P<layout>left and right|up and down|top and bottom|vertical|vertically|horizontal|horizontally)"
+    r"(?=\s*(?:[.;,\n]|$))"
 )
 # "a push button", "a knob" (the button itself, not "a ... switch"): one button.
 SINGULAR_PATTERN = WordPattern(
-    r"(?:a|an|one|single)(?: [a-z]+){0,2}? "
+    r"(?:a|an|one|single)(?: [a-z][a-z-]*){0,2}? "
     r"(?:push ?button|push-button|button|knob|dial|lever|paddle|rocker|toggle)(?! ?switch| ?plate| ?panel|s)(?![\w])"
 )
 
@@ -353,7 +356,7 @@ SYMBOL_PATTERNS = compile_table(
             r"blank",
             r"no visible (?:symbols?|markings?|arrows?)",
             rf"(?:don't|do not|cannot|can't|can not|couldn't|could not|didn't|did not) (?:see|make out|spot|find|notice|detect|identify)(?: any)?(?: [a-z]+)? {_SYMBOL}",
-            rf"(?:neither|none)(?: of them| of the [a-z]+)? (?:has|have|carries|carry|shows|show|bears|bear)(?: any)?(?: [a-z]+)? {_SYMBOL}",
+            rf"(?:neither|none)(?: of them| of the [a-z]+| [a-z]+)? (?:has|have|carries|carry|shows|show|bears|bear)(?: any)?(?: [a-z]+)? {_SYMBOL}",
             r"nothing (?:indicates|suggests|shows) (?:pressing|where to press|a press)",
             rf"(?:don't|do not|doesn't|does not) (?:seem|appear) to (?:be|have)(?: any)?(?: [a-z]+)? {_SYMBOL}",
             rf"(?:don't|do not|doesn't|does not|didn't|did not) (?:have|carry|show|bear|feature)(?: any)?(?: [a-z]+)? {_SYMBOL}",
@@ -450,7 +453,7 @@ NEGATION_BEFORE = re.compile(
 # A correction: what follows replaces what came before ("it's a rocker. actually, a push button").
 CORRECTION = WordPattern(
     r"(?:actually|correction|on (?:closer|second) (?:look|inspection|glance)|looking (?:again|more closely|closer)|"
-    r"wait|scratch that|i mean|or rather|no,|no -|no;)(?![\w])"
+    r"wait|scratch that|i mean|or rather|in fact|in reality|no,|no -|no;)(?![\w])"
 )
 # The answer says it cannot make the switch out (refused unless it still names a switch type).
 CANNOT_TELL = WordPattern(
