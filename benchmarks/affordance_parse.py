@@ -10,6 +10,9 @@ the right fields but a wrong assumed set, answers misread, answers refused that 
 answers accepted that should be refused, refusals that name the wrong field, and the mean parse
 time. Writes ``benchmarks/results/affordance_parse.json``.
 
+Also reads ``state_{dev,test}.jsonl`` (lamp before/after answers: the intended
+``StateChange.change`` or ``refuse``) and reports ``parse_state_change`` the same way.
+
 Usage: ``python benchmarks/affordance_parse.py [--split test|dev|both] [--show-failures]``.
 """
 
@@ -27,7 +30,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from _common import print_table, write_result
 
-from spotlight.affordance import parse_affordance
+from spotlight.affordance import parse_affordance, parse_state_change
 from spotlight.errors import VLMResponseError
 
 CORPUS = Path(__file__).resolve().parent.parent / "tests" / "data" / "vlm_answers"
@@ -85,6 +88,8 @@ def evaluate(split: str, *, show_failures: bool) -> dict[str, Any]:
         "should_refuse": n_refuse,
         "as_intended": good,
         "as_intended_rate": good / max(len(rows), 1),
+        "fields_as_intended": good + outcomes["assumed_wrong"],
+        "fields_as_intended_rate": (good + outcomes["assumed_wrong"]) / max(len(rows), 1),
         "outcomes": dict(sorted(outcomes.items())),
         "false_accepts": outcomes["false_accept"],
         "mean_parse_us": per_us,
@@ -95,6 +100,34 @@ def evaluate(split: str, *, show_failures: bool) -> dict[str, Any]:
             print(f"  {f['id']} {f['outcome']}: {f['detail']}")
     figures["failure_ids"] = [f["id"] for f in failures]
     return figures
+
+
+def evaluate_state(split: str, *, show_failures: bool) -> dict[str, Any]:
+    """``parse_state_change`` on ``state_<split>.jsonl``: verdicts as intended, false accepts."""
+    rows = load(f"state_{split}")
+    good = false_accepts = false_refusals = 0
+    failures: list[str] = []
+    for row in rows:
+        try:
+            got = parse_state_change(row["answer"]).change
+        except VLMResponseError:
+            got = "refuse"
+        want = row.get("expect", "refuse")
+        good += got == want
+        false_accepts += want == "refuse" and got != "refuse"
+        false_refusals += want != "refuse" and got == "refuse"
+        if got != want:
+            failures.append(row["id"])
+            if show_failures:
+                print(f"  {row['id']}: got {got}, want {want}: {row['answer'][:80]!r}")
+    return {
+        "answers": len(rows),
+        "as_intended": good,
+        "as_intended_rate": good / max(len(rows), 1),
+        "false_accepts": false_accepts,
+        "false_refusals": false_refusals,
+        "failure_ids": failures,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             "split": s,
             "answers": f["answers"],
             "as intended": f"{f['as_intended']} ({100 * f['as_intended_rate']:.1f} %)",
+            "fields as intended": f"{100 * f['fields_as_intended_rate']:.1f} %",
             "misread": f["outcomes"].get("misread", 0),
             "assumed wrong": f["outcomes"].get("assumed_wrong", 0),
             "false refusals": f["outcomes"].get("false_refusal", 0),
@@ -120,6 +154,21 @@ def main(argv: list[str] | None = None) -> int:
         for s, f in figures.items()
     ]
     print_table(table, title="parse_affordance on the hand-written corpus (tuned on dev)")
+    state = {s: evaluate_state(s, show_failures=args.show_failures) for s in splits}
+    print_table(
+        [
+            {
+                "split": s,
+                "answers": f["answers"],
+                "as intended": f"{f['as_intended']} ({100 * f['as_intended_rate']:.1f} %)",
+                "false refusals": f["false_refusals"],
+                "false accepts": f["false_accepts"],
+            }
+            for s, f in state.items()
+        ],
+        title="parse_state_change on the lamp answers (tuned on dev)",
+    )
+    figures = {"affordance": figures, "state_change": state}
     path = write_result("affordance_parse", figures)
     print(f"\nwrote {path}")
     return 0

@@ -988,4 +988,45 @@ def parse_state_change(text: str) -> StateChange:
         decided = _decide(named, raw, "the final statement")
         if decided is not None:
             return decided
+    compared = _before_after(text_n)
+    if compared is not None:
+        return StateChange(change=compared)
     raise _fail("state change: the answer names no verdict", raw)
+
+
+def _clause_state(clause: str) -> str | None:
+    """``"on"`` / ``"off"`` when a clause reports exactly one lamp state ("not lit" is off)."""
+    off = vocab.STATE_OFF.search(clause) is not None
+    on = vocab.STATE_ON.search(vocab.STATE_OFF.sub(" ", clause)) is not None
+    if on == off:
+        return None
+    return "on" if on else "off"
+
+
+def _before_after(text: str) -> str | None:
+    """A verdict read clause by clause from a description of the two images, or None.
+
+    "dark in the first, glowing in the second"; "it was off and now it is on".
+    Each clause that names one time (first image / before / initially …, or second image / now /
+    after …) and one lamp state gives a ``(time, state)``; the verdict needs exactly one state
+    for each time. A clause without a time but with "was" counts as *before*.
+    """
+    before: set[str] = set()
+    after: set[str] = set()
+    for clause in vocab.CLAUSE_SPLIT.split(text):
+        state = _clause_state(clause)
+        if state is None:
+            continue
+        is_before = vocab.BEFORE_CUE.search(clause) is not None
+        is_after = vocab.AFTER_CUE.search(clause) is not None
+        if is_before == is_after:
+            if is_before or not re.search(r"\bwas\b", clause):
+                continue
+            is_before = True
+        (before if is_before else after).add(state)
+    if len(before) != 1 or len(after) != 1:
+        return None
+    b, a = next(iter(before)), next(iter(after))
+    if b == a:
+        return "no_change"
+    return "off_to_on" if a == "on" else "on_to_off"

@@ -391,6 +391,14 @@ CHANGE_PATTERNS = compile_table(
             r"no state change",
             r"option (?:3|three)",
             r"nothing changed",
+            r"no (?:difference|change) (?:in|to|of) the (?:lamp|light)",
+            r"no difference",
+            r"(?:has|have|had)(?: not|n't) changed",
+            r"(?:is|are|looks|seems|remains|stays) (?:exactly |essentially )?the same",
+            r"equally (?:bright|dark|lit|illuminated)",
+            rf"both {_IMG}s? show the (?:lamp|light) (?:lit|on|off|dark|unlit|illuminated|glowing)",
+            rf"neither {_IMG} shows",
+            rf"(?:on|off|lit|dark|unlit|illuminated|glowing|bright) in both(?: {_IMG}s)?",
         ],
         "off_to_on": [
             r"off ?(?:to|->|-+>|→|then) ?on",
@@ -406,6 +414,8 @@ CHANGE_PATTERNS = compile_table(
             r"lamp goes from off to on",
             r"option (?:1|one)",
             r"off to on",
+            rf"(?:lit|on|glowing|illuminated|bright|brighter) in the second(?: {_IMG}| one)?,? but not in the first",
+            rf"(?:lamp|light|bulb)(?: [a-z]+){{0,3}}? brighter in the second(?: {_IMG}| one)?",
             r"(?:is|are) (?:on|lit|glowing|illuminated) now",
             r"off before,? and (?:it )?(?:is )?(?:on|lit|glowing)(?: now| after(?:wards)?)?",
             rf"off in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:on|lit|illuminated) in the second",
@@ -425,6 +435,8 @@ CHANGE_PATTERNS = compile_table(
             r"lamp goes from on to off",
             r"option (?:2|two)",
             r"(?:is|are) (?:off|dark|unlit) now",
+            rf"(?:off|dark|unlit|darker) in the second(?: {_IMG}| one)?,? but not in the first",
+            rf"(?:lamp|light|bulb)(?: [a-z]+){{0,3}}? darker in the second(?: {_IMG}| one)?",
             r"on before,? and (?:it )?(?:is )?(?:off|dark|unlit)(?: now| after(?:wards)?)?",
             rf"on in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:off|dark|unlit) in the second",
             rf"(?:lit|bright|illuminated) in the first {_IMG},? (?:and|but|while|whereas) (?:it is |it's |is )?(?:dark|unlit|off) in the second",
@@ -462,3 +474,16 @@ CANNOT_TELL = WordPattern(
     r"not (?:enough|sufficient) (?:information|detail)|too (?:dark|blurry|blurred|small|low)|"
     r"(?:i'm |i am )?sorry|no idea|not sure what"
 )
+
+# Before/after reading of a lamp answer: a clause's time and the lamp state it reports.
+BEFORE_CUE = re.compile(
+    rf"\b(?:first {_IMG}|first one|the first\b|before|at first|initially|previously|originally|earlier)\b"
+)
+AFTER_CUE = re.compile(
+    rf"\b(?:second {_IMG}|second one|the second\b|after(?:wards)?|now|then|later|afterwards)\b"
+)
+STATE_OFF = re.compile(
+    r"\b(?:off|dark|darker|unlit|out)\b|(?:\bnot|n't|\bno longer) (?:emitting light|lit|on|glowing|illuminated|bright|shining)\b"
+)
+STATE_ON = re.compile(r"\b(?:on|lit|bright|brighter|glowing|illuminated|shining|emitting light)\b")
+CLAUSE_SPLIT = re.compile(r"[.;!?\n]|,? (?:and|but|while|whereas|although|though) |, ")
