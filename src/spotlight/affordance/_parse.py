@@ -1,24 +1,33 @@
-"""VLM answer text → typed answers, strictly: a value is read from the text or the parse fails.
+"""VLM answer text → typed answers: what is stated is read, what is left out takes a default.
 
 Accepted forms, tried in this order:
 
 1. **JSON**: a bare object, one inside a ```json code fence, or the first object embedded in
-   prose. Keys may be the schema names (``switch_type`` ...) or the authors' keys
-   (``"button type"``, ``"button position (wrt. other button!)"`` ...); values are normalised
-   like free text.
-2. **Key-value lines** (``button type: push button switch`` ...), two or more recognised keys.
+   prose. Keys may be the schema names (``switch_type`` ...), the authors' keys
+   (``"button type"``, ``"button position (wrt. other button!)"`` ...) or plain names
+   (``"Number of rockers"``); values are normalised like free text.
+2. **Key-value lines** (``**Switch type:** push button`` ..., or ``. Key: value`` sentences on
+   one line), two or more recognised fields; a field given twice with different values is refused.
 3. **The authors' comma format**: four comma-separated fields in their prompt's order,
    ``push button switch, double, buttons side-by-side, top/bot push``.
 4. **Free natural language**: every phrase that names a value is collected (negated mentions such
-   as "not a toggle" are ignored); a field must end up with exactly one value.
+   as "not a toggle" are ignored; after a correction — "actually", "wait, no", "on closer
+   inspection", "in fact" — only what follows counts); a field must end up with one value.
 
-A field the text does not determine raises :class:`~spotlight.errors.VLMResponseError` carrying
-the raw text. An answer longer than :data:`MAX_ANSWER_CHARS` (65,536 characters) is refused with a
-``VLMResponseError`` before any parsing; below it both parsers take time linear in the answer's
-length (no regular expression backtracks over unbounded runs, no scan is repeated per match;
-``benchmarks/reliability.py`` measures it). The only values filled in without being stated are those that cannot change the
-motion mapping: one button implies ``single``; ``symbol_hint`` of a rotary knob, a toggle or
-"not a switch" defaults to ``none``; the remaining fields of ``not_a_switch`` are fixed.
+A field the answer leaves out takes a default and is recorded in ``SwitchAffordance.assumed``:
+``switch_type`` → ``push_button`` (only when the answer describes buttons: a count or a layout);
+``button_count`` → from the layout (grid 4, row or column 2, "several" 2, otherwise 1);
+``arrangement`` of several buttons → ``stacked`` for left/right symbols, ``grid`` for four,
+otherwise ``side_by_side``; ``symbol_hint`` → ``none`` (press the centre). Refused with
+:class:`~spotlight.errors.VLMResponseError` (the message names the field and quotes the answer):
+answers that name no switch (or say they cannot tell and give no layout), and answers that
+contradict themselves (two types, counts, layouts or press directions; several buttons with a
+"single" layout; a value outside the vocabulary).
+
+An answer longer than :data:`MAX_ANSWER_CHARS` (65,536 characters) is refused before any parsing;
+below it both parsers take time linear in the answer's length (bounded windows only, no
+regular expression backtracks over unbounded runs, no scan is repeated per match;
+``benchmarks/reliability.py`` measures it).
 """
 
 from __future__ import annotations
@@ -680,12 +689,16 @@ def parse_affordance(text: str) -> SwitchAffordance:
             comma format, or free natural language.
 
     Returns:
-        The typed affordance.
+        The typed affordance; ``assumed`` names the fields filled in by default.
+
+    Fields the answer leaves out take the documented defaults (module docstring,
+    docs/affordance.md) and are listed in the result's ``assumed``.
 
     Raises:
-        VLMResponseError: If a field is missing, ambiguous or outside the vocabulary, or the
-            answer is longer than :data:`MAX_ANSWER_CHARS` (refused before parsing); ``raw``
-            holds the text.
+        VLMResponseError: If the answer names no switch, contradicts itself (two values for a
+            field), gives a value outside the vocabulary, or is longer than
+            :data:`MAX_ANSWER_CHARS` (refused before parsing); the message names the field and
+            quotes the answer, ``raw`` holds the text.
         InvalidInputError: If ``text`` is not a ``str``.
 
     Examples:
@@ -935,7 +948,9 @@ def parse_state_change(text: str) -> StateChange:
 
     The verdict is read, in order of preference, from JSON (``{"change": ...}``), from the last
     line that starts with "verdict"/"answer"/"option"/..., or from the last sentence that names a
-    state change (prompts ask the model to *finish* with its verdict). A bare option number
+    state change (prompts ask the model to *finish* with its verdict), and failing those from a
+    description of the two images ("dark in the first image, glowing in the second"; "it was off
+    and now it is on"). A bare option number
     ``1``/``2``/``3`` follows the authors' numbering (off→on, on→off, no change). One answer
     always gives one verdict (the authors' parser could append up to three).
 

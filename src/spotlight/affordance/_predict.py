@@ -88,7 +88,8 @@ class AffordanceQuery:
     """What :func:`predict_affordance` returns: the affordance, the prompts sent, every raw answer.
 
     Attributes:
-        affordance: The parsed answer.
+        affordance: The parsed answer (``affordance.assumed`` names the fields the VLM left out
+            and the parser filled in by default).
         answers: Every raw answer text, in order (the last one parsed).
         prompts: The prompt of each attempt (re-asks carry a note on what went wrong).
     """
@@ -207,6 +208,8 @@ def predict_affordance(
     prompt = affordance_prompt(cfg.variant)
     schema = SwitchAffordance.json_schema() if cfg.structured else None
     aff, answers, prompts = _ask(client, prompt, [img], schema, parse_affordance, cfg.max_reasks)
+    if aff.assumed:
+        logger.info("affordance %s: not stated by the VLM, defaults used", aff.describe())
     return AffordanceQuery(aff, answers, prompts)
 
 
