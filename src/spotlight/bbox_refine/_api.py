@@ -8,6 +8,7 @@ from spotlight._checks import as_array, as_rgb_image, check_config
 from spotlight._typing import ImageU8
 from spotlight.bbox_refine._config import RefineConfig, RefinementResult
 from spotlight.bbox_refine._default import _refine_default
+from spotlight.bbox_refine._edges import _refine_edges
 from spotlight.bbox_refine._paper import _refine_paper
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox
@@ -73,4 +74,9 @@ def refine_bbox(
     rgb, box = _prepare(image, bbox)
     if cfg.method == "paper":
         return _refine_paper(rgb, box, cfg.lam)
-    return _refine_default(rgb, box, cfg)
+    if cfg.method == "distance":
+        return _refine_default(rgb, box, cfg)
+    res = _refine_edges(rgb, box, cfg)
+    if res.fell_back and cfg.second == "distance":
+        return _refine_default(rgb, box, cfg)
+    return res

@@ -26,7 +26,7 @@ __all__ = [
     "Select",
 ]
 
-Method = Literal["default", "paper"]
+Method = Literal["default", "distance", "paper"]
 RectPrior = Literal["square", "input", "none"]
 EdgeMode = Literal["auto", "fixed"]
 LineMode = Literal["contours", "hough", "edges"]
@@ -44,7 +44,10 @@ class RefineConfig(FrozenConfig):
     method (most exist so that each design choice can be switched off and measured).
 
     Attributes:
-        method: ``"default"`` (improved) or ``"paper"`` (the authors' pipeline).
+        method: ``"default"`` (edge lines, then ``"distance"`` where they are not
+            conclusive, see ``second``), ``"distance"`` (the paper's objective on a distance
+            map, the default before the edge-line method) or ``"paper"`` (the authors'
+            pipeline).
         lam: Weight of the shape prior ``L_rect``.
         rect_prior: ``"square"`` (the paper's ``1 - min(w,h)/max(w,h)``), ``"input"`` (the
             same ratio between the candidate's and the detector box's aspect ratios) or
@@ -90,6 +93,34 @@ class RefineConfig(FrozenConfig):
         support_band: Support (``side_tol``, ``min_sides``) is measured on a second map
             truncated at this fraction of the box size, more tolerant of slanted edges than
             the loss map; 0 uses the loss map.
+
+    The fields below tune the edge-line step of ``method="default"`` (``margin`` and
+    ``work_size`` apply to it too):
+
+    Attributes:
+        blur: Gaussian blur (working px) before the gradients.
+        trim: Each side's rows skip this fraction of the side at both ends (corners).
+        band: Each side looks for edges within ± this fraction of the box size.
+        max_slope: Steepest edge slant tried (0.15 ≈ 8.5°).
+        min_support: An edge must have a gradient peak on at least this share of rows.
+        min_strength: Candidates weaker than this × the strongest are ignored.
+        grad_thr: Gradient peaks below this (grey levels per px) are ignored.
+        grad_rel: ... and below this × the crop's 99th-percentile gradient (for the mask).
+        peak_rel: ... and below this × the band's strongest gradient.
+        ambiguity: A side is not moved when an edge other than the chosen one is at least
+            this × as strong (0 turns it off).
+        casing_tol: The strip just inside a chosen edge must be within this many grey levels
+            (per channel) of the casing's colour (0 turns the test off).
+        contrast: ... and differ by at least this from the strip just outside it.
+        strip: Offset of those strips from the edge, as a fraction of the box size.
+        ring: The casing colour is read between 5 % and this fraction inside the box.
+        agree: A side moves only if searches started from the box grown and shrunk by
+            ``start_shift`` end within this fraction of the box size of it (0: off).
+        start_shift: See ``agree``.
+        passes: Rounds of the side search (each re-centres the bands on the last box).
+        edge_sides: Fewer sides with an edge than this: the edge step declines.
+        second: When the edge step declines, ``"distance"`` runs the distance method;
+            ``"none"`` returns the input box.
     """
 
     method: Method = "default"
@@ -115,6 +146,25 @@ class RefineConfig(FrozenConfig):
     plate_tol: float = Field(25.0, ge=0.0)
     min_sides: int = Field(4, ge=1, le=4)
     support_band: float = Field(0.0, ge=0.0)
+    blur: float = Field(1.0, ge=0.0)
+    trim: float = Field(0.15, ge=0.0, lt=0.5)
+    band: float = Field(0.22, gt=0.0, le=0.5)
+    max_slope: float = Field(0.15, ge=0.0, le=1.0)
+    min_support: float = Field(0.65, gt=0.0, le=1.0)
+    min_strength: float = Field(0.3, ge=0.0, le=1.0)
+    grad_thr: float = Field(2.0, ge=0.0)
+    grad_rel: float = Field(0.05, ge=0.0, le=1.0)
+    peak_rel: float = Field(0.2, ge=0.0, le=1.0)
+    ambiguity: float = Field(0.5, ge=0.0)
+    casing_tol: float = Field(20.0, ge=0.0)
+    contrast: float = Field(6.0, ge=0.0)
+    strip: float = Field(0.03, ge=0.0)
+    ring: float = Field(0.18, gt=0.0, lt=0.5)
+    agree: float = Field(0.02, ge=0.0)
+    start_shift: float = Field(0.08, ge=0.0, le=0.3)
+    second: Literal["distance", "none"] = "distance"
+    passes: int = Field(2, ge=1, le=5)
+    edge_sides: int = Field(3, ge=1, le=4)
 
 
 @dataclass(frozen=True, slots=True)

@@ -134,7 +134,7 @@ def _refine_default(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementRes
             iterations=it,
             fell_back=fell,
             reason=reason,
-            method="default",
+            method="distance",
             line_mask=mask,
             distance_map=D,
             lines=lines_full,
