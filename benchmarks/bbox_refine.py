@@ -40,31 +40,42 @@ REAL = SHARED / "datasets" / "switch_detection"
 SIGMA = 0.08
 WORSE = 0.02
 
-#: name -> RefineConfig field overrides; each switches one design choice of the default
-#: back to what the paper (or a naive version) does.
+#: name -> RefineConfig field overrides. The rows after "distance (previous default)" each
+#: switch one design choice of the distance method back to what the paper (or a naive
+#: version) does.
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
     "paper": {"method": "paper"},
-    "whole image (no crop)": {"crop": False},
-    "native resolution (no downscale)": {"work_size": 0},
-    "fixed Canny 50/150": {"edges": "fixed"},
-    "Hough segments, scaled": {"lines": "hough", "min_line": 0.25},
-    "Hough segments, fixed 30/50/10": {"lines": "hough", "scaled_hough": False},
-    "raw Canny edge pixels": {"lines": "edges"},
-    "min-max D (no truncation)": {"truncate": 0.0},
-    "nearest sampling": {"sampling": "nearest"},
-    "unbounded search": {"search": 0.0},
-    "search ±25 %": {"search": 0.25},
-    "plain minimisation (coordinate)": {"select": "best"},
-    "plain minimisation (Nelder-Mead)": {"select": "best", "optimizer": "nelder-mead"},
-    "lowest supported minimum": {"select": "supported"},
-    "no casing test": {"plate_tol": 0.0},
-    "no slant snap": {"snap": False},
-    "square prior (paper's L_rect)": {"rect_prior": "square"},
-    "no shape prior": {"rect_prior": "none"},
-    "no per-side fallback": {"side_tol": 1.0},
-    "per-side tolerance 0.35": {"side_tol": 0.35},
-    "any supported side suffices": {"min_sides": 1},
+    "distance (previous default)": {"method": "distance"},
+    "edge lines only (no distance fallback)": {"second": "none"},
+    "whole image (no crop)": {"method": "distance", "crop": False},
+    "native resolution (no downscale)": {"method": "distance", "work_size": 0},
+    "fixed Canny 50/150": {"method": "distance", "edges": "fixed"},
+    "Hough segments, scaled": {"method": "distance", "lines": "hough", "min_line": 0.25},
+    "Hough segments, fixed 30/50/10": {
+        "method": "distance",
+        "lines": "hough",
+        "scaled_hough": False,
+    },
+    "raw Canny edge pixels": {"method": "distance", "lines": "edges"},
+    "min-max D (no truncation)": {"method": "distance", "truncate": 0.0},
+    "nearest sampling": {"method": "distance", "sampling": "nearest"},
+    "unbounded search": {"method": "distance", "search": 0.0},
+    "search ±25 %": {"method": "distance", "search": 0.25},
+    "plain minimisation (coordinate)": {"method": "distance", "select": "best"},
+    "plain minimisation (Nelder-Mead)": {
+        "method": "distance",
+        "select": "best",
+        "optimizer": "nelder-mead",
+    },
+    "lowest supported minimum": {"method": "distance", "select": "supported"},
+    "no casing test": {"method": "distance", "plate_tol": 0.0},
+    "no slant snap": {"method": "distance", "snap": False},
+    "square prior (paper's L_rect)": {"method": "distance", "rect_prior": "square"},
+    "no shape prior": {"method": "distance", "rect_prior": "none"},
+    "no per-side fallback": {"method": "distance", "side_tol": 1.0},
+    "per-side tolerance 0.35": {"method": "distance", "side_tol": 0.35},
+    "any supported side suffices": {"method": "distance", "min_sides": 1},
 }
 
 

@@ -32,8 +32,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import print_table, write_result
-from bbox_refine import REAL, WORSE, Case, perturb, real_cases, sim_cases
 
+from bbox_refine import REAL, WORSE, Case, perturb, sim_cases
 from spotlight.bbox_refine import RefineConfig, refine_bbox
 from spotlight.testing import switch_image
 from spotlight.types import BBox
@@ -131,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", default=None, help="sets to run")
     parser.add_argument("--set", nargs="*", default=[], help="RefineConfig FIELD=VALUE")
     parser.add_argument("--baseline", action="store_true", help="also run the old default")
+    parser.add_argument("--ablation", action="store_true", help="also each gate switched off")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
     overrides = {k: _value(v) for k, _, v in (s.partition("=") for s in args.set)}
@@ -140,24 +141,32 @@ def main(argv: list[str] | None = None) -> int:
         "gen-report": lambda: gen_cases(args.n_gen, GEN_REPORT_SEED0),
         "real-train": lambda: real_split(False),
         "real-held": lambda: real_split(True),
-        "sim": lambda: sim_cases(args.n_sim, 0),
+        "sim": lambda: sim_cases(args.n_sim, 0),  # seed 0: the set bbox_refine.py reports on
     }
     names = args.only or list(makers)
     configs = {"default": RefineConfig(**overrides)}
     if args.baseline:
         configs["distance (previous default)"] = RefineConfig(**_PREVIOUS)
+    if args.ablation:
+        configs.update({k: RefineConfig(**{**overrides, **v}) for k, v in ABLATIONS.items()})
     figures: dict[str, Any] = {"loadavg_at_start": load, "overrides": overrides, "results": {}}
     rows = []
     for name in names:
         cases = makers[name]()
-        boxes = [perturb(c.truth, np.random.default_rng([args.seed, i])) for i, c in enumerate(cases)]
+        boxes = [
+            perturb(c.truth, np.random.default_rng([args.seed, i])) for i, c in enumerate(cases)
+        ]
         for cname, cfg in configs.items():
             row = evaluate(cases, boxes, cfg)
             figures["results"].setdefault(name, {})[cname] = row
-            rows.append({"set": name, "config": cname, **{k: v for k, v in row.items() if k != "groups"}})
+            rows.append(
+                {"set": name, "config": cname, **{k: v for k, v in row.items() if k != "groups"}}
+            )
         if name == "gen-report":
             k = min(100, len(cases))
-            figures["gen_report_best_of_3_median_ms"] = best_of(cases[:k], boxes[:k], configs["default"])
+            figures["gen_report_best_of_3_median_ms"] = best_of(
+                cases[:k], boxes[:k], configs["default"]
+            )
     print_table(rows, title=f"bbox refinement outside the project's renders (load {load:.2f})")
     res = figures["results"]
     targets: dict[str, bool] = {}
@@ -173,7 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     if targets:
         print_table([{"target": k, "met": v} for k, v in targets.items()])
     if "gen_report_best_of_3_median_ms" in figures:
-        print(f"gen-report best-of-3 median ms/box: {figures['gen_report_best_of_3_median_ms']:.2f}")
+        print(
+            f"gen-report best-of-3 median ms/box: {figures['gen_report_best_of_3_median_ms']:.2f}"
+        )
     if not args.no_write:
         print(f"wrote {write_result('bbox_refine_outside', figures)}")
     return 0
@@ -181,6 +192,16 @@ def main(argv: list[str] | None = None) -> int:
 
 #: The default before this benchmark existed (tuned on sim renders and all real photos).
 _PREVIOUS: dict[str, Any] = {"method": "distance"}
+
+#: Each switches one gate of the default's edge-line step off (or changes one choice).
+ABLATIONS: dict[str, dict[str, Any]] = {
+    "edge lines only (second='none')": {"second": "none"},
+    "edge lines only, 2 sides suffice": {"second": "none", "edge_sides": 2},
+    "no ambiguity gate": {"ambiguity": 0.0},
+    "no casing test": {"casing_tol": 0.0},
+    "no agreement gate": {"agree": 0.0},
+    "1 pass": {"passes": 1},
+}
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -27,11 +27,9 @@ from spotlight.types import BBox
 __all__: list[str] = []
 
 
-def _gradients(
-    patch: ImageU8, s: float, blur: float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _gradients(patch: ImageU8, s: float, blur: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The working image (h, w, c) and its |∂/∂x|, |∂/∂y| (max over colour channels)."""
-    img = patch.astype(np.float32)
+    img: Any = patch.astype(np.float32)
     if abs(s - 1.0) > 1e-3:
         interp = cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR
         img = cv2.resize(img, None, fx=s, fy=s, interpolation=interp)
@@ -41,7 +39,8 @@ def _gradients(
         img = img[..., None]
     gx = np.abs(cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)).reshape(*img.shape[:2], -1)
     gy = np.abs(cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)).reshape(*img.shape[:2], -1)
-    return img, gx.max(axis=2), gy.max(axis=2)
+    f64 = np.float64
+    return img.astype(f64), gx.max(axis=2).astype(f64), gy.max(axis=2).astype(f64)
 
 
 def _band(
@@ -64,8 +63,11 @@ def _band(
 
 
 def _casing(img: FloatArray, b0: FloatArray, inner: float) -> FloatArray:
-    """The casing's colour: per-channel median of the modal grey bin in the ring between
-    5 % and ``inner`` of the box size inside the box (the frame, not the screen or rocker)."""
+    """The casing's colour: per-channel median of the modal grey bin of a ring in the box.
+
+    The ring lies between 5 % and ``inner`` of the box size inside the box: the frame, not
+    the screen or the rocker.
+    """
     h, w = img.shape[:2]
     bw, bh = b0[2] - b0[0], b0[3] - b0[1]
 
@@ -108,9 +110,7 @@ def _strip(img: FloatArray, ln: SideLine, k: int, rows: FloatArray, d: float) ->
     return out
 
 
-def _choose(
-    lines: list[SideLine], k: int, cfg: RefineConfig, test: Any = None
-) -> SideLine | None:
+def _choose(lines: list[SideLine], k: int, cfg: RefineConfig, test: Any = None) -> SideLine | None:
     """The outermost line with enough support and strength (None: the side found no edge)."""
     if test is not None:
         lines = [ln for ln in lines if test(ln, k)]
@@ -185,7 +185,9 @@ def _refine_edges(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementResul
     casing = _casing(img, b0, cfg.ring) if cfg.casing_tol > 0 else None
     ctx = _Context(img, gx, gy, thr, b0, sizes, cfg, casing)
     b, found = _search(ctx, b0)
-    if cfg.agree > 0 and found.sum() >= cfg.edge_sides:  # the same edges must be found from a grown and a shrunk start
+    if (
+        cfg.agree > 0 and found.sum() >= cfg.edge_sides
+    ):  # the same edges must be found from a grown and a shrunk start
         g = cfg.start_shift * sizes * np.array([-1.0, -1.0, 1.0, 1.0])
         for start in (b0 + g, b0 - g):
             other, other_found = _search(ctx, start)

@@ -54,9 +54,7 @@ class Plate:
     opacity: F32
 
 
-def _sdf_box(
-    xx: F32, yy: F32, c: tuple[float, float], half: tuple[float, float], r: float
-) -> F32:
+def _sdf_box(xx: F32, yy: F32, c: tuple[float, float], half: tuple[float, float], r: float) -> F32:
     """Signed distance (px, negative inside) to a rounded rectangle."""
     qx = np.abs(xx - c[0]) - (half[0] - r)
     qy = np.abs(yy - c[1]) - (half[1] - r)
@@ -75,7 +73,7 @@ def _cover(d: F32) -> F32:
     return out
 
 
-def _paint(img: F32, d: F32, colour: F32 | float) -> None:
+def _paint(img: F32, d: F32, colour: F32 | float | np.float32) -> None:
     """Alpha-blend ``colour`` into ``img`` where the SDF ``d`` is inside."""
     a = _cover(d)[..., None]
     img *= 1 - a
@@ -147,7 +145,9 @@ def _gang(
         d = _sdf_box(xx, yy, (cx, cy), (0.25 * s, 0.4 * s), 0.08 * s)
         _paint(img, d, np.float32(150.0))
         up = rng.random() < 0.5
-        lev = _sdf_box(xx, yy, (cx, cy + (-0.25 if up else 0.25) * s), (0.09 * s, 0.3 * s), 0.09 * s)
+        lev = _sdf_box(
+            xx, yy, (cx, cy + (-0.25 if up else 0.25) * s), (0.09 * s, 0.3 * s), 0.09 * s
+        )
         _paint(img, lev + 1.0, np.float32(40.0))
         _paint(img, lev, np.float32(rng.uniform(60, 200)))
     else:

@@ -113,7 +113,7 @@ def _homography(
     margin = 0.04 * min(H, W) + 4
     cx = rng.uniform(margin - lo[0], max(W - margin - hi[0], margin - lo[0] + 1))
     cy = rng.uniform(margin - lo[1], max(H - margin - hi[1], margin - lo[1] + 1))
-    dst = (uv + [cx, cy]).astype(np.float32)
+    dst = (uv + np.array([cx, cy])).astype(np.float32)
     out: npt.NDArray[np.float64] = _cv2().getPerspectiveTransform(src.astype(np.float32), dst)
     return out
 
@@ -153,7 +153,9 @@ def _light(rng: _Rng, img: F32) -> None:
     ramp = (np.cos(a) * xx / W + np.sin(a) * yy / H).astype(np.float32)
     cx, cy = rng.uniform(0, W), rng.uniform(0, H)
     spot = np.exp(-(((xx - cx) ** 2 + (yy - cy) ** 2) / (rng.uniform(0.3, 1.2) * max(H, W)) ** 2))
-    gain = rng.uniform(0.6, 1.05) * (1 + rng.uniform(-0.25, 0.25) * ramp + rng.uniform(0, 0.3) * spot)
+    gain = rng.uniform(0.6, 1.05) * (
+        1 + rng.uniform(-0.25, 0.25) * ramp + rng.uniform(0, 0.3) * spot
+    )
     cast = np.asarray([rng.uniform(0.9, 1.1), 1.0, rng.uniform(0.85, 1.1)], np.float32)
     img *= gain[..., None] * cast
 
@@ -192,10 +194,10 @@ def _affordance(kind: str, gangs: int, stacked: bool, symbols: bool) -> SwitchAf
         hint = "center"
     arrangement = "single" if gangs == 1 else ("stacked" if stacked else "side_by_side")
     return SwitchAffordance(
-        switch_type=_SWITCH_TYPE[kind],  # type: ignore[arg-type]
+        switch_type=_SWITCH_TYPE[kind],
         button_count=gangs,
-        arrangement=arrangement,  # type: ignore[arg-type]
-        symbol_hint=hint,  # type: ignore[arg-type]
+        arrangement=arrangement,
+        symbol_hint=hint,
     )
 
 

@@ -73,7 +73,8 @@ def _plaster(rng: _Rng, h: int, w: int) -> F32:
     rough = _fractal(rng, h, w, octaves=6, base=rng.uniform(2, 6))
     grain = rng.standard_normal((h, w)).astype(np.float32)
     shade = 1.0 + rng.uniform(0.02, 0.06) * rough + rng.uniform(0.005, 0.02) * grain
-    return col[None, None, :] * shade[..., None]
+    out: F32 = (col[None, None, :] * shade[..., None]).astype(np.float32)
+    return out
 
 
 def _paint(rng: _Rng, h: int, w: int) -> F32:
@@ -159,9 +160,12 @@ def _tiles(rng: _Rng, h: int, w: int) -> F32:
     is_grout = (tx < grout) | (ty < grout)
     grout_col = _tint(rng, (170, 165, 155), 25)
     img[is_grout] = grout_col
-    gloss = np.exp(-(((xx - rng.uniform(0, w)) / (0.4 * w)) ** 2 + ((yy - 0.3 * h) / (0.4 * h)) ** 2))
+    gloss = np.exp(
+        -(((xx - rng.uniform(0, w)) / (0.4 * w)) ** 2 + ((yy - 0.3 * h) / (0.4 * h)) ** 2)
+    )
     img += (rng.uniform(0, 25) * gloss)[..., None]
-    return img.astype(np.float32)
+    out: F32 = img.astype(np.float32)
+    return out
 
 
 def _concrete(rng: _Rng, h: int, w: int) -> F32:
@@ -171,7 +175,8 @@ def _concrete(rng: _Rng, h: int, w: int) -> F32:
     pits = (rng.random((h, w)) < 0.002).astype(np.float32)
     pits = _cv2().GaussianBlur(pits, (0, 0), 1.0) * 4.0
     shade = 1.0 + 0.1 * n - 0.5 * np.clip(pits, 0, 1)
-    return col[None, None, :] * shade[..., None]
+    out: F32 = (col[None, None, :] * shade[..., None]).astype(np.float32)
+    return out
 
 
 _Maker = Callable[[_Rng, int, int], F32]
