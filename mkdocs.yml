@@ -27,6 +27,7 @@ nav:
       - Connect a VLM: howto/connect-vlm.md
       - Write a Robot adapter: howto/robot-adapter.md
       - Build a scene graph from your scan: howto/scene-graph-from-scan.md
+      - Test your code with synthetic inputs: testing.md
   - Results: results.md
   - Reliability: reliability.md
   - Conventions: conventions.md
