@@ -133,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", action="store_true", help="also run the old default")
     parser.add_argument("--ablation", action="store_true", help="also each gate switched off")
     parser.add_argument("--no-write", action="store_true")
+    parser.add_argument("--out", default="bbox_refine_outside", help="results/<OUT>.json")
     args = parser.parse_args(argv)
     overrides = {k: _value(v) for k, _, v in (s.partition("=") for s in args.set)}
     load = os.getloadavg()[0]
@@ -186,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
             f"gen-report best-of-3 median ms/box: {figures['gen_report_best_of_3_median_ms']:.2f}"
         )
     if not args.no_write:
-        print(f"wrote {write_result('bbox_refine_outside', figures)}")
+        print(f"wrote {write_result(args.out, figures)}")
     return 0
 
 

@@ -1,8 +1,28 @@
 """Bounding-box refinement: snap a detector box onto the outer edges of the element's casing.
 
-Two methods share one objective, ``L = L_dist + lam * L_rect``: ``L_dist`` is the mean, over
-the four box sides, of the mean of a normalised distance-to-line map ``D`` sampled along the
-side, and ``L_rect`` is a shape prior.
+``RefineConfig(method="default")`` (the default)
+    **Edge lines.** On a crop around the box (downscaled so the box is at most 96 px), the
+    colour gradient across each side is searched for straight edges: gradient peaks that
+    line up over most of the side, slanted up to ±8.5°. Each side takes the outermost edge
+    that has the casing's colour just inside it and a colour step across it; a side is not
+    moved when a rival edge is about as strong, or when searches started from a grown and a
+    shrunk box disagree. The four edge lines are intersected and the box of the resulting
+    quadrilateral is the answer (rotated and perspective plates get the box of their
+    corners). With fewer than three sides found, the ``"distance"`` method runs instead
+    (``second="distance"``; ``"none"`` returns the input box). Tuned on
+    :func:`spotlight.testing.switch_image` images and real photos
+    (``benchmarks/bbox_refine_outside.py``, ``docs/bbox-refinement.md``).
+
+``RefineConfig(method="distance")`` (the default before the edge lines)
+    The paper's objective ``L = L_dist + lam * L_rect`` (``L_dist``: the mean over the four
+    sides of a normalised distance-to-line map ``D`` sampled along the side; ``L_rect``: a
+    shape prior) on a crop around the box, with the changes ``benchmarks/bbox_refine.py``
+    found to matter: the box rescaled to 96 px; Canny thresholds from the crop's gradient
+    statistics; the long Canny contours as "lines"; ``D`` truncated at 10 % of the box size;
+    ``D`` integrated exactly along the sides; each side searching ±17 % and going to the
+    **outermost** supported local minimum with casing-coloured pixels just inside it; a
+    fitted-line snap for slanted edges; the detector box returned (``fell_back``) unless all
+    four sides found the casing and the loss improved.
 
 ``RefineConfig(method="paper")``
     The authors' pipeline, reproduced faithfully as the baseline: Canny(50, 150, aperture 3)
@@ -12,19 +32,6 @@ side, and ``L_rect`` is a shape prior.
     prior ``1 - min(w, h) / max(w, h)``, Nelder-Mead (``xatol=1e-8``) from the detector box
     inside the image bounds, result cast to ``int``.
 
-``RefineConfig(method="default")`` (the default)
-    The same objective on a crop around the box, with the changes that the benchmark
-    (``benchmarks/bbox_refine.py``, ``docs/bbox-refinement.md``) found to matter: the crop is
-    rescaled so that the box is 96 px; Canny thresholds come from the crop's own gradient
-    statistics; the "lines" are the long Canny contours (a length filter scaled with the box);
-    ``D`` is truncated at 10 % of the box size instead of min-max normalised; ``D`` is
-    integrated exactly along the sides (bilinear, a continuous objective); each side searches
-    ±17 % of the box size and goes to the **outermost** local minimum of the loss where it is
-    supported by a line and has casing-coloured pixels just inside it (so rockers, screens
-    and shadows cannot pull it in); a fitted-line snap moves it to the extreme end of a slanted
-    edge; and the detector box is returned (``fell_back``) unless all four sides found the
-    casing and the loss improved.
-
 Examples:
     >>> import numpy as np
     >>> from spotlight.types import BBox
@@ -33,7 +40,7 @@ Examples:
     >>> truth = BBox(49.5, 29.5, 110.5, 90.5)
     >>> detector = BBox(45.0, 36.0, 116.0, 86.0)
     >>> round(detector.iou(truth), 2), round(refine_bbox(img, detector).box.iou(truth), 2)
-    (0.72, 0.97)
+    (0.72, 1.0)
 """
 
 from __future__ import annotations

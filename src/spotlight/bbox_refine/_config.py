@@ -40,8 +40,10 @@ F32 = npt.NDArray[np.float32]
 class RefineConfig(FrozenConfig):
     """Settings of :func:`refine_bbox` (pydantic, frozen; an impossible value names its field).
 
-    Only ``method`` and ``lam`` apply to ``method="paper"``; the other fields tune the default
-    method (most exist so that each design choice can be switched off and measured).
+    Only ``method`` and ``lam`` apply to ``method="paper"``. The first block of fields below
+    tunes ``method="distance"`` (also the second step of the default); the second block
+    tunes the default's edge-line step. Most exist so that each design choice can be
+    switched off and measured.
 
     Attributes:
         method: ``"default"`` (edge lines, then ``"distance"`` where they are not
@@ -179,7 +181,7 @@ class RefinementResult:
         iterations: Optimiser iterations (coordinate rounds, or Nelder-Mead iterations).
         fell_back: Whether the input box was returned unchanged.
         reason: Why it fell back ("no lines", "no improvement", ...), empty otherwise.
-        method: ``"default"`` or ``"paper"``.
+        method: ``"default"`` (the edge lines), ``"distance"`` or ``"paper"``.
         line_mask: (h, w) bool, the drawn line pixels of the working image.
         distance_map: (h, w) float32 ``D`` in [0, 1] of the working image.
         lines: (N, 4) float64 line segments ``(u1, v1, u2, v2)`` in full-image pixels.
