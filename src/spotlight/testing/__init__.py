@@ -1,10 +1,9 @@
 """Test helpers for code built on spotlight: inputs with their truth, fakes, assertions.
 
-Factories return an input together with its ground truth (:func:`rgbd_frame`,
-:func:`door_frame`, :func:`drawer_frame`, :func:`plane_points`, :func:`plate_points`,
-:func:`vlm_answer`); :class:`FakeRobot` and
-:class:`ScriptedVLM` stand in for a robot and a VLM endpoint and record every call; the
-``assert_*`` helpers compare with tolerances in metres, degrees and pixels and say what differs.
+Factories return an input together with its ground truth (:func:`switch_image`,
+:func:`rgbd_frame`, :func:`door_frame`, :func:`drawer_frame`, :func:`plane_points`,
+:func:`plate_points`, :func:`vlm_answer`); :class:`FakeRobot` and :class:`ScriptedVLM` stand
+in for a robot and a VLM endpoint and record every call; the ``assert_*`` helpers compare with tolerances in metres, degrees and pixels and say what differs.
 Hypothesis strategies live in :mod:`spotlight.testing.strategies` (needs ``hypothesis``).
 
 Importing this module is light: no torch, no open3d, no simulator.
@@ -26,6 +25,7 @@ from spotlight.testing._assertions import (
 )
 from spotlight.testing._fakes import FakeRobot, RobotCall, ScriptedVLM, VLMCall
 from spotlight.testing._frames import DepthModel, plane_points, plate_points, rgbd_frame
+from spotlight.testing._switch_image import switch_image
 
 __all__ = [
     "AnswerStyle",
@@ -43,5 +43,6 @@ __all__ = [
     "plane_points",
     "plate_points",
     "rgbd_frame",
+    "switch_image",
     "vlm_answer",
 ]
