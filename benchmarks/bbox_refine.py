@@ -40,14 +40,14 @@ REAL = SHARED / "datasets" / "switch_detection"
 SIGMA = 0.08
 WORSE = 0.02
 
-#: name -> RefineConfig field overrides. The rows after "distance (previous default)" each
-#: switch one design choice of the distance method back to what the paper (or a naive
+#: name -> RefineConfig field overrides. The rows after the edge-line rows each switch one
+#: design choice of the (default) distance method back to what the paper (or a naive
 #: version) does.
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
     "paper": {"method": "paper"},
-    "distance (previous default)": {"method": "distance"},
-    "edge lines only (no distance fallback)": {"second": "none"},
+    "edge lines (method='edges')": {"method": "edges"},
+    "edge lines only (no distance fallback)": {"method": "edges", "second": "none"},
     "whole image (no crop)": {"method": "distance", "crop": False},
     "native resolution (no downscale)": {"method": "distance", "work_size": 0},
     "fixed Canny 50/150": {"method": "distance", "edges": "fixed"},
@@ -209,7 +209,8 @@ def interleaved_timing(cases: list[Case], boxes: list[BBox], repeats: int = 3) -
             walls, cpus = [], []
             for _ in range(repeats if method == "default" else 1):
                 t0, c0 = time.perf_counter(), time.process_time()
-                refine_bbox(case.image, box, config=RefineConfig(method=method))
+                cfg = RefineConfig() if method == "default" else RefineConfig(method="paper")
+                refine_bbox(case.image, box, config=cfg)
                 walls.append((time.perf_counter() - t0) * 1e3)
                 cpus.append((time.process_time() - c0) * 1e3)
             out[method].append(min(walls))

@@ -130,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="perturbation seed")
     parser.add_argument("--only", nargs="*", default=None, help="sets to run")
     parser.add_argument("--set", nargs="*", default=[], help="RefineConfig FIELD=VALUE")
-    parser.add_argument("--baseline", action="store_true", help="also run the old default")
+    parser.add_argument(
+        "--baseline", action="store_true", help="also run the default (distance) method"
+    )
     parser.add_argument("--ablation", action="store_true", help="also each gate switched off")
     parser.add_argument("--no-write", action="store_true")
     parser.add_argument("--out", default="bbox_refine_outside", help="results/<OUT>.json")
@@ -145,11 +147,13 @@ def main(argv: list[str] | None = None) -> int:
         "sim": lambda: sim_cases(args.n_sim, 0),  # seed 0: the set bbox_refine.py reports on
     }
     names = args.only or list(makers)
-    configs = {"default": RefineConfig(**overrides)}
+    configs = {"edges": RefineConfig(**{"method": "edges", **overrides})}
     if args.baseline:
-        configs["distance (previous default)"] = RefineConfig(**_PREVIOUS)
+        configs["distance (the default)"] = RefineConfig()
     if args.ablation:
-        configs.update({k: RefineConfig(**{**overrides, **v}) for k, v in ABLATIONS.items()})
+        configs.update(
+            {k: RefineConfig(**{"method": "edges", **overrides, **v}) for k, v in ABLATIONS.items()}
+        )
     figures: dict[str, Any] = {"loadavg_at_start": load, "overrides": overrides, "results": {}}
     rows = []
     for name in names:
@@ -166,16 +170,16 @@ def main(argv: list[str] | None = None) -> int:
         if name == "gen-report":
             k = min(100, len(cases))
             figures["gen_report_best_of_3_median_ms"] = best_of(
-                cases[:k], boxes[:k], configs["default"]
+                cases[:k], boxes[:k], configs["edges"]
             )
     print_table(rows, title=f"bbox refinement outside the project's renders (load {load:.2f})")
     res = figures["results"]
     targets: dict[str, bool] = {}
     if "gen-report" in res:
-        targets["gen_report_iou>=0.90"] = res["gen-report"]["default"]["iou_after"] >= 0.90
+        targets["gen_report_iou>=0.90"] = res["gen-report"]["edges"]["iou_after"] >= 0.90
         targets["best_of_3_median_ms<=3"] = figures["gen_report_best_of_3_median_ms"] <= 3.0
     if "real-held" in res:
-        d = res["real-held"]["default"]
+        d = res["real-held"]["edges"]
         targets["real_held_gain>=0.05"] = d["gain"] >= 0.05
         targets["real_held_worse<=5%"] = d["worse"] <= 0.05
         targets["real_held_not_worse_on_average"] = d["gain"] >= 0.0
@@ -191,10 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-#: The default before this benchmark existed (tuned on sim renders and all real photos).
-_PREVIOUS: dict[str, Any] = {"method": "distance"}
-
-#: Each switches one gate of the default's edge-line step off (or changes one choice).
+#: Each switches one gate of the edge-line step off (or changes one choice).
 ABLATIONS: dict[str, dict[str, Any]] = {
     "edge lines only (second='none')": {"second": "none"},
     "edge lines only, 2 sides suffice": {"second": "none", "edge_sides": 2},

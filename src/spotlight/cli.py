@@ -342,7 +342,7 @@ def _parser() -> argparse.ArgumentParser:
     ref = sub.add_parser("refine", help="refine one box onto the casing edges")
     ref.add_argument("image")
     ref.add_argument("--box", type=float, nargs=4, required=True, metavar=("X1", "Y1", "X2", "Y2"))
-    ref.add_argument("--method", choices=["default", "paper"], default="default")
+    ref.add_argument("--method", choices=["distance", "edges", "paper"], default="distance")
     ref.set_defaults(handler=_cmd_refine)
 
     tr = sub.add_parser("train", help="train or fine-tune a detector on a YOLO data.yaml")

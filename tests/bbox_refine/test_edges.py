@@ -12,7 +12,8 @@ from spotlight.types import BBox
 
 from .conftest import PlateFactory
 
-EDGES_ONLY = RefineConfig(second="none")
+EDGES = RefineConfig(method="edges")
+EDGES_ONLY = RefineConfig(method="edges", second="none")
 
 
 def _perturb(box: BBox, rng: np.random.Generator) -> BBox:
@@ -37,7 +38,7 @@ def test_edges_step_snaps_a_drawn_plate(plate: PlateFactory) -> None:
     img, truth = plate(noise=3.0)
     start = BBox(*(truth.xyxy() + np.array([7.0, -6.0, 7.0, -6.0])))
     res = refine_bbox(img, start, config=EDGES_ONLY)
-    assert res.method == "default" and not res.fell_back, res.reason
+    assert res.method == "edges" and not res.fell_back, res.reason
     np.testing.assert_allclose(res.box.xyxy(), truth.xyxy(), atol=1.5)
 
 
@@ -55,9 +56,9 @@ def test_featureless_crop_keeps_the_input_box() -> None:
     assert res.fell_back and res.reason and res.box == res.input_box
 
 
-def test_distance_method_is_still_available(plate: PlateFactory) -> None:
+def test_the_default_is_the_distance_method(plate: PlateFactory) -> None:
     img, truth = plate()
-    res = refine_bbox(img, BBox(*(truth.xyxy() + 4.0)), config=RefineConfig(method="distance"))
+    res = refine_bbox(img, BBox(*(truth.xyxy() + 4.0)))
     assert res.method == "distance" and res.box.iou(truth) > 0.95
 
 
@@ -68,6 +69,6 @@ def test_improves_boxes_on_the_independent_generator() -> None:
         rgb, truth, _ = switch_image(seed=seed, size=(240, 320))
         start = _perturb(truth, np.random.default_rng(seed))
         before.append(truth.iou(start))
-        after.append(truth.iou(refine_bbox(rgb, start).box))
+        after.append(truth.iou(refine_bbox(rgb, start, config=EDGES).box))
     assert np.mean(after) > np.mean(before) + 0.05
     assert sum(a < b - 0.05 for a, b in zip(after, before, strict=True)) <= 1

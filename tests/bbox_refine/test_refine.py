@@ -199,7 +199,7 @@ def test_non_config_raises_naming_config(plate: PlateFactory, config: object) ->
     assert info.value.argument == "config"
 
 
-@pytest.mark.parametrize("method", ["default", "paper"])
+@pytest.mark.parametrize("method", ["distance", "edges", "paper"])
 def test_box_partly_outside_is_clipped(plate: PlateFactory, method: str) -> None:
     img, truth = plate(plate=(0, 60, 100, 160))
     h, w = img.shape[:2]
@@ -216,7 +216,7 @@ def test_grayscale_equals_rgb(plate: PlateFactory) -> None:
     assert refine_bbox(gray[:, :, None], start).box == refine_bbox(img, start).box
 
 
-@pytest.mark.parametrize("method", ["default", "paper"])
+@pytest.mark.parametrize("method", ["distance", "edges", "paper"])
 def test_featureless_crop_falls_back(method: str) -> None:
     img = np.full((200, 300, 3), 128, np.uint8)
     start = BBox(100.0, 50.0, 180.0, 140.0)

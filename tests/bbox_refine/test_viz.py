@@ -10,7 +10,7 @@ from spotlight.types import BBox
 from .conftest import PlateFactory
 
 
-@pytest.mark.parametrize("method", ["default", "paper"])
+@pytest.mark.parametrize("method", ["distance", "edges", "paper"])
 def test_plot_refinement_three_panels(plate: PlateFactory, method: str) -> None:
     from spotlight.viz import plot_refinement
 

@@ -1,6 +1,17 @@
 """Bounding-box refinement: snap a detector box onto the outer edges of the element's casing.
 
-``RefineConfig(method="default")`` (the default)
+``RefineConfig(method="distance")`` (the default)
+    The paper's objective ``L = L_dist + lam * L_rect`` (``L_dist``: the mean over the four
+    sides of a normalised distance-to-line map ``D`` sampled along the side; ``L_rect``: a
+    shape prior) on a crop around the box, with the changes ``benchmarks/bbox_refine.py``
+    found to matter: the box rescaled to 96 px; Canny thresholds from the crop's gradient
+    statistics; the long Canny contours as "lines"; ``D`` truncated at 10 % of the box size;
+    ``D`` integrated exactly along the sides; each side searching ±17 % and going to the
+    **outermost** supported local minimum with casing-coloured pixels just inside it; a
+    fitted-line snap for slanted edges; the detector box returned (``fell_back``) unless all
+    four sides found the casing and the loss improved.
+
+``RefineConfig(method="edges")``
     **Edge lines.** On a crop around the box (downscaled so the box is at most 96 px), the
     colour gradient across each side is searched for straight edges: gradient peaks that
     line up over most of the side, slanted up to ±8.5°. Each side takes the outermost edge
@@ -11,18 +22,9 @@
     corners). With fewer than three sides found, the ``"distance"`` method runs instead
     (``second="distance"``; ``"none"`` returns the input box). Tuned on
     :func:`spotlight.testing.switch_image` images and real photos
-    (``benchmarks/bbox_refine_outside.py``, ``docs/bbox-refinement.md``).
-
-``RefineConfig(method="distance")`` (the default before the edge lines)
-    The paper's objective ``L = L_dist + lam * L_rect`` (``L_dist``: the mean over the four
-    sides of a normalised distance-to-line map ``D`` sampled along the side; ``L_rect``: a
-    shape prior) on a crop around the box, with the changes ``benchmarks/bbox_refine.py``
-    found to matter: the box rescaled to 96 px; Canny thresholds from the crop's gradient
-    statistics; the long Canny contours as "lines"; ``D`` truncated at 10 % of the box size;
-    ``D`` integrated exactly along the sides; each side searching ±17 % and going to the
-    **outermost** supported local minimum with casing-coloured pixels just inside it; a
-    fitted-line snap for slanted edges; the detector box returned (``fell_back``) unless all
-    four sides found the casing and the loss improved.
+    (``benchmarks/bbox_refine_outside.py``, ``docs/bbox-refinement.md``). Better on that
+    generator's images (IoU 0.903 against 0.837), level on real held-out photos, lower on
+    the simulator's renders and 4× slower, so not the default.
 
 ``RefineConfig(method="paper")``
     The authors' pipeline, reproduced faithfully as the baseline: Canny(50, 150, aperture 3)

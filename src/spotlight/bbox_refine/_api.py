@@ -57,7 +57,7 @@ def refine_bbox(
         image: (H, W, 3) RGB or (H, W) / (H, W, 1) grayscale uint8 image.
         bbox: Detector box in full-image pixels (a :class:`~spotlight.types.BBox` or
             ``(x1, y1, x2, y2)``); a box partly outside the image is clipped first.
-        config: The settings, ``method="default"``, ``"distance"`` or ``"paper"`` among them
+        config: The settings, ``method="distance"`` (default), ``"edges"`` or ``"paper"`` among them
             (see :class:`RefineConfig` and the module docstring).
 
     Returns:

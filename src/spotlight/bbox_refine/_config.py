@@ -26,7 +26,7 @@ __all__ = [
     "Select",
 ]
 
-Method = Literal["default", "distance", "paper"]
+Method = Literal["distance", "edges", "paper"]
 RectPrior = Literal["square", "input", "none"]
 EdgeMode = Literal["auto", "fixed"]
 LineMode = Literal["contours", "hough", "edges"]
@@ -41,15 +41,14 @@ class RefineConfig(FrozenConfig):
     """Settings of :func:`refine_bbox` (pydantic, frozen; an impossible value names its field).
 
     Only ``method`` and ``lam`` apply to ``method="paper"``. The first block of fields below
-    tunes ``method="distance"`` (also the second step of the default); the second block
-    tunes the default's edge-line step. Most exist so that each design choice can be
+    tunes ``method="distance"`` (the default; also the second step of ``"edges"``); the
+    second block tunes the edge-line step of ``method="edges"``. Most exist so that each design choice can be
     switched off and measured.
 
     Attributes:
-        method: ``"default"`` (edge lines, then ``"distance"`` where they are not
-            conclusive, see ``second``), ``"distance"`` (the paper's objective on a distance
-            map, the default before the edge-line method) or ``"paper"`` (the authors'
-            pipeline).
+        method: ``"distance"`` (the default: the paper's objective on a distance map),
+            ``"edges"`` (edge lines, then ``"distance"`` where they are not conclusive, see
+            ``second``) or ``"paper"`` (the authors' pipeline).
         lam: Weight of the shape prior ``L_rect``.
         rect_prior: ``"square"`` (the paper's ``1 - min(w,h)/max(w,h)``), ``"input"`` (the
             same ratio between the candidate's and the detector box's aspect ratios) or
@@ -96,7 +95,7 @@ class RefineConfig(FrozenConfig):
             truncated at this fraction of the box size, more tolerant of slanted edges than
             the loss map; 0 uses the loss map.
 
-    The fields below tune the edge-line step of ``method="default"`` (``margin`` and
+    The fields below tune the edge-line step of ``method="edges"`` (``margin`` and
     ``work_size`` apply to it too):
 
     Attributes:
@@ -125,7 +124,7 @@ class RefineConfig(FrozenConfig):
             ``"none"`` returns the input box.
     """
 
-    method: Method = "default"
+    method: Method = "distance"
     lam: float = Field(0.5, ge=0.0)
     rect_prior: RectPrior = "input"
     crop: bool = True
@@ -181,7 +180,7 @@ class RefinementResult:
         iterations: Optimiser iterations (coordinate rounds, or Nelder-Mead iterations).
         fell_back: Whether the input box was returned unchanged.
         reason: Why it fell back ("no lines", "no improvement", ...), empty otherwise.
-        method: ``"default"`` (the edge lines), ``"distance"`` or ``"paper"``.
+        method: ``"distance"``, ``"edges"`` or ``"paper"``.
         line_mask: (h, w) bool, the drawn line pixels of the working image.
         distance_map: (h, w) float32 ``D`` in [0, 1] of the working image.
         lines: (N, 4) float64 line segments ``(u1, v1, u2, v2)`` in full-image pixels.

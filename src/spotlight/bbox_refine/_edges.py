@@ -172,7 +172,7 @@ def _refine_edges(rgb: ImageU8, box: BBox, cfg: RefineConfig) -> RefinementResul
             iterations=it,
             fell_back=b is None,
             reason=reason,
-            method="default",
+            method="edges",
             line_mask=mask,
             distance_map=D,
             lines=np.zeros((0, 4)),
