@@ -13,9 +13,11 @@ from pydantic import ConfigDict, Field
 
 from spotlight._checks import check_config
 from spotlight._config import FrozenConfig
-from spotlight._typing import Vec3
+from spotlight._typing import PointsF64, Vec3
 from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import intersect_ray_plane
+from spotlight.pose._face import box_center_on_plane, choose_face, plate_center
+from spotlight.pose._layers import LayerFit, fit_layers, layer_plane
 from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
 from spotlight.types import BBox, ElementPose, RGBDFrame
 
@@ -28,7 +30,9 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-CenterMode = Literal["depth", "plane", "surface"]
+CenterMode = Literal["depth", "plane", "surface", "face"]
+
+_UP: Vec3 = np.array([0.0, 0.0, 1.0])  # world z-up (DESIGN)
 
 #: Default valid depth range ``(0, MAX_DEPTH]`` in metres (:attr:`PoseConfig.max_depth`): RGB-D
 #: sensors measure a few metres; a larger value (e.g. a corrupt 3e38) is no measurement.
@@ -65,10 +69,26 @@ class PoseConfig(FrozenConfig):
         2, ge=0, description="Half-size (px) of the window whose median depth gives the centre."
     )
     center_mode: CenterMode = Field(
-        "surface",
-        description="'depth': window median depth at the box centre (plane ray hit when empty); "
+        "face",
+        description="'face': the middle of the region standing out of the wall, on the plate's "
+        "face layer (the box-centre ray's hit on the wall for a flush plate); "
+        "'depth': window median depth at the box centre (plane ray hit when empty); "
         "'plane': the box-centre ray's hit on the fitted plane; 'surface': its hit on the "
         "back-most well-supported surface parallel to that plane (the casing face, not a knob).",
+    )
+    max_layers: int = Field(
+        3,
+        ge=0,
+        le=8,
+        description="Parallel layers (wall, plate face, knob face) fitted with one shared "
+        "normal; 0 fits a single RANSAC plane (the pre-0.2 behaviour).",
+    )
+    face_min_span: float = Field(
+        0.45,
+        gt=0,
+        le=1,
+        description="'face' mode: a layer in front of the wall is the plate's face if its "
+        "points span this share of the box in both axes (a knob spans less).",
     )
     surface_bbox_scale: float = Field(
         0.8,
@@ -262,26 +282,9 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
             f"fewer than 3 valid depth points in {where}: got {n_valid}",
             failure=PoseFailure.TOO_FEW_POINTS,
         )
-    plane = fit_plane_ransac(
-        pts,
-        threshold=cfg.ransac_threshold,
-        iterations=cfg.ransac_iterations,
-        sample_size=cfg.ransac_sample_size,
-        rng=np.random.default_rng(cfg.seed),
-        confidence=cfg.ransac_confidence,
-        min_inlier_ratio=cfg.min_inlier_ratio,
-    )
-    if not plane.success:
-        if "collinear" in plane.reason or "identical" in plane.reason:
-            raise PoseError(
-                f"all valid points in {where} are collinear: {plane.reason}",
-                failure=PoseFailure.DEGENERATE,
-            )
-        raise PoseError(
-            f"plane fit failed in {where}: {plane.reason}", failure=PoseFailure.DEGENERATE
-        )
+    plane, layers = _fit(pts, cfg, where)
     cam = T.translation
-    normal: Vec3 = np.array(plane.normal, dtype=np.float64)
+    normal: Vec3 = np.array(layers.normal if layers is not None else plane.normal, np.float64)
     # orient out of the surface, towards the camera that sees it
     c_mean = pts[plane.inlier_mask].mean(axis=0)
     if normal @ (cam - c_mean) < 0:
@@ -291,12 +294,33 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     K = frame.intrinsics
     ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
     source: CenterMode = cfg.center_mode
+    center_pt: Vec3 | None = None
     z = (
         _window_depth(frame, u, v, cfg.center_window, cfg.max_depth)
         if cfg.center_mode == "depth"
         else float("nan")
     )
-    if cfg.center_mode == "surface":
+    if cfg.center_mode == "face" and layers is not None:
+        sign = 1.0 if normal @ layers.normal > 0 else -1.0
+        offs = sign * layers.offsets  # along the outward normal
+        order = np.argsort(offs)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        labels = np.where(layers.labels >= 0, rank[np.maximum(layers.labels, 0)], -1)
+        choice = choose_face(offs[order], labels, uv_pts, bbox, cfg.face_min_span)
+        wall_s, face_s = float(offs[order][choice.wall]), float(offs[order][choice.face])
+        offset = -face_s
+        if len(offs) > 1:  # a proud face, or a knob on a flush plate: the middle of what stands out
+            front_s = float(offs[order][max(choice.face, 1)])
+            rows = ((uv_pts[:, 1] - v0) // stride).astype(np.int64)
+            cols = ((uv_pts[:, 0] - u0) // stride).astype(np.int64)
+            grid = (rows, cols, (int(raw.shape[0]), int(raw.shape[1])))
+            center_pt = plate_center(pts, grid, normal, wall_s, front_s, face_s, _UP)
+        if center_pt is None:
+            source = "plane"
+            center_pt = box_center_on_plane(bbox, K, T, normal, offset, _UP)
+    elif cfg.center_mode in ("surface", "face"):
+        source = "surface"
         inner = _scaled(bbox, cfg.surface_bbox_scale, "surface_bbox_scale")
         uv = uv_pts
         sel = (
@@ -314,7 +338,10 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
             offset = -s_off
     # a box centre far outside the image or a grazing ray can overflow: checked below, not warned
     with np.errstate(over="ignore", invalid="ignore"):
-        if math.isfinite(z):
+        if center_pt is not None:
+            center = center_pt
+            z = float(T.inverse().apply(center)[2])
+        elif math.isfinite(z):
             center = T.apply(ray_cam * z)
         else:
             if source == "depth":
@@ -358,6 +385,50 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         source,
     )
     return PoseEstimate(ElementPose(center, normal), quality, plane)
+
+
+def _fit(pts: PointsF64, cfg: PoseConfig, where: str) -> tuple[PlaneFit, LayerFit | None]:
+    """The plane fit of :func:`estimate_pose`: parallel layers (``cfg.layers``) or one RANSAC plane.
+
+    With layers, the returned :class:`PlaneFit` is the best-supported layer (the wall or the
+    plate's face) with the shared normal; its inliers are the points on any layer.
+    """
+    rng = np.random.default_rng(cfg.seed)
+    layers = None
+    if cfg.max_layers > 0:
+        layers = fit_layers(
+            pts, threshold=cfg.ransac_threshold, rng=rng, max_layers=cfg.max_layers,
+            hypotheses=min(cfg.ransac_iterations, 128),
+        )
+    if layers is not None and len(layers.offsets):
+        plane = layer_plane(pts, layers, cfg.ransac_threshold)
+        if plane.success and plane.inlier_ratio >= cfg.min_inlier_ratio:
+            return plane, layers
+        if plane.success:
+            raise PoseError(
+                f"plane fit failed in {where}: no plane with enough support: "
+                f"{plane.inlier_ratio:.2f} of the points, need {cfg.min_inlier_ratio:.2f}",
+                failure=PoseFailure.DEGENERATE,
+            )
+    plane = fit_plane_ransac(
+        pts,
+        threshold=cfg.ransac_threshold,
+        iterations=cfg.ransac_iterations,
+        sample_size=cfg.ransac_sample_size,
+        rng=np.random.default_rng(cfg.seed),
+        confidence=cfg.ransac_confidence,
+        min_inlier_ratio=cfg.min_inlier_ratio,
+    )
+    if not plane.success:
+        if "collinear" in plane.reason or "identical" in plane.reason:
+            raise PoseError(
+                f"all valid points in {where} are collinear: {plane.reason}",
+                failure=PoseFailure.DEGENERATE,
+            )
+        raise PoseError(
+            f"plane fit failed in {where}: {plane.reason}", failure=PoseFailure.DEGENERATE
+        )
+    return plane, None
 
 
 def _surface_offset(s: npt.NDArray[np.float64], thr: float, min_support: float) -> float | None:
