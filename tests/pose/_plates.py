@@ -250,7 +250,7 @@ def apply_noise(z: F, incidence: F, rng: np.random.Generator, noise: Noise) -> F
         drop |= rng.uniform(size=z.shape) < noise.dropout * rng.uniform(0, 2)
     for _ in range(int(rng.integers(0, noise.blobs + 1))):
         cy, cx = rng.uniform(0, H), rng.uniform(0, W)
-        r = rng.uniform(2, 0.05 * W)
+        r = rng.uniform(2.0, 20.0)  # pixels
         yy, xx = np.ogrid[0:H, 0:W]
         drop |= (yy - cy) ** 2 + (xx - cx) ** 2 < r * r
     drop |= incidence > np.deg2rad(noise.grazing_deg)

@@ -32,7 +32,7 @@ def test_noise_free_wall_is_exact(make_wall) -> None:
     assert est.quality.inlier_ratio == 1.0
     assert est.quality.n_invalid == 0
     assert est.quality.n_pixels <= PoseConfig().max_points
-    assert est.quality.center_source == "surface"
+    assert est.quality.center_source == "face"
     # normal points out of the wall, towards the camera
     assert est.pose.normal @ (frame.T_world_camera.translation - est.pose.center) > 0
 
@@ -53,7 +53,7 @@ def test_protruding_knob_does_not_tilt_the_normal(make_wall, rng: np.random.Gene
     est = estimate_pose(frame, box)
     assert _angle_deg(est.pose.normal, truth.normal) < 1.0
     # default "surface": the centre lies on the plate, not on the knob's face
-    assert est.quality.center_source == "surface"
+    assert est.quality.center_source == "face"
     assert np.linalg.norm(est.pose.center - truth.center) < 0.003
     # "depth" (the authors' way) lands on the knob face, 2 cm in front
     depth = estimate_pose(frame, box, config=PoseConfig(center_mode="depth")).pose
@@ -65,8 +65,12 @@ def test_protruding_knob_does_not_tilt_the_normal(make_wall, rng: np.random.Gene
 def test_surface_prefers_the_plate_over_a_big_button(make_wall, rng: np.random.Generator) -> None:
     # a button covering ~45 % of the plate, 4 mm proud: the fitted plane may take either face
     frame, box, truth = make_wall(knob_radius=0.03, knob_height=0.004, noise=0.0008, rng=rng)
-    est = estimate_pose(frame, box)
+    est = estimate_pose(frame, box, config=PoseConfig(center_mode="surface"))
     assert abs((est.pose.center - truth.center) @ truth.normal) < 0.0015
+    # the default "face" mode: a button spanning 75 % of its box on a flush plate looks like a
+    # plate 4 mm proud in a loose box (docs/pose.md, where it still fails): its face, 4 mm out
+    face = estimate_pose(frame, box).pose
+    assert abs((face.center - truth.center) @ truth.normal - 0.004) < 0.0015
 
 
 def test_nan_inf_zero_are_ignored_and_counted(make_wall) -> None:

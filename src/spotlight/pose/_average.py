@@ -19,14 +19,40 @@ __all__ = ["average_poses", "quality_weight"]
 logger = logging.getLogger(__name__)
 
 
+#: Normal error no single view gets below, degrees (camera pose and calibration errors, the
+#: smooth depth error of stereo sensors): added to each view's predicted error.
+SIGMA_FLOOR_DEG = 0.05
+#: Robust averaging drops a view whose normal is more than this many combined predicted
+#: standard errors from the reference, ...
+GATE_SIGMAS = 4.0  # (tuned on the plate generator's seeds 0–249; 3–12 give the same)
+#: ... but never one within this angle of it, degrees.
+MIN_GATE_DEG = 1.0
+
+
+def _sigma(quality: EstimateQuality) -> float:
+    """Predicted normal error of a view, degrees (NaN when the estimate did not record one)."""
+    s = float(quality.normal_sigma_deg)
+    return float(np.hypot(s, SIGMA_FLOOR_DEG)) if np.isfinite(s) else float("nan")
+
+
 def quality_weight(quality: EstimateQuality) -> float:
-    """Weight of a single-view estimate in robust averaging: inlier share × depth validity share."""
+    """Weight of a single-view estimate in robust averaging.
+
+    The inverse variance ``1 / σ²`` of its predicted normal error ``σ`` (``normal_sigma_deg``
+    plus a floor of ``SIGMA_FLOOR_DEG``), which tracks the measured error (see
+    ``benchmarks/pose_protruding.py``, section ``predictors``); without one, the inlier share ×
+    depth validity share.
+    """
+    s = _sigma(quality)
+    if np.isfinite(s):
+        return float(1.0 / max(s * s, 1e-12))
     return max(float(quality.inlier_ratio) * float(quality.valid_fraction), 1e-6)
 
 
 def _as_pose_list(
     poses: Sequence[ElementPose | PoseEstimate], weights: Sequence[float] | None
-) -> tuple[list[ElementPose], FloatArray]:
+) -> tuple[list[ElementPose], FloatArray, FloatArray]:
+    """The poses, their weights and their predicted normal errors (degrees; NaN if unknown)."""
     items = list(poses)
     if not items:
         raise PoseError(
@@ -35,13 +61,16 @@ def _as_pose_list(
         )
     out: list[ElementPose] = []
     auto: list[float] = []
+    sig: list[float] = []
     for i, p in enumerate(items):
         if isinstance(p, PoseEstimate):
             out.append(p.pose)
             auto.append(quality_weight(p.quality))
+            sig.append(_sigma(p.quality))
         elif isinstance(p, ElementPose):
             out.append(p)
             auto.append(1.0)
+            sig.append(float("nan"))
         else:
             raise InvalidInputError(
                 f"poses[{i}]: expected an ElementPose or PoseEstimate, got {type(p).__name__}",
@@ -59,7 +88,7 @@ def _as_pose_list(
             raise InvalidInputError(
                 "weights: must be finite, non-negative and not all zero", argument="weights"
             )
-    return out, w
+    return out, w, np.asarray(sig, dtype=np.float64)
 
 
 def _weighted_mean(centers: FloatArray, normals: FloatArray, w: FloatArray) -> ElementPose:
@@ -73,6 +102,16 @@ def _weighted_mean(centers: FloatArray, normals: FloatArray, w: FloatArray) -> E
             failure=PoseFailure.DEGENERATE,
         )
     return ElementPose(c, nrm / length)
+
+
+def _gates(sig: FloatArray, ref: int, max_angle: float) -> FloatArray:
+    """Per view, the largest normal deviation (radians) from view ``ref`` that keeps it:
+    ``GATE_SIGMAS`` combined predicted errors, at least ``MIN_GATE_DEG``, at most ``max_angle``
+    (``max_angle`` alone where a view has no predicted error)."""
+    comb = GATE_SIGMAS * np.hypot(sig, sig[ref])
+    gate = np.clip(np.deg2rad(comb), np.deg2rad(MIN_GATE_DEG), max_angle)
+    out: FloatArray = np.where(np.isfinite(gate), gate, max_angle)
+    return out
 
 
 def average_poses(
@@ -95,14 +134,17 @@ def average_poses(
     with two equal weights the result is the mean. A ``reference`` pose (the coarse estimate
     the views refine) takes part in choosing the reference normal and centre, not in the mean,
     which makes two views robust too.
-    With :class:`~spotlight.pose.PoseEstimate` inputs and no ``weights``, each view is weighted
-    by :func:`quality_weight`.
+    With :class:`~spotlight.pose.PoseEstimate` inputs each view also carries its predicted normal
+    error ``σ`` (``quality.normal_sigma_deg`` plus a 0.05° floor), the quantity that tracks a
+    view's actual error (``benchmarks/pose_protruding.py``): a view is then dropped already when
+    its normal lies more than 4 combined ``σ`` (at least 1°) from the reference, and, with no
+    ``weights``, weighted by ``1 / σ²`` (:func:`quality_weight`).
 
     Args:
         poses: One pose (or estimate) per accepted view.
         method: ``"mean"`` or ``"robust"``.
         weights: Optional non-negative weight per pose (robust only).
-        max_angle_deg: Robust: normal deviation that rejects a view, degrees.
+        max_angle_deg: Robust: normal deviation that rejects any view, degrees.
         max_distance: Robust: centre distance that rejects a view, metres.
         reference: Robust: an extra vote for the reference (e.g. the coarse pose).
 
@@ -119,7 +161,7 @@ def average_poses(
         )
     max_angle = np.deg2rad(check_positive("max_angle_deg", max_angle_deg))
     max_dist = check_positive("max_distance", max_distance)
-    items, w = _as_pose_list(poses, weights)
+    items, w, sig = _as_pose_list(poses, weights)
     centers = np.stack([p.center for p in items])
     normals = np.stack([p.normal for p in items])
     if method == "mean":
@@ -143,7 +185,7 @@ def average_poses(
             return _weighted_mean(centers, normals, w)
         score = -w  # two views: a medoid is a tie, trust the better-weighted one
     ref = int(np.argmin(score))
-    normal_ok = ang[ref, : len(items)] <= max_angle
+    normal_ok = ang[ref, : len(items)] <= _gates(sig, ref, max_angle)
     normal_ok[ref] = True
     if n_votes == 2:
         # two views: a centre disagreement cannot say which is right (the mean is the best

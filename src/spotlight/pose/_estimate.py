@@ -17,7 +17,7 @@ from spotlight._typing import PointsF64, Vec3
 from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import intersect_ray_plane
 from spotlight.pose._face import box_center_on_plane, choose_face, plate_center
-from spotlight.pose._layers import LayerFit, fit_layers, layer_plane
+from spotlight.pose._layers import LayerFit, fit_layers, layer_plane, normal_sigma_deg
 from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
 from spotlight.types import BBox, ElementPose, RGBDFrame
 
@@ -84,11 +84,12 @@ class PoseConfig(FrozenConfig):
         "normal; 0 fits a single RANSAC plane (the pre-0.2 behaviour).",
     )
     face_min_span: float = Field(
-        0.45,
+        0.6,
         gt=0,
         le=1,
-        description="'face' mode: a layer in front of the wall is the plate's face if its "
-        "points span this share of the box in both axes (a knob spans less).",
+        description="'face' mode: a layer in front of the wall is the plate's face if what "
+        "stands out beyond halfway to it spans this share of the box in both axes (a knob on "
+        "a flush plate spans less).",
     )
     surface_bbox_scale: float = Field(
         0.8,
@@ -122,14 +123,20 @@ class EstimateQuality:
         n_nan: Pixels with NaN depth (ignored).
         n_inf: Pixels with ±inf depth (ignored).
         n_nonpositive: Pixels with depth 0 or below (ignored).
-        n_far: Pixels with a finite depth beyond ``max_depth`` (ignored).
         valid_fraction: ``n_valid / n_pixels`` in [0, 1].
         n_inliers: Plane inliers.
         inlier_ratio: ``n_inliers / n_valid``.
         rms: Inlier RMS distance to the plane, metres.
-        center_source: ``"depth"`` (window median), ``"plane"`` (ray hit on the fitted plane)
-            or ``"surface"`` (ray hit on the back-most supported parallel surface).
+        center_source: ``"face"`` (on the plate's face layer: the middle of what stands out
+            of the wall, or the box's edges cast onto a flush plate), ``"depth"`` (window
+            median), ``"plane"`` (ray hit on the fitted plane) or ``"surface"`` (ray hit on the
+            back-most supported parallel surface).
         center_depth: Depth of the centre along the camera z axis, metres.
+        n_far: Pixels with a finite depth beyond ``max_depth`` (ignored).
+        normal_sigma_deg: Predicted standard error of the normal, degrees: the least-squares
+            plane's ``rms / sqrt(Σ in-plane spread²)`` over its inliers (the weakest in-plane
+            direction), what :func:`~spotlight.pose.average_poses` weights by.
+        view_angle_deg: Angle between the normal and the direction to the camera, degrees.
     """
 
     n_pixels: int
@@ -144,6 +151,8 @@ class EstimateQuality:
     center_source: CenterMode
     center_depth: float
     n_far: int = 0
+    normal_sigma_deg: float = float("nan")
+    view_angle_deg: float = float("nan")
 
     @property
     def n_invalid(self) -> int:
@@ -304,10 +313,8 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         sign = 1.0 if normal @ layers.normal > 0 else -1.0
         offs = sign * layers.offsets  # along the outward normal
         order = np.argsort(offs)
-        rank = np.empty_like(order)
-        rank[order] = np.arange(len(order))
-        labels = np.where(layers.labels >= 0, rank[np.maximum(layers.labels, 0)], -1)
-        choice = choose_face(offs[order], labels, uv_pts, bbox, cfg.face_min_span)
+        s_out = pts @ normal
+        choice = choose_face(offs[order], s_out, uv_pts, bbox, cfg.face_min_span)
         wall_s, face_s = float(offs[order][choice.wall]), float(offs[order][choice.face])
         offset = -face_s
         if len(offs) > 1:  # a proud face, or a knob on a flush plate: the middle of what stands out
@@ -317,8 +324,9 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
             grid = (rows, cols, (int(raw.shape[0]), int(raw.shape[1])))
             center_pt = plate_center(pts, grid, normal, wall_s, front_s, face_s, _UP)
         if center_pt is None:
-            source = "plane"
             center_pt = box_center_on_plane(bbox, K, T, normal, offset, _UP)
+        if center_pt is None:
+            source = "plane"
     elif cfg.center_mode in ("surface", "face"):
         source = "surface"
         inner = _scaled(bbox, cfg.surface_bbox_scale, "surface_bbox_scale")
@@ -375,6 +383,10 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         center_source=source,
         center_depth=z,
         n_far=n_far,
+        normal_sigma_deg=normal_sigma_deg(pts[plane.inlier_mask], normal, plane.rms),
+        view_angle_deg=float(
+            np.degrees(np.arccos(np.clip(normal @ (cam - center) / max(distance, 1e-12), -1, 1)))
+        ),
     )
     logger.debug(
         "pose from %s: %d/%d valid, inliers %.2f, centre from %s",

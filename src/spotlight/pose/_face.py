@@ -34,26 +34,29 @@ class FaceChoice(NamedTuple):
 
 
 def _span(uv: FloatArray, box: BBox) -> float:
-    """The smaller of the 5–95 % extents of pixels ``uv`` (N, 2) over the box width / height."""
+    """The smaller of the 2–98 % extents of pixels ``uv`` (N, 2) over the box width / height."""
     if len(uv) < 10:
         return 0.0
-    lo = np.percentile(uv, 5, axis=0)
-    hi = np.percentile(uv, 95, axis=0)
+    lo = np.percentile(uv, 2, axis=0)
+    hi = np.percentile(uv, 98, axis=0)
     return float(min((hi[0] - lo[0]) / box.width, (hi[1] - lo[1]) / box.height))
 
 
 def choose_face(
-    offsets: FloatArray, labels: npt.NDArray[np.int64], uv: FloatArray, box: BBox, min_span: float
+    offsets: FloatArray, s: FloatArray, uv: FloatArray, box: BBox, min_span: float
 ) -> FaceChoice:
-    """The wall (back-most layer) and the face: the back-most layer in front of the wall whose
-    points inside ``box`` span at least ``min_span`` of it in both image axes, else the wall.
+    """The wall (back-most layer) and the face: the back-most layer in front of the wall such
+    that what stands out beyond halfway to it spans at least ``min_span`` of ``box`` in both
+    image axes (a plate fills its box; a knob or rocker on a flush plate only its middle), else
+    the wall.
 
-    ``offsets`` (L,) ascending along the outward normal; ``labels`` (N,) each point's layer or
-    -1; ``uv`` (N, 2) the points' pixels.
+    ``offsets`` (L,) ascending along the outward normal; ``s`` (N,) the points' offsets;
+    ``uv`` (N, 2) their pixels.
     """
     inside = (uv[:, 0] >= box.x1) & (uv[:, 0] <= box.x2) & (uv[:, 1] >= box.y1) & (uv[:, 1] <= box.y2)
     for k in range(1, len(offsets)):
-        if _span(uv[inside & (labels == k)], box) >= min_span:
+        proud = inside & (s > 0.5 * (offsets[0] + offsets[k]))
+        if _span(uv[proud], box) >= min_span:
             return FaceChoice(0, k)
     return FaceChoice(0, 0)
 

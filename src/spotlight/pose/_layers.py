@@ -20,13 +20,17 @@ import numpy.typing as npt
 from spotlight._typing import FloatArray, PointsF64, Vec3
 from spotlight.pose._ransac import PlaneFit, _draw_samples, _hypotheses
 
-__all__ = ["LayerFit", "fit_layers", "layer_plane"]
+__all__ = ["LayerFit", "fit_layers", "layer_plane", "normal_sigma_deg"]
 
 IntArray = npt.NDArray[np.int64]
 
 _BINS_PER_THR = 4  # histogram bins per threshold (sharpness score)
 _VALLEY = 0.75  # a second layer needs a density valley below this share of the lower peak
-_REFINE_TOP = 3  # candidates refined on all points
+_REFINE_TOP = 2
+#: The textbook formula underestimates the error ~3.4× (correlated depth error, inliers cut at
+#: the threshold): median measured error / formula = 4.0 on the generator's tuning seeds 0–249,
+#: and the median of a 2-D angle error is 1.18 σ.
+_SIGMA_CALIBRATION = 3.4  # candidates refined on all points
 _REFINE_STEPS = 2
 
 
@@ -72,10 +76,10 @@ def _find_layers(
 ) -> tuple[FloatArray, IntArray]:
     """Offsets (ascending) and supports of up to ``max_layers`` layers in the 1-D offsets ``s``.
 
-    A layer is a peak of the histogram (bin ``thr / 4``) smoothed over ``± thr / 2``, with at
+    A layer is a peak of the histogram (bin ``thr / 4``) smoothed over ``± thr / 4``, with at
     least ``min_support`` points within ``± thr``, separated from every stronger layer by a
-    valley below ``_VALLEY`` of the lower peak (a noisy surface's shoulders are no layers);
-    its offset is the mean of the points within ``± thr / 2`` of the peak.
+    valley (its emptiest bin) below ``_VALLEY`` of the lower peak (a noisy surface's shoulders are no layers);
+    its offset is the mean of the points within ``± thr / 4`` of the peak.
     """
     h = thr / _BINS_PER_THR
     lo = float(s.min())
@@ -83,7 +87,7 @@ def _find_layers(
     nb = int(k.max()) + 2 * _BINS_PER_THR + 1
     counts = np.bincount(k, minlength=nb).astype(np.float64)
     sums = np.bincount(k, weights=s, minlength=nb)
-    half = _BINS_PER_THR // 2
+    half = _BINS_PER_THR // 4
     narrow = np.ones(2 * half + 1)
     dens = np.convolve(counts, narrow, "same")
     dsum = np.convolve(sums, narrow, "same")
@@ -98,7 +102,8 @@ def _find_layers(
         ok = True
         for i in chosen:
             a, b = (i, j) if i < j else (j, i)
-            if b - a < _BINS_PER_THR or dens[a : b + 1].min() >= _VALLEY * min(dens[i], dens[j]):
+            low = counts[a : b + 1].min() * len(narrow)  # the emptiest bin between them
+            if b - a < _BINS_PER_THR or low >= _VALLEY * min(dens[i], dens[j]):
                 ok = False
                 break
         if ok:
@@ -114,8 +119,7 @@ def _label(s: FloatArray, offsets: FloatArray, thr: float) -> IntArray:
     if not len(offsets):
         return np.full(len(s), -1, dtype=np.int64)
     d = np.abs(s[:, None] - offsets[None, :])
-    j = np.argmin(d, axis=1)
-    out: IntArray = np.where(np.take_along_axis(d, j[:, None], 1)[:, 0] < thr, j, -1)
+    out: IntArray = np.where(d.min(axis=1) < thr, np.argmin(d, axis=1), -1)
     return out
 
 
@@ -138,6 +142,39 @@ def _pooled_normal(pts: PointsF64, labels: IntArray, n_layers: int) -> Vec3 | No
     return n
 
 
+def _tilts(normal: Vec3, angles_deg: tuple[float, ...]) -> FloatArray:
+    """(8·len(angles), 3) unit normals tilted from ``normal`` by each angle in 8 directions."""
+    a = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(normal, a)
+    phi = np.arange(8) * (np.pi / 4)
+    dirs = np.cos(phi)[:, None] * a + np.sin(phi)[:, None] * b
+    t = np.tan(np.deg2rad(np.asarray(angles_deg)))
+    out = normal[None, None, :] + t[:, None, None] * dirs[None, :, :]
+    out = out.reshape(-1, 3)
+    res: FloatArray = out / np.linalg.norm(out, axis=1, keepdims=True)
+    return res
+
+
+def _refine(
+    pts: PointsF64, normal: Vec3, thr: float, max_layers: int, need: int
+) -> tuple[Vec3, float]:
+    """Pooled least squares on the layers, then a local search for the sharpest offsets (tilts of
+    2°, 1°, 0.5°, 0.25°), then least squares again; returns the normal and its sharpness."""
+    for step in range(_REFINE_STEPS + 1):
+        s = pts @ normal
+        offs, _sup = _find_layers(s, thr, max_layers, need)
+        n2 = _pooled_normal(pts, _label(s, offs, thr), len(offs))
+        if n2 is not None:
+            normal = n2 if n2 @ normal >= 0 else -n2
+        if step == 0:
+            for ang in (2.0, 1.0, 0.5, 0.25):
+                cand = np.vstack([normal[None, :], _tilts(normal, (ang,))])
+                normal = cand[int(np.argmax(_sharpness(pts @ cand.T, thr)))]
+    score = float(_sharpness((pts @ normal)[:, None], thr)[0])
+    return normal, score
+
+
 def fit_layers(
     points: PointsF64,
     *,
@@ -147,7 +184,7 @@ def fit_layers(
     hypotheses: int = 128,
     max_layers: int = 3,
     score_points: int = 512,
-    refine_points: int = 2048,
+    refine_points: int = 1024,
     min_support: float = 0.03,
 ) -> LayerFit | None:
     """Fit up to ``max_layers`` parallel planes to ``points`` (N, 3), metres, any frame.
@@ -176,17 +213,13 @@ def fit_layers(
     top = np.argsort(-scores, kind="stable")[:_REFINE_TOP]
     ref = local[rng.choice(n, size=refine_points, replace=False)] if n > refine_points else local
     need_ref = max(3, int(np.ceil(min_support * len(ref))))
-    best_n, best_score = N[top[0]], -1.0
-    for t in top:
-        normal = N[t] / np.linalg.norm(N[t])
-        for _ in range(_REFINE_STEPS):
-            s = ref @ normal
-            offs, _sup = _find_layers(s, threshold, max_layers, need_ref)
-            n2 = _pooled_normal(ref, _label(s, offs, threshold), len(offs))
-            if n2 is None:
-                break
-            normal = n2 if n2 @ normal >= 0 else -n2
-        score = float(_sharpness((ref @ normal)[:, None], threshold)[0])
+    starts = [N[t] / np.linalg.norm(N[t]) for t in top]
+    pca = _pooled_normal(ref, np.zeros(len(ref), dtype=np.int64), 1)
+    if pca is not None:  # the plane of everything: a plate centred in the box does not tilt it
+        starts.append(pca)
+    best_n, best_score = starts[0], -1.0
+    for normal in starts:
+        normal, score = _refine(ref, normal, threshold, max_layers, need_ref)
         if score > best_score:
             best_n, best_score = normal, score
     s = local @ best_n
@@ -208,7 +241,8 @@ def layer_plane(points: PointsF64, layers: LayerFit, threshold: float) -> PlaneF
     mask = layers.labels >= 0
     s = points @ normal
     resid = s[mask] - layers.offsets[layers.labels[mask]]
-    q = points[mask] - points[mask].mean(axis=0) if mask.any() else np.zeros((0, 3))
+    q = points[mask][:: max(1, int(np.count_nonzero(mask)) // 1024)]  # the spread, from ~1k
+    q = q - q.mean(axis=0) if len(q) else q
     ev = np.linalg.eigvalsh(q.T @ q) if len(q) >= 3 else np.zeros(3)
     ok = bool(len(q) >= 3 and ev[1] > 1e-12 * max(float(ev[2]), 1e-300) and ev[1] > 1e-18)
     mask.setflags(write=False)
@@ -225,3 +259,19 @@ def layer_plane(points: PointsF64, layers: LayerFit, threshold: float) -> PlaneF
         ok,
         "" if ok else "inlier points are collinear: no unique plane",
     )
+
+
+def normal_sigma_deg(inliers: PointsF64, normal: Vec3, rms: float) -> float:
+    """Predicted standard error (degrees) of a least-squares normal fitted to ``inliers`` (N, 3)
+    with residual ``rms`` metres: ``rms / sqrt(n · λ)`` with λ the smallest in-plane variance
+    (tilt about the plane's long axis is the worst determined), times a calibration factor
+    measured on the plate generator. NaN for fewer than 3 points."""
+    if len(inliers) < 3 or not np.isfinite(rms):
+        return float("nan")
+    sub = inliers[:: max(1, len(inliers) // 1024)]
+    q = sub - sub.mean(axis=0)
+    q = q - np.outer(q @ normal, normal)  # in-plane
+    lam = float(np.linalg.eigvalsh(q.T @ q / len(q))[1])  # [0] ~ 0 (the normal direction)
+    if lam <= 0:
+        return float("inf")
+    return float(_SIGMA_CALIBRATION * np.degrees(rms / np.sqrt(len(inliers) * lam)))
