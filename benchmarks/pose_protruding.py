@@ -52,7 +52,9 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _errors(pose: ElementPose, truth: ElementPose) -> tuple[float, float]:
-    return _angle(pose.normal, truth.normal), 1e3 * float(np.linalg.norm(pose.center - truth.center))
+    return _angle(pose.normal, truth.normal), 1e3 * float(
+        np.linalg.norm(pose.center - truth.center)
+    )
 
 
 def _stats(normal: list[float], centre: list[float], failed: int) -> dict[str, Any]:
@@ -153,7 +155,9 @@ def bench_views(seeds: range) -> dict[str, Any]:
                     r[1].append(ce)
     for (label, k, method), (n, c) in sorted(recs.items()):
         rows.append({"fit": label, "views": k, "method": method, **_stats(n, c, 0)})
-    single = {r["fit"]: r["normal_med_deg"] for r in rows if r["views"] == 1 and r["method"] == "mean"}
+    single = {
+        r["fit"]: r["normal_med_deg"] for r in rows if r["views"] == 1 and r["method"] == "mean"
+    }
     for r in rows:
         r["normal_med_vs_single"] = r["normal_med_deg"] / single[r["fit"]]
     print_table(rows, title="multi-view averages (4 random views per element)")
@@ -163,8 +167,15 @@ def bench_views(seeds: range) -> dict[str, Any]:
 def bench_predictors(seeds: range) -> dict[str, Any]:
     from scipy.stats import spearmanr
 
-    fields = ("normal_sigma_deg", "view_angle_deg", "center_depth", "rms", "inlier_ratio",
-              "n_inliers", "valid_fraction")
+    fields = (
+        "normal_sigma_deg",
+        "view_angle_deg",
+        "center_depth",
+        "rms",
+        "inlier_ratio",
+        "n_inliers",
+        "valid_fraction",
+    )
     vals: dict[str, list[float]] = {f: [] for f in fields}
     err: list[float] = []
     for s in seeds:
@@ -182,9 +193,14 @@ def bench_predictors(seeds: range) -> dict[str, Any]:
     for f in fields:
         v = np.asarray(vals[f])
         rho = float(spearmanr(v, err).statistic)
-        rows.append({"field": f, "spearman_vs_normal_err": rho,
-                     "median_worst10pct": float(np.median(v[bad])),
-                     "median_rest": float(np.median(v[~bad]))})
+        rows.append(
+            {
+                "field": f,
+                "spearman_vs_normal_err": rho,
+                "median_worst10pct": float(np.median(v[bad])),
+                "median_rest": float(np.median(v[~bad])),
+            }
+        )
     print_table(rows, title="what predicts a bad single view (normal error)")
     return {"rows": rows, "n": len(err)}
 
@@ -249,8 +265,9 @@ def bench_timing(repeats: int) -> dict[str, Any]:
     from dataclasses import replace
 
     rng = np.random.default_rng(3)
-    plate = replace(plates.sample_plate(rng, kind="plate"), width=0.085, height=0.085,
-                    protrusion=0.01)
+    plate = replace(
+        plates.sample_plate(rng, kind="plate"), width=0.085, height=0.085, protrusion=0.01
+    )
     T = plates.sample_camera(plate, rng, distance=(0.47, 0.47), max_angle_deg=1.0)
     frame, box = plates.render(plate, T, plates.intrinsics(), rng)
     cx, cy = box.center
@@ -265,10 +282,15 @@ def bench_timing(repeats: int) -> dict[str, Any]:
             estimate_pose(frame, b, config=cfg)
             wall.append(1e3 * (time.perf_counter() - t0))
             cpu.append(1e3 * (time.process_time() - c0))
-        rows.append({"fit": label, "wall_med_ms": float(np.median(wall)),
-                     "wall_p10_ms": float(np.percentile(wall, 10)),
-                     "cpu_med_ms": float(np.median(cpu)),
-                     "cpu_p10_ms": float(np.percentile(cpu, 10))})
+        rows.append(
+            {
+                "fit": label,
+                "wall_med_ms": float(np.median(wall)),
+                "wall_p10_ms": float(np.percentile(wall, 10)),
+                "cpu_med_ms": float(np.median(cpu)),
+                "cpu_p10_ms": float(np.percentile(cpu, 10)),
+            }
+        )
     print_table(rows, title="estimate_pose, 100 x 100 px box")
     return {"rows": rows}
 

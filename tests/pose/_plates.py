@@ -106,7 +106,9 @@ def sample_camera(
     d = rng.uniform(*distance)
     c = plate.truth.center
     eye = c + d * (np.cos(theta) * n + np.sin(theta) * (np.cos(phi) * lat + np.sin(phi) * ver))
-    aim = c + rng.uniform(-0.3, 0.3) * plate.width * lat + rng.uniform(-0.3, 0.3) * plate.height * ver
+    aim = (
+        c + rng.uniform(-0.3, 0.3) * plate.width * lat + rng.uniform(-0.3, 0.3) * plate.height * ver
+    )
     return look_at(eye, aim)
 
 
@@ -218,9 +220,10 @@ def apply_noise(z: F, incidence: F, rng: np.random.Generator, noise: Noise) -> F
     H, W = z.shape
     if noise.scale > 0:
         th = np.minimum(incidence, np.deg2rad(85))
-        sigma = noise.scale * (0.0012 + 0.0019 * (zz - 0.4) ** 2) + 0.0001 / np.sqrt(zz) * th**2 / (
-            np.pi / 2 - th
-        ) ** 2
+        sigma = (
+            noise.scale * (0.0012 + 0.0019 * (zz - 0.4) ** 2)
+            + 0.0001 / np.sqrt(zz) * th**2 / (np.pi / 2 - th) ** 2
+        )
         z = z + rng.normal(size=z.shape) * sigma
     if noise.wobble > 0:
         z = z + noise.wobble * zz**2 * _smooth_field(rng, (H, W))

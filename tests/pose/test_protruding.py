@@ -118,7 +118,9 @@ def test_averaging_reduces_the_error_and_drops_a_sliced_view() -> None:
     assert _angle(fused.normal, plate.normal) < np.median(single)
     # a view tilted by 5° (a plane sliced across plate and wall) is dropped by the σ gate
     tilted_n = views[0].pose.normal + np.tan(np.deg2rad(5)) * orthonormal_basis(plate.normal)[0]
-    tilted = replace(views[0], pose=replace(views[0].pose, normal=tilted_n / np.linalg.norm(tilted_n)))
+    tilted = replace(
+        views[0], pose=replace(views[0].pose, normal=tilted_n / np.linalg.norm(tilted_n))
+    )
     with_bad = average_poses([*views, tilted], method="robust")
     assert _angle(with_bad.normal, plate.normal) < 0.5
 

@@ -105,9 +105,11 @@ def _weighted_mean(centers: FloatArray, normals: FloatArray, w: FloatArray) -> E
 
 
 def _gates(sig: FloatArray, ref: int, max_angle: float) -> FloatArray:
-    """Per view, the largest normal deviation (radians) from view ``ref`` that keeps it:
+    """Per view, the largest normal deviation (radians) from view ``ref`` that keeps it.
+
     ``GATE_SIGMAS`` combined predicted errors, at least ``MIN_GATE_DEG``, at most ``max_angle``
-    (``max_angle`` alone where a view has no predicted error)."""
+    (``max_angle`` alone where a view has no predicted error).
+    """
     comb = GATE_SIGMAS * np.hypot(sig, sig[ref])
     gate = np.clip(np.deg2rad(comb), np.deg2rad(MIN_GATE_DEG), max_angle)
     out: FloatArray = np.where(np.isfinite(gate), gate, max_angle)

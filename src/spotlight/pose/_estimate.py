@@ -316,6 +316,15 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         s_out = pts @ normal
         choice = choose_face(offs[order], s_out, uv_pts, bbox, cfg.face_min_span)
         wall_s, face_s = float(offs[order][choice.wall]), float(offs[order][choice.face])
+        # the face's offset: the back-most well-supported surface among the box's inner points
+        # beyond halfway from the wall (buttons on the face, or merged layers, do not pull it)
+        inner_s = s_out[
+            _inside(uv_pts, _scaled(bbox, cfg.surface_bbox_scale, "surface_bbox_scale"))
+        ]
+        if choice.face != choice.wall:
+            inner_s = inner_s[inner_s > 0.5 * (wall_s + face_s)]
+        s_off = _surface_offset(inner_s, cfg.ransac_threshold, cfg.surface_min_support)
+        face_s = face_s if s_off is None else s_off
         offset = -face_s
         if len(offs) > 1:  # a proud face, or a knob on a flush plate: the middle of what stands out
             front_s = float(offs[order][max(choice.face, 1)])
@@ -399,6 +408,14 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     return PoseEstimate(ElementPose(center, normal), quality, plane)
 
 
+def _inside(uv: npt.NDArray[np.float64], box: BBox) -> npt.NDArray[np.bool_]:
+    """Which pixels ``uv`` (N, 2) lie in ``box``."""
+    out: npt.NDArray[np.bool_] = (
+        (uv[:, 0] >= box.x1) & (uv[:, 0] <= box.x2) & (uv[:, 1] >= box.y1) & (uv[:, 1] <= box.y2)
+    )
+    return out
+
+
 def _fit(pts: PointsF64, cfg: PoseConfig, where: str) -> tuple[PlaneFit, LayerFit | None]:
     """The plane fit of :func:`estimate_pose`: parallel layers (``cfg.layers``) or one RANSAC plane.
 
@@ -409,7 +426,10 @@ def _fit(pts: PointsF64, cfg: PoseConfig, where: str) -> tuple[PlaneFit, LayerFi
     layers = None
     if cfg.max_layers > 0:
         layers = fit_layers(
-            pts, threshold=cfg.ransac_threshold, rng=rng, max_layers=cfg.max_layers,
+            pts,
+            threshold=cfg.ransac_threshold,
+            rng=rng,
+            max_layers=cfg.max_layers,
             hypotheses=min(cfg.ransac_iterations, 128),
         )
     if layers is not None and len(layers.offsets):

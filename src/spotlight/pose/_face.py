@@ -45,15 +45,18 @@ def _span(uv: FloatArray, box: BBox) -> float:
 def choose_face(
     offsets: FloatArray, s: FloatArray, uv: FloatArray, box: BBox, min_span: float
 ) -> FaceChoice:
-    """The wall (back-most layer) and the face: the back-most layer in front of the wall such
-    that what stands out beyond halfway to it spans at least ``min_span`` of ``box`` in both
+    """The wall (back-most layer) and the plate's face among ascending layer ``offsets``.
+
+    The face is the back-most layer in front of the wall such that what stands out beyond halfway to it spans at least ``min_span`` of ``box`` in both
     image axes (a plate fills its box; a knob or rocker on a flush plate only its middle), else
     the wall.
 
     ``offsets`` (L,) ascending along the outward normal; ``s`` (N,) the points' offsets;
     ``uv`` (N, 2) their pixels.
     """
-    inside = (uv[:, 0] >= box.x1) & (uv[:, 0] <= box.x2) & (uv[:, 1] >= box.y1) & (uv[:, 1] <= box.y2)
+    inside = (
+        (uv[:, 0] >= box.x1) & (uv[:, 0] <= box.x2) & (uv[:, 1] >= box.y1) & (uv[:, 1] <= box.y2)
+    )
     for k in range(1, len(offsets)):
         proud = inside & (s > 0.5 * (offsets[0] + offsets[k]))
         if _span(uv[proud], box) >= min_span:

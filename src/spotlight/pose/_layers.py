@@ -7,7 +7,8 @@ holds more inliers than either surface alone. Scoring a normal by the points lyi
 ``± threshold`` of its best few *parallel* planes (layers) removes that optimum: at the true
 normal the wall and the face each collapse into one narrow peak of the offsets ``n · p``,
 while a slicing normal smears both. The winner is refined by least squares on all layers at
-once (each layer centred on its own mean).
+once (each layer centred on its own mean); the final normal is the least-squares plane of the
+best-supported layer (the wall or the face) alone, the most precise on the simulator's frames.
 """
 
 from __future__ import annotations
@@ -26,12 +27,13 @@ IntArray = npt.NDArray[np.int64]
 
 _BINS_PER_THR = 4  # histogram bins per threshold (sharpness score)
 _VALLEY = 0.75  # a second layer needs a density valley below this share of the lower peak
-_REFINE_TOP = 2
+_REFINE_TOP = 1
+_SAME = float(np.cos(np.deg2rad(0.5)))  # starts closer than this are one start
 #: The textbook formula underestimates the error ~3.4× (correlated depth error, inliers cut at
 #: the threshold): median measured error / formula = 4.0 on the generator's tuning seeds 0–249,
 #: and the median of a 2-D angle error is 1.18 σ.
 _SIGMA_CALIBRATION = 3.4  # candidates refined on all points
-_REFINE_STEPS = 2
+_REFINE_STEPS = 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,9 +56,11 @@ class LayerFit:
 
 
 def _sharpness(s: FloatArray, thr: float) -> FloatArray:
-    """How concentrated the offsets ``s`` (m, B) are along each of B normals: the collision
-    probability ``Σ_bins p²`` of a histogram of bin ``thr / 4`` smoothed by ``[1, 2, 1] / 4``
-    (a Parzen estimate of ``∫ f²``; sharp parallel layers score high, a slice smears them)."""
+    """How concentrated the offsets ``s`` (m, B) are along each of B normals.
+
+    The collision probability ``Σ_bins p²`` of a histogram of bin ``thr / 4`` smoothed by ``[1, 2, 1] / 4``
+    (a Parzen estimate of ``∫ f²``; sharp parallel layers score high, a slice smears them).
+    """
     m, B = s.shape
     h = thr / _BINS_PER_THR
     lo = s.min(axis=0)
@@ -124,15 +128,20 @@ def _label(s: FloatArray, offsets: FloatArray, thr: float) -> IntArray:
 
 
 def _pooled_normal(pts: PointsF64, labels: IntArray, n_layers: int) -> Vec3 | None:
-    """Least-squares normal of parallel planes: the smallest eigenvector of the pooled scatter of
-    every layer's points about that layer's own mean."""
+    """Least-squares normal of parallel planes (None if degenerate).
+
+    The smallest eigenvector of the pooled scatter of every layer's points about that layer's
+    own mean.
+    """
     on = labels >= 0
     q = pts[on]
     lab = labels[on]
     if len(q) < 3:
         return None
     cnt = np.bincount(lab, minlength=n_layers).astype(np.float64)
-    mu = np.stack([np.bincount(lab, weights=q[:, i], minlength=n_layers) for i in range(3)], 1)
+    mu: FloatArray = np.stack(
+        [np.bincount(lab, weights=q[:, i], minlength=n_layers) for i in range(3)], 1
+    ).astype(np.float64)
     mu /= np.maximum(cnt, 1.0)[:, None]
     cov = q.T @ q - np.einsum("k,ki,kj->ij", cnt, mu, mu)
     w, V = np.linalg.eigh(cov)
@@ -142,25 +151,38 @@ def _pooled_normal(pts: PointsF64, labels: IntArray, n_layers: int) -> Vec3 | No
     return n
 
 
-def _tilts(normal: Vec3, angles_deg: tuple[float, ...]) -> FloatArray:
-    """(8·len(angles), 3) unit normals tilted from ``normal`` by each angle in 8 directions."""
-    a = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(normal, a)
-    phi = np.arange(8) * (np.pi / 4)
-    dirs = np.cos(phi)[:, None] * a + np.sin(phi)[:, None] * b
-    t = np.tan(np.deg2rad(np.asarray(angles_deg)))
-    out = normal[None, None, :] + t[:, None, None] * dirs[None, :, :]
-    out = out.reshape(-1, 3)
-    res: FloatArray = out / np.linalg.norm(out, axis=1, keepdims=True)
+def _cross(a: Vec3, b: Vec3) -> Vec3:
+    """``a × b`` for two (3,) vectors (``np.cross`` costs ~20× more at this size)."""
+    out: Vec3 = np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+    return out
+
+
+_PHI = np.arange(8) * (np.pi / 4)
+_COS, _SIN = np.cos(_PHI)[:, None], np.sin(_PHI)[:, None]
+
+
+def _tilts(normal: Vec3, angle_deg: float) -> FloatArray:
+    """(9, 3) unit normals: ``normal`` and its tilts by ``angle_deg`` in 8 directions."""
+    a = _cross(normal, np.array([1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0]))
+    a /= np.sqrt(a @ a)
+    b = _cross(normal, a)
+    out = np.empty((9, 3))
+    out[0] = normal
+    out[1:] = normal + np.tan(np.deg2rad(angle_deg)) * (_COS * a + _SIN * b)
+    res: FloatArray = out / np.sqrt(np.einsum("ij,ij->i", out, out))[:, None]
     return res
 
 
 def _refine(
     pts: PointsF64, normal: Vec3, thr: float, max_layers: int, need: int
 ) -> tuple[Vec3, float]:
-    """Pooled least squares on the layers, then a local search for the sharpest offsets (tilts of
-    2°, 1°, 0.5°, 0.25°), then least squares again; returns the normal and its sharpness."""
+    """Refine a normal; returns it and its sharpness.
+
+    Pooled least squares on the layers, then a local search for the sharpest offsets (tilts of
+    2°, 1°, 0.5°, 0.25°), then least squares again.
+    """
     for step in range(_REFINE_STEPS + 1):
         s = pts @ normal
         offs, _sup = _find_layers(s, thr, max_layers, need)
@@ -169,7 +191,7 @@ def _refine(
             normal = n2 if n2 @ normal >= 0 else -n2
         if step == 0:
             for ang in (2.0, 1.0, 0.5, 0.25):
-                cand = np.vstack([normal[None, :], _tilts(normal, (ang,))])
+                cand = _tilts(normal, ang)
                 normal = cand[int(np.argmax(_sharpness(pts @ cand.T, thr)))]
     score = float(_sharpness((pts @ normal)[:, None], thr)[0])
     return normal, score
@@ -184,7 +206,7 @@ def fit_layers(
     hypotheses: int = 128,
     max_layers: int = 3,
     score_points: int = 512,
-    refine_points: int = 1024,
+    refine_points: int = 768,
     min_support: float = 0.03,
 ) -> LayerFit | None:
     """Fit up to ``max_layers`` parallel planes to ``points`` (N, 3), metres, any frame.
@@ -215,8 +237,8 @@ def fit_layers(
     need_ref = max(3, int(np.ceil(min_support * len(ref))))
     starts = [N[t] / np.linalg.norm(N[t]) for t in top]
     pca = _pooled_normal(ref, np.zeros(len(ref), dtype=np.int64), 1)
-    if pca is not None:  # the plane of everything: a plate centred in the box does not tilt it
-        starts.append(pca)
+    if pca is not None and all(abs(pca @ v) < _SAME for v in starts):
+        starts.append(pca)  # the plane of everything: a plate centred in the box does not tilt it
     best_n, best_score = starts[0], -1.0
     for normal in starts:
         normal, score = _refine(ref, normal, threshold, max_layers, need_ref)
@@ -225,6 +247,15 @@ def fit_layers(
     s = local @ best_n
     offs, sup = _find_layers(s, threshold, max_layers, need)
     labels = _label(s, offs, threshold)
+    if len(offs):  # the normal itself from the best-supported layer alone (on the simulator's
+        # 0.3 m close-ups 0.032° against 0.082° pooled over all layers: a plate face is less flat)
+        k = int(np.argmax(sup))
+        n2 = _pooled_normal(local, np.where(labels == k, 0, -1), 1)
+        if n2 is not None:
+            best_n = n2 if n2 @ best_n >= 0 else -n2
+            s = local @ best_n
+            offs, sup = _find_layers(s, threshold, max_layers, need)
+            labels = _label(s, offs, threshold)
     best = LayerFit(best_n.copy(), offs + float(best_n @ origin), sup, labels, best_score)
     return best
 
@@ -262,10 +293,12 @@ def layer_plane(points: PointsF64, layers: LayerFit, threshold: float) -> PlaneF
 
 
 def normal_sigma_deg(inliers: PointsF64, normal: Vec3, rms: float) -> float:
-    """Predicted standard error (degrees) of a least-squares normal fitted to ``inliers`` (N, 3)
-    with residual ``rms`` metres: ``rms / sqrt(n · λ)`` with λ the smallest in-plane variance
+    """Predicted standard error (degrees) of a least-squares normal.
+
+    For ``inliers`` (N, 3) with residual ``rms`` metres: ``rms / sqrt(n · λ)`` with λ the smallest in-plane variance
     (tilt about the plane's long axis is the worst determined), times a calibration factor
-    measured on the plate generator. NaN for fewer than 3 points."""
+    measured on the plate generator. NaN for fewer than 3 points.
+    """
     if len(inliers) < 3 or not np.isfinite(rms):
         return float("nan")
     sub = inliers[:: max(1, len(inliers) // 1024)]
