@@ -68,6 +68,7 @@ from spotlight.types import BBox, Detection, ElementPose, RGBDFrame
 #: name -> PoseConfig overrides. "authors" is their light-switch call (§4 of the reference).
 CONFIGS: dict[str, dict[str, Any]] = {
     "default": {},
+    "single plane (before #25)": {"max_layers": 0, "center_mode": "surface"},
     "authors (3cm, n=10, centre pixel)": {
         "ransac_threshold": 0.03,
         "ransac_sample_size": 10,
@@ -89,6 +90,9 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "surface on box x1.0": {"surface_bbox_scale": 1.0},
     "surface on box x0.6": {"surface_bbox_scale": 0.6},
 }
+#: the config of the coarse estimate that plans the rendered close-ups (fixed: frames do not
+#: depend on the configuration under test)
+COLLECT_CONFIG: dict[str, Any] = {"max_layers": 0, "center_mode": "surface"}
 #: scenarios: box side jitter (px) and the share of views whose box is badly off (sides moved by
 #: up to ±35 % of the box size, like a failed refinement or a neighbour's box)
 SCENARIOS: dict[str, dict[str, float]] = {
@@ -294,7 +298,9 @@ def _frame_with_reported_pose(out: Any, T_reported: Transform) -> RGBDFrame:
 def collect_views(trials: int, seed: int) -> list[dict[str, Any]]:
     """Render coarse + 4 close-up frames per (trial, switch); the boxes and reported poses."""
     K: CameraIntrinsics = sim.default_intrinsics(640, 480)
-    base = PoseConfig()
+    # the coarse estimate that plans the close-ups uses a fixed config (the single-plane fit
+    # every run before issue 25 used), so that every configuration sees the same frames
+    base = PoseConfig(**COLLECT_CONFIG)
     cases = []
     for trial in range(trials):
         world = sim.make_world("test_rig", seed=seed + trial)
@@ -579,7 +585,14 @@ def main(argv: list[str] | None = None) -> int:
             configs = (
                 CONFIGS
                 if scen == "nominal"
-                else {k: CONFIGS[k] for k in ("default", "authors (3cm, n=10, centre pixel)")}
+                else {
+                    k: CONFIGS[k]
+                    for k in (
+                        "default",
+                        "single plane (before #25)",
+                        "authors (3cm, n=10, centre pixel)",
+                    )
+                }
             )
             for name, over in configs.items():
                 cfg = {**PoseConfig().model_dump(), **over}

@@ -43,6 +43,9 @@ def main() -> int:
     new = estimate_pose(frame, box)
     pts = frame.points(bbox=box.expand(1.5), stride=2).points_world
     lat, _ver, n = orthonormal_basis(plate.normal)
+    tilt_dir = old.pose.normal - (old.pose.normal @ n) * n  # the section the slice tilts in
+    if np.linalg.norm(tilt_dir) > 1e-9:
+        lat = tilt_dir / np.linalg.norm(tilt_dir)
     o = plate.wall_point
     x = (pts - o) @ lat
     z = (pts - o) @ n
@@ -60,7 +63,7 @@ def main() -> int:
         c = est.pose.center - o
         zc = c @ n + slope * (xs - c @ lat)
         ax[0].plot(1e3 * xs, 1e3 * zc, colour, lw=2, label=f"{label}: {tilt(nrm):.1f}° off")
-    ax[0].set_xlabel("along the wall (mm)")
+    ax[0].set_xlabel("along the wall, in the direction of the slice's tilt (mm)")
     ax[0].set_ylabel("out of the wall (mm)")
     ax[0].set_title("(a) side view: plate 10 mm proud, box ±15 %")
     ax[0].legend(loc="upper right", fontsize=8)
