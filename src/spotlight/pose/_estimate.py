@@ -47,7 +47,9 @@ class PoseConfig(FrozenConfig):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    ransac_threshold: float = Field(0.004, gt=0, description="Plane inlier distance, metres.")
+    ransac_threshold: float = Field(
+        0.004, gt=0, description="Plane (and layer) inlier distance, metres."
+    )
     ransac_iterations: int = Field(300, ge=1, description="Most RANSAC hypotheses.")
     ransac_sample_size: int = Field(3, ge=3, description="Points per RANSAC hypothesis.")
     ransac_confidence: float | None = Field(
@@ -207,14 +209,18 @@ def _scaled(bbox: BBox, scale: float, field: str) -> BBox:
 def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT) -> PoseEstimate:
     """Estimate an element's world-frame centre and interaction normal from one RGB-D frame.
 
-    The normal is the least-squares refit of a RANSAC plane through the valid depth points of
-    the box (scaled by ``plane_bbox_scale``), oriented out of the surface (towards the camera).
-    The centre is where the box centre's ray meets (``center_mode``)
+    The normal comes from parallel planes (``max_layers``: the wall, a plate's face, a knob's
+    face) fitted with one shared normal to the valid depth points of the box scaled by
+    ``plane_bbox_scale`` — never a plane slicing across plate and wall — and is the
+    least-squares plane of the best-supported layer, oriented out of the surface (towards the
+    camera); ``max_layers=0`` fits one RANSAC plane instead. The centre (``center_mode``):
 
-    * ``"surface"`` (default): the back-most surface parallel to that plane that holds at least
-      ``surface_min_support`` of the points in the box scaled by ``surface_bbox_scale`` — the
-      casing's face, not a protruding knob, lever or button (the paper's rotary-switch failure);
-    * ``"plane"``: the fitted plane itself;
+    * ``"face"`` (default): on the plate's face layer, at the middle of the region standing out
+      of the wall (for a flush plate: the box's edges cast onto the wall);
+    * ``"surface"``: the box centre's ray hit on the back-most surface parallel to the plane
+      that holds at least ``surface_min_support`` of the points in the box scaled by
+      ``surface_bbox_scale`` — the casing's face, not a protruding knob, lever or button;
+    * ``"plane"``: the box centre's ray hit on the fitted plane itself;
     * ``"depth"``: the median valid depth of a small window at the box centre (the authors'
       approach, without their slow cubic interpolation over the whole image).
 
