@@ -13,9 +13,11 @@ from pydantic import ConfigDict, Field
 
 from spotlight._checks import check_config
 from spotlight._config import FrozenConfig
-from spotlight._typing import Vec3
+from spotlight._typing import PointsF64, Vec3
 from spotlight.errors import InvalidInputError, PoseError, PoseFailure
 from spotlight.geometry import intersect_ray_plane
+from spotlight.pose._face import box_center_on_plane, choose_face, plate_center
+from spotlight.pose._layers import LayerFit, fit_layers, layer_plane, normal_sigma_deg
 from spotlight.pose._ransac import PlaneFit, fit_plane_ransac
 from spotlight.types import BBox, ElementPose, RGBDFrame
 
@@ -28,7 +30,9 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-CenterMode = Literal["depth", "plane", "surface"]
+CenterMode = Literal["depth", "plane", "surface", "face"]
+
+_UP: Vec3 = np.array([0.0, 0.0, 1.0])  # world z-up (DESIGN)
 
 #: Default valid depth range ``(0, MAX_DEPTH]`` in metres (:attr:`PoseConfig.max_depth`): RGB-D
 #: sensors measure a few metres; a larger value (e.g. a corrupt 3e38) is no measurement.
@@ -43,7 +47,9 @@ class PoseConfig(FrozenConfig):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    ransac_threshold: float = Field(0.004, gt=0, description="Plane inlier distance, metres.")
+    ransac_threshold: float = Field(
+        0.004, gt=0, description="Plane (and layer) inlier distance, metres."
+    )
     ransac_iterations: int = Field(300, ge=1, description="Most RANSAC hypotheses.")
     ransac_sample_size: int = Field(3, ge=3, description="Points per RANSAC hypothesis.")
     ransac_confidence: float | None = Field(
@@ -65,10 +71,27 @@ class PoseConfig(FrozenConfig):
         2, ge=0, description="Half-size (px) of the window whose median depth gives the centre."
     )
     center_mode: CenterMode = Field(
-        "surface",
-        description="'depth': window median depth at the box centre (plane ray hit when empty); "
+        "face",
+        description="'face': the middle of the region standing out of the wall, on the plate's "
+        "face layer (the box-centre ray's hit on the wall for a flush plate); "
+        "'depth': window median depth at the box centre (plane ray hit when empty); "
         "'plane': the box-centre ray's hit on the fitted plane; 'surface': its hit on the "
         "back-most well-supported surface parallel to that plane (the casing face, not a knob).",
+    )
+    max_layers: int = Field(
+        3,
+        ge=0,
+        le=8,
+        description="Parallel layers (wall, plate face, knob face) fitted with one shared "
+        "normal; 0 fits a single RANSAC plane (the pre-0.2 behaviour).",
+    )
+    face_min_span: float = Field(
+        0.6,
+        gt=0,
+        le=1,
+        description="'face' mode: a layer in front of the wall is the plate's face if what "
+        "stands out beyond halfway to it spans this share of the box in both axes (a knob on "
+        "a flush plate spans less).",
     )
     surface_bbox_scale: float = Field(
         0.8,
@@ -102,14 +125,20 @@ class EstimateQuality:
         n_nan: Pixels with NaN depth (ignored).
         n_inf: Pixels with ±inf depth (ignored).
         n_nonpositive: Pixels with depth 0 or below (ignored).
-        n_far: Pixels with a finite depth beyond ``max_depth`` (ignored).
         valid_fraction: ``n_valid / n_pixels`` in [0, 1].
         n_inliers: Plane inliers.
         inlier_ratio: ``n_inliers / n_valid``.
         rms: Inlier RMS distance to the plane, metres.
-        center_source: ``"depth"`` (window median), ``"plane"`` (ray hit on the fitted plane)
-            or ``"surface"`` (ray hit on the back-most supported parallel surface).
+        center_source: ``"face"`` (on the plate's face layer: the middle of what stands out
+            of the wall, or the box's edges cast onto a flush plate), ``"depth"`` (window
+            median), ``"plane"`` (ray hit on the fitted plane) or ``"surface"`` (ray hit on the
+            back-most supported parallel surface).
         center_depth: Depth of the centre along the camera z axis, metres.
+        n_far: Pixels with a finite depth beyond ``max_depth`` (ignored).
+        normal_sigma_deg: Predicted standard error of the normal, degrees: the least-squares
+            plane's ``rms / sqrt(Σ in-plane spread²)`` over its inliers (the weakest in-plane
+            direction), what :func:`~spotlight.pose.average_poses` weights by.
+        view_angle_deg: Angle between the normal and the direction to the camera, degrees.
     """
 
     n_pixels: int
@@ -124,6 +153,8 @@ class EstimateQuality:
     center_source: CenterMode
     center_depth: float
     n_far: int = 0
+    normal_sigma_deg: float = float("nan")
+    view_angle_deg: float = float("nan")
 
     @property
     def n_invalid(self) -> int:
@@ -178,14 +209,18 @@ def _scaled(bbox: BBox, scale: float, field: str) -> BBox:
 def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT) -> PoseEstimate:
     """Estimate an element's world-frame centre and interaction normal from one RGB-D frame.
 
-    The normal is the least-squares refit of a RANSAC plane through the valid depth points of
-    the box (scaled by ``plane_bbox_scale``), oriented out of the surface (towards the camera).
-    The centre is where the box centre's ray meets (``center_mode``)
+    The normal comes from parallel planes (``max_layers``: the wall, a plate's face, a knob's
+    face) fitted with one shared normal to the valid depth points of the box scaled by
+    ``plane_bbox_scale`` — never a plane slicing across plate and wall — and is the
+    least-squares plane of the best-supported layer, oriented out of the surface (towards the
+    camera); ``max_layers=0`` fits one RANSAC plane instead. The centre (``center_mode``):
 
-    * ``"surface"`` (default): the back-most surface parallel to that plane that holds at least
-      ``surface_min_support`` of the points in the box scaled by ``surface_bbox_scale`` — the
-      casing's face, not a protruding knob, lever or button (the paper's rotary-switch failure);
-    * ``"plane"``: the fitted plane itself;
+    * ``"face"`` (default): on the plate's face layer, at the middle of the region standing out
+      of the wall (for a flush plate: the box's edges cast onto the wall);
+    * ``"surface"``: the box centre's ray hit on the back-most surface parallel to the plane
+      that holds at least ``surface_min_support`` of the points in the box scaled by
+      ``surface_bbox_scale`` — the casing's face, not a protruding knob, lever or button;
+    * ``"plane"``: the box centre's ray hit on the fitted plane itself;
     * ``"depth"``: the median valid depth of a small window at the box centre (the authors'
       approach, without their slow cubic interpolation over the whole image).
 
@@ -262,26 +297,9 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
             f"fewer than 3 valid depth points in {where}: got {n_valid}",
             failure=PoseFailure.TOO_FEW_POINTS,
         )
-    plane = fit_plane_ransac(
-        pts,
-        threshold=cfg.ransac_threshold,
-        iterations=cfg.ransac_iterations,
-        sample_size=cfg.ransac_sample_size,
-        rng=np.random.default_rng(cfg.seed),
-        confidence=cfg.ransac_confidence,
-        min_inlier_ratio=cfg.min_inlier_ratio,
-    )
-    if not plane.success:
-        if "collinear" in plane.reason or "identical" in plane.reason:
-            raise PoseError(
-                f"all valid points in {where} are collinear: {plane.reason}",
-                failure=PoseFailure.DEGENERATE,
-            )
-        raise PoseError(
-            f"plane fit failed in {where}: {plane.reason}", failure=PoseFailure.DEGENERATE
-        )
+    plane, layers = _fit(pts, cfg, where)
     cam = T.translation
-    normal: Vec3 = np.array(plane.normal, dtype=np.float64)
+    normal: Vec3 = np.array(layers.normal if layers is not None else plane.normal, np.float64)
     # orient out of the surface, towards the camera that sees it
     c_mean = pts[plane.inlier_mask].mean(axis=0)
     if normal @ (cam - c_mean) < 0:
@@ -291,12 +309,41 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
     K = frame.intrinsics
     ray_cam = np.array([(u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0])
     source: CenterMode = cfg.center_mode
+    center_pt: Vec3 | None = None
     z = (
         _window_depth(frame, u, v, cfg.center_window, cfg.max_depth)
         if cfg.center_mode == "depth"
         else float("nan")
     )
-    if cfg.center_mode == "surface":
+    if cfg.center_mode == "face" and layers is not None:
+        sign = 1.0 if normal @ layers.normal > 0 else -1.0
+        offs = sign * layers.offsets  # along the outward normal
+        order = np.argsort(offs)
+        s_out = pts @ normal
+        choice = choose_face(offs[order], s_out, uv_pts, bbox, cfg.face_min_span)
+        wall_s, face_s = float(offs[order][choice.wall]), float(offs[order][choice.face])
+        # the face's offset: the back-most well-supported surface among the box's inner points
+        # beyond halfway from the wall (buttons on the face, or merged layers, do not pull it)
+        inner_s = s_out[
+            _inside(uv_pts, _scaled(bbox, cfg.surface_bbox_scale, "surface_bbox_scale"))
+        ]
+        if choice.face != choice.wall:
+            inner_s = inner_s[inner_s > 0.5 * (wall_s + face_s)]
+        s_off = _surface_offset(inner_s, cfg.ransac_threshold, cfg.surface_min_support)
+        face_s = face_s if s_off is None else s_off
+        offset = -face_s
+        if len(offs) > 1:  # a proud face, or a knob on a flush plate: the middle of what stands out
+            front_s = float(offs[order][max(choice.face, 1)])
+            rows = ((uv_pts[:, 1] - v0) // stride).astype(np.int64)
+            cols = ((uv_pts[:, 0] - u0) // stride).astype(np.int64)
+            grid = (rows, cols, (int(raw.shape[0]), int(raw.shape[1])))
+            center_pt = plate_center(pts, grid, normal, wall_s, front_s, face_s, _UP)
+        if center_pt is None:
+            center_pt = box_center_on_plane(bbox, K, T, normal, offset, _UP)
+        if center_pt is None:
+            source = "plane"
+    elif cfg.center_mode in ("surface", "face"):
+        source = "surface"
         inner = _scaled(bbox, cfg.surface_bbox_scale, "surface_bbox_scale")
         uv = uv_pts
         sel = (
@@ -314,7 +361,10 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
             offset = -s_off
     # a box centre far outside the image or a grazing ray can overflow: checked below, not warned
     with np.errstate(over="ignore", invalid="ignore"):
-        if math.isfinite(z):
+        if center_pt is not None:
+            center = center_pt
+            z = float(T.inverse().apply(center)[2])
+        elif math.isfinite(z):
             center = T.apply(ray_cam * z)
         else:
             if source == "depth":
@@ -348,6 +398,10 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         center_source=source,
         center_depth=z,
         n_far=n_far,
+        normal_sigma_deg=normal_sigma_deg(pts[plane.inlier_mask], normal, plane.rms),
+        view_angle_deg=float(
+            np.degrees(np.arccos(np.clip(normal @ (cam - center) / max(distance, 1e-12), -1, 1)))
+        ),
     )
     logger.debug(
         "pose from %s: %d/%d valid, inliers %.2f, centre from %s",
@@ -358,6 +412,61 @@ def estimate_pose(frame: RGBDFrame, bbox: BBox, *, config: PoseConfig = _DEFAULT
         source,
     )
     return PoseEstimate(ElementPose(center, normal), quality, plane)
+
+
+def _inside(uv: npt.NDArray[np.float64], box: BBox) -> npt.NDArray[np.bool_]:
+    """Which pixels ``uv`` (N, 2) lie in ``box``."""
+    out: npt.NDArray[np.bool_] = (
+        (uv[:, 0] >= box.x1) & (uv[:, 0] <= box.x2) & (uv[:, 1] >= box.y1) & (uv[:, 1] <= box.y2)
+    )
+    return out
+
+
+def _fit(pts: PointsF64, cfg: PoseConfig, where: str) -> tuple[PlaneFit, LayerFit | None]:
+    """The plane fit of :func:`estimate_pose`: parallel layers (``cfg.layers``) or one RANSAC plane.
+
+    With layers, the returned :class:`PlaneFit` is the best-supported layer (the wall or the
+    plate's face) with the shared normal; its inliers are the points on any layer.
+    """
+    rng = np.random.default_rng(cfg.seed)
+    layers = None
+    if cfg.max_layers > 0:
+        layers = fit_layers(
+            pts,
+            threshold=cfg.ransac_threshold,
+            rng=rng,
+            max_layers=cfg.max_layers,
+            hypotheses=min(cfg.ransac_iterations, 128),
+        )
+    if layers is not None and len(layers.offsets):
+        plane = layer_plane(pts, layers, cfg.ransac_threshold)
+        if plane.success and plane.inlier_ratio >= cfg.min_inlier_ratio:
+            return plane, layers
+        if plane.success:
+            raise PoseError(
+                f"plane fit failed in {where}: no plane with enough support: "
+                f"{plane.inlier_ratio:.2f} of the points, need {cfg.min_inlier_ratio:.2f}",
+                failure=PoseFailure.DEGENERATE,
+            )
+    plane = fit_plane_ransac(
+        pts,
+        threshold=cfg.ransac_threshold,
+        iterations=cfg.ransac_iterations,
+        sample_size=cfg.ransac_sample_size,
+        rng=np.random.default_rng(cfg.seed),
+        confidence=cfg.ransac_confidence,
+        min_inlier_ratio=cfg.min_inlier_ratio,
+    )
+    if not plane.success:
+        if "collinear" in plane.reason or "identical" in plane.reason:
+            raise PoseError(
+                f"all valid points in {where} are collinear: {plane.reason}",
+                failure=PoseFailure.DEGENERATE,
+            )
+        raise PoseError(
+            f"plane fit failed in {where}: {plane.reason}", failure=PoseFailure.DEGENERATE
+        )
+    return plane, None
 
 
 def _surface_offset(s: npt.NDArray[np.float64], thr: float, min_support: float) -> float | None:
