@@ -81,12 +81,13 @@ class Pipeline:
         for det in detections:
             box = self._refined(frame, det.bbox)
             try:
-                element = pose.estimate_pose(frame, box, config=self.config.pose).pose
+                estimate = pose.estimate_pose(frame, box, config=self.config.pose)
             except PoseError as exc:
                 logger.debug("no pose for %s: %s", box, exc)
                 continue
-            size = metric_size(frame, box, element.center)
-            candidates.append(Candidate(det, box, element, size, horizontal_fov(frame.intrinsics)))
+            size = metric_size(frame, box, estimate.pose.center)
+            fov = horizontal_fov(frame.intrinsics)
+            candidates.append(Candidate(det, box, estimate.pose, size, fov, estimate))
         return detections, candidates
 
     def _refined(self, frame: RGBDFrame, box: BBox) -> BBox:
@@ -133,7 +134,7 @@ class Pipeline:
         accepted = [v for v in views if v.accepted and v.candidate is not None]
         if not accepted:
             return RefineResult(views, None, None)
-        poses = [v.candidate.pose for v in accepted if v.candidate is not None]
+        poses = [v.candidate.estimate or v.candidate.pose for v in accepted if v.candidate]
         averaged = pose.average_poses(poses, method=cfg.averaging, reference=candidate.pose)
         return RefineResult(views, averaged, _best_view(accepted))
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from spotlight.articulated import Articulation
+from spotlight.pose import PoseEstimate
 from spotlight.robot import InteractionOutcome, SE2Pose
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame
 
@@ -40,7 +41,8 @@ class Candidate:
 
     ``size`` is the larger side of the box in metres at the element's depth; ``fov`` the
     horizontal field of view of the camera that saw it, radians (together they set how far
-    the close-ups stand back, see :func:`~spotlight._steps.close_up_distance`).
+    the close-ups stand back, see :func:`~spotlight._steps.close_up_distance`). ``estimate`` is
+    the pose estimate with its quality (what robust averaging weighs views by).
     """
 
     detection: Detection
@@ -48,6 +50,7 @@ class Candidate:
     pose: ElementPose
     size: float = 0.0
     fov: float = 1.0
+    estimate: PoseEstimate | None = None
 
 
 @dataclass(frozen=True, slots=True)
