@@ -1,4 +1,4 @@
-"""Synthetic RGB-D frames of a wall with a protruding knob, ray-cast analytically."""
+"""RGB-D frames of a wall with a protruding knob, from spotlight.testing's analytic ray caster."""
 
 from __future__ import annotations
 
@@ -7,16 +7,14 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from spotlight.geometry import CameraIntrinsics, Transform, look_at
+from spotlight.geometry import CameraIntrinsics
+from spotlight.testing._raycast import WALL_NORMAL, Box, camera_facing, image_box, render, to_world
 from spotlight.types import BBox, ElementPose, RGBDFrame
 
 WallFactory = Callable[..., tuple[RGBDFrame, BBox, ElementPose]]
 
 
 def render_wall(
-    pose: ElementPose,
-    T_world_camera: Transform,
-    K: CameraIntrinsics,
     *,
     half_size: float = 0.04,
     knob_radius: float = 0.0,
@@ -24,39 +22,25 @@ def render_wall(
     noise: float = 0.0,
     dropout: float = 0.0,
     rng: np.random.Generator | None = None,
-) -> tuple[RGBDFrame, BBox]:
-    """Depth of the plane through ``pose`` (plus a disc ``knob_height`` in front), and the box of a
-    square plate of half-size ``half_size`` around the centre."""
-    H, W = K.height, K.width
-    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
-    d_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], axis=-1)
-    T_cw = T_world_camera.inverse()
-    n_c = T_cw.rotate(pose.normal)
-    c_c = T_cw.apply(pose.center)
-    denom = d_cam @ n_c
-    z = (c_c @ n_c) / denom
-    if knob_height > 0:
-        zk = ((c_c + knob_height * n_c) @ n_c) / denom
-        hit = d_cam * zk[..., None]
-        off = hit - (c_c + knob_height * n_c)
-        radial = np.linalg.norm(off - (off @ n_c)[..., None] * n_c, axis=-1)
-        z = np.where(radial <= knob_radius, zk, z)
+) -> tuple[RGBDFrame, BBox, ElementPose]:
+    """A wall seen from 0.36 m, 8° off its normal (a disc ``knob_height`` proud in the middle),
+    the box of a flush square plate of half-size ``half_size`` around the centre, and the truth
+    (the wall's point at the centre, its normal). ``noise`` (m) and ``dropout`` (a fraction of
+    pixels set to 0) perturb the depth."""
+    K = CameraIntrinsics.from_fov(320, 240, hfov_deg=60)
+    centre = to_world(np.zeros(3))
+    T = camera_facing(0.36, 8.0, centre)
     gen = rng if rng is not None else np.random.default_rng(0)
+    knob = [Box(knob_radius, knob_radius, knob_height, round=True)] if knob_height > 0 else []
+    frame = render(knob, T, K, "ideal", gen)
+    depth = frame.depth.astype(np.float64)
     if noise > 0:
-        z = z + gen.normal(0.0, noise, z.shape)
+        depth = depth + gen.normal(0.0, noise, depth.shape)
     if dropout > 0:
-        z = np.where(gen.random(z.shape) < dropout, 0.0, z)
-    # plate box: project the plate corners
-    from spotlight.geometry import orthonormal_basis
-
-    lat, ver, _ = orthonormal_basis(pose.normal)
-    corners = np.array(
-        [pose.center + a * half_size * lat + b * half_size * ver for a in (-1, 1) for b in (-1, 1)]
-    )
-    uv = K.project(T_cw.apply(corners))
-    box = BBox(uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max())
-    frame = RGBDFrame(np.zeros((H, W, 3), np.uint8), z.astype(np.float32), K, T_world_camera)
-    return frame, box
+        depth = np.where(gen.random(depth.shape) < dropout, 0.0, depth)
+    plate = image_box(Box(half_size, half_size, 0.0), T, K)
+    truth = ElementPose(centre, WALL_NORMAL.copy())
+    return RGBDFrame(frame.rgb, depth.astype(np.float32), K, T), plate, truth
 
 
 @pytest.fixture
@@ -65,18 +49,5 @@ def intrinsics() -> CameraIntrinsics:
 
 
 @pytest.fixture
-def wall_pose() -> ElementPose:
-    return ElementPose(np.array([1.0, 0.5, 1.1]), np.array([-1.0, 0.0, 0.0]))
-
-
-@pytest.fixture
-def make_wall(intrinsics: CameraIntrinsics, wall_pose: ElementPose) -> WallFactory:
-    def factory(
-        *, eye_offset: tuple[float, float, float] = (-0.35, 0.03, -0.05), **kw: object
-    ) -> tuple[RGBDFrame, BBox, ElementPose]:
-        eye = wall_pose.center + np.asarray(eye_offset)
-        T = look_at(eye, wall_pose.center)
-        frame, box = render_wall(wall_pose, T, intrinsics, **kw)  # type: ignore[arg-type]
-        return frame, box, wall_pose
-
-    return factory
+def make_wall() -> WallFactory:
+    return render_wall
