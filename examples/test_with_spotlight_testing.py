@@ -6,6 +6,7 @@ Run with ``pytest examples/test_with_spotlight_testing.py``. Replace ``my_pose_e
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 
 from spotlight.affordance import SwitchAffordance
@@ -26,9 +27,14 @@ def my_pose_estimator(frame: RGBDFrame, box: BBox) -> ElementPose:
     return estimate_pose(frame, box).pose  # your estimator here
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="spotlight's own estimate_pose tilts by several degrees on Spot-like ToF depth "
+    "(sparse, noisy, flying pixels); a strict xfail turns into a failure once that is fixed",
+)
 def test_pose_of_a_plate_seen_at_30_degrees_from_40_cm_with_spot_depth() -> None:
     frame, truth, box = rgbd_frame(distance_m=0.4, angle_deg=30, protrusion_m=0.01, depth="spot")
-    assert_pose_close(my_pose_estimator(frame, box), truth, center_m=0.015, angle_deg=12)
+    assert_pose_close(my_pose_estimator(frame, box), truth, center_m=0.005, angle_deg=2)
 
 
 def test_pose_is_close_on_noisy_depth_at_several_seeds() -> None:
