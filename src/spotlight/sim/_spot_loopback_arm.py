@@ -1,0 +1,239 @@
+"""What an arm impedance trajectory does to the simulated world: press, turn, sweep or nothing.
+
+Pure functions over the *true* world (:mod:`spotlight.sim._physics` does the switch physics).
+The loopback receives tool trajectories, not primitives; it reads them as a real arm would
+act: the jaw tip (``T_WR1_JAW_TIP``, whatever tool frame the command named) moves from where it
+is along the commanded wrist path, stops at the first surface in its way, and pushes with the
+impedance spring plus the feed-forward force, up to the command's force limit.
+
+* little rotation (< 10°) → a press along the jaw tip's motion; blocked at the first surface
+  hit by a ray cast through the scene; :func:`~spotlight.sim._physics.push` decides what it did;
+* a rotation → the motion's fixed axis and a point on it; a knob turns only when the claw holds
+  it, a toggle lever flips under the closed claw (:func:`~spotlight.sim._physics.turn`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from spotlight._typing import Mat4, Vec3
+from spotlight.robot import OutcomeStatus
+from spotlight.sim._models import HandleElement, SwitchElement, World
+from spotlight.sim._physics import push, turn
+from spotlight.sim._robot_config import SimulatedRobotConfig
+from spotlight.sim._spot_loopback_geometry import T_WR1_JAW_TIP
+
+__all__ = ["Contact", "ImpedancePlan", "plan_impedance", "nearest_grippable"]
+
+_TURN_MIN_RAD = math.radians(10.0)
+_SURFACE_MARGIN_M = 0.002  # a path that ends this close to a surface touches it
+_GRIP_RADIUS_M = 0.02  # the closed claw holds a knob or handle this close to the jaw tip
+
+
+@dataclass(frozen=True, slots=True)
+class Contact:
+    """Where the jaw tip met the world during one arm command (true world frame; scoring only).
+
+    Attributes:
+        kind: ``"press"`` or ``"turn"``.
+        point: (3,) jaw-tip contact point (press) or the rotation's fixed point (turn), m.
+        element_id: The nearest element (``""`` when none was near).
+        status: What the simulator's physics did (``SUCCESS`` when the element actuated).
+        reason: The physics' reason.
+    """
+
+    kind: str
+    point: Vec3
+    element_id: str
+    status: OutcomeStatus
+    reason: str
+
+
+@dataclass
+class ImpedancePlan:
+    """What one impedance trajectory will do, decided when it arrives.
+
+    Attributes:
+        end_wr1: (4, 4) believed-frame wrist pose where the arm ends (at contact when blocked).
+        blocked: Whether a surface stopped the tool before the end of the trajectory.
+        contact_fraction: Fraction of the duration after which the tool is in contact (1: never).
+        wrench: (6,) measured ``[fx, fy, fz, tx, ty, tz]`` at the tool in the desired-tool frame
+            once in contact (N, N·m).
+        action: ``"press"``, ``"turn"`` or ``""`` (nothing to actuate).
+        point: (3,) true world point of the action (contact or rotation origin).
+        direction: (3,) true world unit vector: the press motion or the rotation axis.
+        touch: (3,) true world point where the jaw tip met the surface (press) or the
+            rotation's fixed point (turn).
+    """
+
+    end_wr1: Mat4
+    blocked: bool = False
+    contact_fraction: float = 1.0
+    wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    action: str = ""
+    point: Vec3 = field(default_factory=lambda: np.zeros(3))
+    direction: Vec3 = field(default_factory=lambda: np.zeros(3))
+    touch: Vec3 = field(default_factory=lambda: np.zeros(3))
+
+    def apply(self, world: World, config: SimulatedRobotConfig) -> Contact | None:
+        """Run the action on the world (its switch changes only on ``SUCCESS``)."""
+        if not self.action:
+            return None
+        if self.action == "press":
+            status, reason = push(
+                world, self.point, self.direction, tolerance_deg=config.push_tolerance_deg
+            )
+        else:
+            status, reason = turn(
+                world,
+                self.point,
+                self.direction,
+                tolerance_deg=config.turn_tolerance_deg,
+                center_tolerance=config.center_tolerance,
+            )
+        element = _nearest_element(world, self.touch, 0.15)
+        return Contact(self.action, self.touch.copy(), element, status, reason)
+
+
+def _nearest_element(world: World, p: Vec3, radius: float) -> str:
+    best, dbest = "", radius
+    for e in world.elements:
+        d = float(np.linalg.norm(np.asarray(e.center) - p))
+        if d < dbest:
+            best, dbest = e.element_id, d
+    return best
+
+
+def nearest_grippable(world: World, jaw_tip: Vec3) -> str:
+    """The knob, lever or handle the closing claw at true ``jaw_tip`` holds (``""``: none)."""
+    for e in world.elements:
+        if isinstance(e, HandleElement):
+            c = np.asarray(e.center)
+            ax = np.asarray(e.axis) / np.linalg.norm(e.axis)
+            t = float(np.clip((jaw_tip - c) @ ax, -e.length / 2, e.length / 2))
+            if float(np.linalg.norm(jaw_tip - (c + t * ax))) < _GRIP_RADIUS_M + e.bar_radius:
+                return e.element_id
+        elif isinstance(e, SwitchElement):
+            for b in e.buttons:
+                if b.action in ("turn", "lever"):
+                    d = float(np.linalg.norm(jaw_tip - np.asarray(b.center)))
+                    if d < _GRIP_RADIUS_M + b.protrusion:
+                        return e.element_id
+    return ""
+
+
+def _first_hit(world: World, origin: Vec3, direction: Vec3, length: float) -> float | None:
+    """Distance (m) along ``direction`` to the first surface within ``length``; None if none."""
+    from spotlight.sim._raycast import _o3d
+    from spotlight.sim._scene import build_scene
+
+    scene = build_scene(world)
+    rays = np.concatenate([origin, direction]).astype(np.float32)[None, :]
+    ans = scene.raycaster.cast_rays(_o3d().core.Tensor.from_numpy(rays))
+    t = float(ans["t_hit"].numpy()[0])
+    return t if math.isfinite(t) and t <= length + _SURFACE_MARGIN_M else None
+
+
+def _fixed_line(R: np.ndarray, t: Vec3, near: Vec3) -> tuple[Vec3, Vec3]:
+    """(axis, point) of the rigid motion ``x -> R x + t``: the point is the one nearest ``near``."""
+    rotvec = Rotation.from_matrix(R).as_rotvec()
+    axis = rotvec / np.linalg.norm(rotvec)
+    A = np.eye(3) - R
+    p, *_ = np.linalg.lstsq(np.vstack([A, axis[None, :]]), np.append(t, axis @ near), rcond=None)
+    p = p + ((near - p) @ axis) * axis
+    return axis, p
+
+
+def _press_wrench(
+    R_desired: np.ndarray,
+    overshoot: Vec3,
+    stiffness: Sequence[float],
+    feed_forward: Sequence[float],
+    max_force: float,
+) -> np.ndarray:
+    """(6,) tool wrench when the spring is stretched by ``overshoot`` (world, m)."""
+    e = R_desired.T @ overshoot
+    f = np.asarray(stiffness[:3]) * e + np.asarray(feed_forward[:3])
+    n = float(np.linalg.norm(f))
+    if n > max_force:
+        f = f * (max_force / n)
+    return np.concatenate([f, np.zeros(3)])
+
+
+def plan_impedance(
+    world: World,
+    T_true_believed: Mat4,
+    start_wr1: Mat4,
+    desired_wr1: Sequence[Mat4],
+    desired_tool: Sequence[Mat4],
+    *,
+    slip: Vec3,
+    grasped: str,
+    stiffness: Sequence[float],
+    feed_forward: Sequence[float],
+    max_force: float,
+) -> ImpedancePlan:
+    """Decide what an impedance trajectory does (nothing changes until :meth:`ImpedancePlan.apply`).
+
+    Args:
+        world: The world (true frame).
+        T_true_believed: (4, 4) maps the robot's frame (``vision``) into the true world.
+        start_wr1: (4, 4) wrist pose now, believed frame.
+        desired_wr1: The commanded wrist poses, believed frame.
+        desired_tool: The commanded tool poses, believed frame (the wrench's frame).
+        slip: (3,) the gripper's execution error, true frame (m).
+        grasped: Id of the element the claw holds (``""``: none).
+        stiffness: (6,) diagonal stiffness of the command.
+        feed_forward: (6,) feed-forward wrench of the command.
+        max_force: The command's force limit (N).
+    """
+    M = T_true_believed
+    tip0 = (M @ start_wr1 @ T_WR1_JAW_TIP)[:3, 3] + slip
+    end = desired_wr1[-1]
+    tip1 = (M @ end @ T_WR1_JAW_TIP)[:3, 3] + slip
+    R_rel = end[:3, :3] @ start_wr1[:3, :3].T
+    angle = float(np.linalg.norm(Rotation.from_matrix(R_rel).as_rotvec()))
+    if angle >= _TURN_MIN_RAD:
+        Rt = M[:3, :3] @ R_rel @ M[:3, :3].T
+        A0, A1 = M @ start_wr1, M @ end
+        axis, point = _fixed_line(Rt, A1[:3, 3] - Rt @ A0[:3, 3], tip0)
+        element = _nearest_element(world, point, 0.1)
+        e = world.element(element) if element else None
+        lever = isinstance(e, SwitchElement) and any(b.action == "lever" for b in e.buttons)
+        holds = bool(element) and grasped == element
+        plan = ImpedancePlan(end_wr1=end)
+        if lever or holds:
+            plan.action, plan.point, plan.direction, plan.touch = "turn", point, axis, point
+            plan.contact_fraction = 0.1
+            plan.wrench = np.array([0.0, 0.0, 2.0 if lever else 0.0, 0.35, 0.0, 0.0])
+        return plan
+    travel = tip1 - tip0
+    length = float(np.linalg.norm(travel))
+    if length < 1e-4:
+        return ImpedancePlan(end_wr1=end)
+    d = travel / length
+    s = _first_hit(world, tip0, d, length)
+    if s is None:
+        return ImpedancePlan(end_wr1=end)
+    stop = end.copy()
+    back = (length - s) * (M[:3, :3].T @ d)  # believed-frame shortfall
+    stop[:3, 3] = end[:3, 3] - back
+    wrench = _press_wrench(
+        desired_tool[-1][:3, :3], (length - s) * (M[:3, :3].T @ d), stiffness, feed_forward,
+        max_force,
+    )  # fmt: skip
+    return ImpedancePlan(
+        end_wr1=stop,
+        blocked=s < length - _SURFACE_MARGIN_M,
+        contact_fraction=min(1.0, s / length),
+        wrench=wrench,
+        action="press",
+        point=tip0,
+        direction=d,
+        touch=tip0 + s * d,
+    )
