@@ -171,9 +171,7 @@ class SpotLoopback:
         add_services(server, self._robot, creds)
         key = self._tls.server_key.read_bytes()
         cert = self._tls.server_cert.read_bytes()
-        self._port = server.add_secure_port(
-            f"{HOST}:0", grpc.ssl_server_credentials([(key, cert)])
-        )
+        self._port = server.add_secure_port(f"{HOST}:0", grpc.ssl_server_credentials([(key, cert)]))
         server.start()
         self._server = server
         logger.info("loopback Spot on %s:%d", HOST, self._port)

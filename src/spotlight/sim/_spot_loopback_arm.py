@@ -28,7 +28,7 @@ from spotlight.sim._physics import push, turn
 from spotlight.sim._robot_config import SimulatedRobotConfig
 from spotlight.sim._spot_loopback_geometry import T_WR1_JAW_TIP
 
-__all__ = ["Contact", "ImpedancePlan", "plan_impedance", "nearest_grippable"]
+__all__ = ["Contact", "ImpedancePlan", "nearest_grippable", "plan_impedance"]
 
 _TURN_MIN_RAD = math.radians(10.0)
 _SURFACE_MARGIN_M = 0.002  # a path that ends this close to a surface touches it

@@ -25,14 +25,14 @@ from spotlight.sim._spot_loopback_geometry import (
 )
 from spotlight.sim._spot_loopback_robot import LoopbackRobot, Part
 
-__all__ = ["CommandRejected", "frame_in_vision", "parts_from_command"]
+__all__ = ["CommandRefusedError", "frame_in_vision", "parts_from_command"]
 
 _CLAW_OPEN_RAD = -1.5708
 _DEFAULT_CLAW_VELOCITY_RPS = 2.5
 _NAMED_DURATION_S = 1.5
 
 
-class CommandRejected(Exception):
+class CommandRefusedError(Exception):
     """The robot refuses a command; ``status`` is a ``RobotCommandResponse.Status`` name."""
 
     def __init__(self, status: str, message: str) -> None:
@@ -44,7 +44,7 @@ def frame_in_vision(robot: LoopbackRobot, name: str) -> Mat4:
     """(4, 4) ``T_vision_<name>`` for a frame the robot knows.
 
     Raises:
-        CommandRejected: ``STATUS_UNKNOWN_FRAME`` for any other name.
+        CommandRefusedError: ``STATUS_UNKNOWN_FRAME`` for any other name.
     """
     if name == "vision":
         return np.eye(4)
@@ -58,7 +58,7 @@ def frame_in_vision(robot: LoopbackRobot, name: str) -> Mat4:
         return T
     if name == "hand":
         return robot.T_vision_hand()
-    raise CommandRejected("STATUS_UNKNOWN_FRAME", f"unknown frame {name!r}")
+    raise CommandRefusedError("STATUS_UNKNOWN_FRAME", f"unknown frame {name!r}")
 
 
 def _wrist_tform_tool(request: Any) -> Mat4:
@@ -77,7 +77,7 @@ def _cartesian(robot: LoopbackRobot, req: Any) -> Part:
     )
     points = req.pose_trajectory_in_task.points
     if not points:
-        raise CommandRejected("STATUS_INVALID_REQUEST", "empty pose trajectory")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "empty pose trajectory")
     tool = T_vision_task @ matrix_from_se3(points[-1].pose)
     goal = tool @ np.linalg.inv(_wrist_tform_tool(req))
     start = robot.T_vision_wr1()
@@ -99,12 +99,12 @@ def _impedance(robot: LoopbackRobot, req: Any) -> Part:
     )
     points = req.task_tform_desired_tool.points
     if not points:
-        raise CommandRejected("STATUS_INVALID_REQUEST", "empty impedance trajectory")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "empty impedance trajectory")
     W = np.linalg.inv(_wrist_tform_tool(req))
     tools = [T_vision_task @ matrix_from_se3(p.pose) for p in points]
     stiffness = list(req.diagonal_stiffness_matrix.values) or [0.0] * 6
     if len(stiffness) != 6 or any(k < 0 for k in stiffness):
-        raise CommandRejected("STATUS_INVALID_REQUEST", "stiffness needs 6 values >= 0")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "stiffness needs 6 values >= 0")
     f = req.feed_forward_wrench_at_tool_in_desired_tool
     ff = [f.force.x, f.force.y, f.force.z, f.torque.x, f.torque.y, f.torque.z]
     max_force = req.max_force_mag.value if req.HasField("max_force_mag") else 60.0
@@ -130,7 +130,9 @@ def _impedance(robot: LoopbackRobot, req: Any) -> Part:
         return "STATUS_TRAJECTORY_STALLED" if plan.blocked else "STATUS_TRAJECTORY_COMPLETE"
 
     duration = max(_duration_s(points[-1].time_since_reference), 0.2)
-    return Part("arm_impedance", duration, effect, plan=plan)
+    Wt = _wrist_tform_tool(req)
+    tool_path = (robot.T_vision_wr1() @ Wt, tools[-1], plan.end_wr1 @ Wt)
+    return Part("arm_impedance", duration, effect, plan=plan, tools=tool_path)
 
 
 def _named(robot: LoopbackRobot, req: Any) -> Part:
@@ -138,7 +140,7 @@ def _named(robot: LoopbackRobot, req: Any) -> Part:
 
     names = arm_command_pb2.NamedArmPositionsCommand.Positions
     if names.Name(req.position) not in ("POSITIONS_STOW", "POSITIONS_READY", "POSITIONS_CARRY"):
-        raise CommandRejected("STATUS_INVALID_REQUEST", "unknown named arm position")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "unknown named arm position")
 
     def effect() -> str:
         robot.sim.stow()
@@ -157,16 +159,20 @@ def _arm(robot: LoopbackRobot, arm: Any) -> Part:
         return _named(robot, arm.named_arm_position_command)
     if which == "arm_stop_command":
         return Part("arm_stop", 0.0, running="STATUS_PROCESSING")
-    raise CommandRejected("STATUS_UNSUPPORTED", f"the loopback Spot does not run {which}")
+    raise CommandRefusedError("STATUS_UNSUPPORTED", f"the loopback Spot does not run {which}")
 
 
 def _gripper(robot: LoopbackRobot, grip: Any) -> Part:
     claw = grip.claw_gripper_command
     if grip.WhichOneof("command") != "claw_gripper_command" or not claw.trajectory.points:
-        raise CommandRejected("STATUS_INVALID_REQUEST", "expected a claw gripper trajectory")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "expected a claw gripper trajectory")
     angle = float(claw.trajectory.points[-1].point)
     fraction = min(max(angle / _CLAW_OPEN_RAD, 0.0), 1.0)
-    v = claw.maximum_open_close_velocity.value if claw.HasField("maximum_open_close_velocity") else 0
+    v = (
+        claw.maximum_open_close_velocity.value
+        if claw.HasField("maximum_open_close_velocity")
+        else 0
+    )
     speed = v if v > 0 else _DEFAULT_CLAW_VELOCITY_RPS
     duration = 0.1 + abs(fraction - robot.gripper_open) * abs(_CLAW_OPEN_RAD) / speed
 
@@ -200,10 +206,10 @@ def _mobility(robot: LoopbackRobot, mobility: Any, end_time: float | None) -> Pa
     if which == "stand_request":  # body assist beside an arm command: the body just stands
         return Part("mobility_stand", 0.0, running="STATUS_PROCESSING")
     if which != "se2_trajectory_request":
-        raise CommandRejected("STATUS_UNSUPPORTED", f"the loopback Spot does not run {which}")
+        raise CommandRefusedError("STATUS_UNSUPPORTED", f"the loopback Spot does not run {which}")
     req = mobility.se2_trajectory_request
     if not req.trajectory.points:
-        raise CommandRejected("STATUS_INVALID_REQUEST", "empty SE2 trajectory")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "empty SE2 trajectory")
     goal = req.trajectory.points[-1].pose
     T = frame_in_vision(robot, req.se2_frame_name)
     p = T @ np.array([goal.position.x, goal.position.y, 0.0, 1.0])
@@ -242,10 +248,10 @@ def parts_from_command(
         end_time: Robot-clock end time of the command, s (None: unset).
 
     Raises:
-        CommandRejected: For a command the loopback does not run or a malformed one.
+        CommandRefusedError: For a command the loopback does not run or a malformed one.
     """
     if command.WhichOneof("command") != "synchronized_command":
-        raise CommandRejected("STATUS_UNSUPPORTED", "only synchronized commands are supported")
+        raise CommandRefusedError("STATUS_UNSUPPORTED", "only synchronized commands are supported")
     sc = command.synchronized_command
     parts: dict[str, Part] = {}
     if sc.HasField("arm_command"):
@@ -255,5 +261,5 @@ def parts_from_command(
     if sc.HasField("mobility_command"):
         parts["mobility"] = _mobility(robot, sc.mobility_command, end_time)
     if not parts:
-        raise CommandRejected("STATUS_INVALID_REQUEST", "an empty synchronized command")
+        raise CommandRefusedError("STATUS_INVALID_REQUEST", "an empty synchronized command")
     return parts

@@ -18,12 +18,14 @@ from bosdyn.api import (
     robot_command_pb2,
     robot_state_pb2,
 )
-from google.protobuf import timestamp_pb2
+from bosdyn.util import seconds_to_timestamp
 
 from spotlight._typing import Mat4
 from spotlight.geometry import CameraIntrinsics
+from spotlight.sim._spot_loopback_arm import ImpedancePlan
 from spotlight.sim._spot_loopback_geometry import (
     BODY,
+    BODY_HEIGHT_M,
     FLAT_BODY,
     GPE,
     HAND,
@@ -35,7 +37,6 @@ from spotlight.sim._spot_loopback_geometry import (
     T_WR1_TOF,
     VISION,
     WR1,
-    BODY_HEIGHT_M,
     se3_fields,
 )
 from spotlight.sim._spot_loopback_images import DEPTH_SCALE, TOF_INTRINSICS, HandShot
@@ -61,9 +62,7 @@ _Image = image_pb2.Image
 
 def timestamp(seconds: float) -> Any:
     """A ``google.protobuf.Timestamp`` at ``seconds`` since the epoch."""
-    ts = timestamp_pb2.Timestamp()
-    ts.FromNanoseconds(int(round(seconds * 1e9)))
-    return ts
+    return seconds_to_timestamp(seconds)
 
 
 def _edge(snapshot: Any, child: str, parent: str, T_parent_child: Mat4) -> None:
@@ -76,7 +75,7 @@ def _base_tree(robot: LoopbackRobot) -> tuple[Any, Mat4]:
     """A snapshot rooted at ``body`` with ``vision``, ``odom``, ``gpe``, ``flat_body``; ``T_body_vision``."""
     snap = geometry_pb2.FrameTreeSnapshot()
     snap.child_to_parent_edge_map[BODY].parent_frame_name = ""
-    T_body_vision = np.linalg.inv(robot.T_vision_body())
+    T_body_vision = np.linalg.inv(robot.T_vision_body()).astype(np.float64)
     _edge(snap, VISION, BODY, T_body_vision)
     _edge(snap, ODOM, BODY, T_body_vision @ np.linalg.inv(robot.T_vision_odom()))
     gpe = np.eye(4)
@@ -101,7 +100,9 @@ def robot_state(robot: LoopbackRobot) -> Any:
     state.power_state.timestamp.CopyFrom(now)
     estop = state.estop_states.add()
     estop.name, estop.type = "hardware_estop", rs.EStopState.TYPE_HARDWARE
-    estop.state = rs.EStopState.STATE_ESTOPPED if robot.estopped else rs.EStopState.STATE_NOT_ESTOPPED
+    estop.state = (
+        rs.EStopState.STATE_ESTOPPED if robot.estopped else rs.EStopState.STATE_NOT_ESTOPPED
+    )
     m = state.manipulator_state
     m.gripper_open_percentage = 100.0 * robot.gripper_open
     m.is_gripper_holding_item = bool(robot.grasped)
@@ -195,7 +196,9 @@ def image_response(
         image, status = _encode_color(shot.rgb, request)
         sensor = HAND_COLOR_SENSOR
     else:
-        image, status = _encode_depth(shot.registered if name == REGISTERED_SOURCE else shot.tof, request)
+        image, status = _encode_depth(
+            shot.registered if name == REGISTERED_SOURCE else shot.tof, request
+        )
         sensor = HAND_COLOR_SENSOR if name == REGISTERED_SOURCE else HAND_DEPTH_SENSOR
     response.status = image_pb2.ImageResponse.Status.Value(status)
     if image is None:
@@ -218,6 +221,22 @@ def _wrench(values: np.ndarray) -> Any:
     return g.Wrench(force=g.Vec3(x=v[0], y=v[1], z=v[2]), torque=g.Vec3(x=v[3], y=v[4], z=v[5]))
 
 
+def _tool_tree(
+    robot: LoopbackRobot, tools: tuple[Mat4, Mat4, Mat4], plan: ImpedancePlan, frac: float
+) -> Any:
+    """Snapshot with ``desired_tool`` (where the trajectory is now) and ``tool`` (where it is)."""
+    start, end, stop = tools
+    desired = end.copy()
+    desired[:3, 3] = start[:3, 3] + frac * (end[:3, 3] - start[:3, 3])
+    actual = desired.copy()
+    if plan.blocked and frac > plan.contact_fraction:
+        actual[:3, 3] = stop[:3, 3]
+    snap, _ = _base_tree(robot)
+    _edge(snap, "desired_tool", VISION, desired)
+    _edge(snap, "tool", VISION, actual)
+    return snap
+
+
 def _arm_feedback(robot: LoopbackRobot, cid: int, part: Part, out: Any) -> None:
     generic, specific = robot.status(cid, part)
     out.status = _generic(generic)
@@ -234,6 +253,8 @@ def _arm_feedback(robot: LoopbackRobot, cid: int, part: Part, out: Any) -> None:
         measured = part.plan.wrench if touching else np.zeros(6)
         fb.total_measured_wrench_at_tool_in_desired_tool.CopyFrom(_wrench(measured))
         fb.total_commanded_wrench_at_tool_in_desired_tool.CopyFrom(_wrench(measured))
+        if part.tools is not None:
+            fb.transforms_snapshot.CopyFrom(_tool_tree(robot, part.tools, part.plan, frac))
     elif part.kind == "arm_named":
         fb = out.named_arm_position_feedback
         fb.status = a.NamedArmPositionsCommand.Feedback.Status.Value(specific)

@@ -51,6 +51,8 @@ class Part:
         plan: The impedance plan (``arm_impedance``).
         distance: Initial distance to the goal (``arm_cartesian``), m.
         blocked: The base goal is blocked (``mobility``).
+        tools: ``(start, desired end, where it stops)`` tool poses in the vision frame
+            (``arm_impedance``).
     """
 
     kind: str
@@ -62,6 +64,7 @@ class Part:
     plan: ImpedancePlan | None = None
     distance: float = 0.0
     blocked: bool = False
+    tools: tuple[Mat4, Mat4, Mat4] | None = None
     overridden: bool = False
     applied: bool = False
 
@@ -126,8 +129,7 @@ class LoopbackRobot:
 
     def T_vision_odom(self) -> Mat4:
         """(4, 4) odom in the vision frame."""
-        out: Mat4 = np.linalg.inv(T_ODOM_VISION)
-        return out
+        return np.linalg.inv(T_ODOM_VISION).astype(np.float64)
 
     def T_vision_wr1(self) -> Mat4:
         """(4, 4) wrist link in the vision frame, from the arm's reported camera pose."""
@@ -193,11 +195,7 @@ class LoopbackRobot:
             return "STATUS_ROBOT_FROZEN", part.running
         if part.overridden:
             return "STATUS_COMMAND_OVERRIDDEN", part.running
-        if (
-            part.end_time is not None
-            and not part.applied
-            and self.robot_time() > part.end_time
-        ):
+        if part.end_time is not None and not part.applied and self.robot_time() > part.end_time:
             return "STATUS_COMMAND_TIMED_OUT", part.running
         return "STATUS_PROCESSING", part.end_status if part.applied else part.running
 

@@ -15,7 +15,6 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-import grpc
 from bosdyn.api import (
     auth_pb2,
     auth_service_pb2_grpc,
@@ -38,7 +37,8 @@ from bosdyn.api import (
     time_sync_service_pb2_grpc,
 )
 
-from spotlight.sim._spot_loopback_commands import CommandRejected, parts_from_command
+from spotlight._deps import require
+from spotlight.sim._spot_loopback_commands import CommandRefusedError, parts_from_command
 from spotlight.sim._spot_loopback_protos import (
     command_feedback,
     image_response,
@@ -48,7 +48,10 @@ from spotlight.sim._spot_loopback_protos import (
 )
 from spotlight.sim._spot_loopback_robot import LoopbackRobot
 
-__all__ = ["Credentials", "SERVICES", "add_services"]
+grpc: Any = require("grpc", extra="spot")
+_Interceptor: Any = grpc.ServerInterceptor
+
+__all__ = ["SERVICES", "Credentials", "add_services", "check_lease", "token_interceptor"]
 
 SERVICES = (
     ("auth", "bosdyn.api.AuthService"),
@@ -96,7 +99,7 @@ class _Base:
         return _header(request, response, self.robot, self.robot.robot_time())
 
 
-class _Auth(_Base, auth_service_pb2_grpc.AuthServiceServicer):
+class _Auth(_Base, auth_service_pb2_grpc.AuthServiceServicer):  # type: ignore[misc]
     def GetAuthToken(self, request: Any, context: Any) -> Any:
         c = self.creds
         ok = (request.username == c.username and request.password == c.password) or (
@@ -107,7 +110,7 @@ class _Auth(_Base, auth_service_pb2_grpc.AuthServiceServicer):
         return self._reply(request, out)
 
 
-class _Directory(_Base, directory_service_pb2_grpc.DirectoryServiceServicer):
+class _Directory(_Base, directory_service_pb2_grpc.DirectoryServiceServicer):  # type: ignore[misc]
     def _entries(self) -> list[Any]:
         return [
             directory_pb2.ServiceEntry(name=n, type=t, authority="api.spot.robot")
@@ -121,13 +124,15 @@ class _Directory(_Base, directory_service_pb2_grpc.DirectoryServiceServicer):
     def GetServiceEntry(self, request: Any, context: Any) -> Any:
         r = directory_pb2.GetServiceEntryResponse
         hits = [e for e in self._entries() if e.name == request.service_name]
-        out = r(status=r.STATUS_OK, service_entry=hits[0]) if hits else r(
-            status=r.STATUS_NONEXISTENT_SERVICE
+        out = (
+            r(status=r.STATUS_OK, service_entry=hits[0])
+            if hits
+            else r(status=r.STATUS_NONEXISTENT_SERVICE)
         )
         return self._reply(request, out)
 
 
-class _RobotId(_Base, robot_id_service_pb2_grpc.RobotIdServiceServicer):
+class _RobotId(_Base, robot_id_service_pb2_grpc.RobotIdServiceServicer):  # type: ignore[misc]
     def GetRobotId(self, request: Any, context: Any) -> Any:
         rid = robot_id_pb2.RobotId(
             serial_number="loopback-0001", species="spot", version="5.2.0", nickname="loopback"
@@ -135,7 +140,7 @@ class _RobotId(_Base, robot_id_service_pb2_grpc.RobotIdServiceServicer):
         return self._reply(request, robot_id_pb2.RobotIdResponse(robot_id=rid))
 
 
-class _TimeSync(_Base, time_sync_service_pb2_grpc.TimeSyncServiceServicer):
+class _TimeSync(_Base, time_sync_service_pb2_grpc.TimeSyncServiceServicer):  # type: ignore[misc]
     def TimeSyncUpdate(self, request: Any, context: Any) -> Any:
         received = self.robot.robot_time()
         out = time_sync_pb2.TimeSyncUpdateResponse(clock_identifier="loopback-clock")
@@ -147,7 +152,7 @@ class _TimeSync(_Base, time_sync_service_pb2_grpc.TimeSyncServiceServicer):
         return _header(request, out, self.robot, received)
 
 
-class _Lease(_Base, lease_service_pb2_grpc.LeaseServiceServicer):
+class _Lease(_Base, lease_service_pb2_grpc.LeaseServiceServicer):  # type: ignore[misc]
     def _lease(self) -> Any:
         c = self.creds
         return lease_pb2.Lease(resource="body", epoch=c.epoch, sequence=[c.sequence])
@@ -207,7 +212,7 @@ def check_lease(creds: Credentials, lease: Any) -> Any:
     return out
 
 
-class _Power(_Base, power_service_pb2_grpc.PowerServiceServicer):
+class _Power(_Base, power_service_pb2_grpc.PowerServiceServicer):  # type: ignore[misc]
     def PowerCommand(self, request: Any, context: Any) -> Any:
         use = check_lease(self.creds, request.lease)
         out = power_pb2.PowerCommandResponse(lease_use_result=use, power_command_id=1)
@@ -227,7 +232,7 @@ class _Power(_Base, power_service_pb2_grpc.PowerServiceServicer):
         return self._reply(request, out)
 
 
-class _Image(_Base, image_service_pb2_grpc.ImageServiceServicer):
+class _Image(_Base, image_service_pb2_grpc.ImageServiceServicer):  # type: ignore[misc]
     def ListImageSources(self, request: Any, context: Any) -> Any:
         sources = image_sources(self.robot.sim.intrinsics)
         out = image_pb2.ListImageSourcesResponse(image_sources=list(sources.values()))
@@ -247,7 +252,7 @@ class _Image(_Base, image_service_pb2_grpc.ImageServiceServicer):
         return self._reply(request, image_pb2.GetImageResponse(image_responses=responses))
 
 
-class _State(_Base, robot_state_service_pb2_grpc.RobotStateServiceServicer):
+class _State(_Base, robot_state_service_pb2_grpc.RobotStateServiceServicer):  # type: ignore[misc]
     def GetRobotState(self, request: Any, context: Any) -> Any:
         with self.robot.lock:
             self.robot.advance()
@@ -255,7 +260,7 @@ class _State(_Base, robot_state_service_pb2_grpc.RobotStateServiceServicer):
         return self._reply(request, robot_state_pb2.RobotStateResponse(robot_state=state))
 
 
-class _Command(_Base, robot_command_service_pb2_grpc.RobotCommandServiceServicer):
+class _Command(_Base, robot_command_service_pb2_grpc.RobotCommandServiceServicer):  # type: ignore[misc]
     def RobotCommand(self, request: Any, context: Any) -> Any:
         r = robot_command_pb2.RobotCommandResponse
         use = check_lease(self.creds, request.lease)
@@ -270,7 +275,7 @@ class _Command(_Base, robot_command_service_pb2_grpc.RobotCommandServiceServicer
                 try:
                     end_time = _end_time(request.command)
                     parts = parts_from_command(robot, request.command, end_time)
-                except CommandRejected as exc:
+                except CommandRefusedError as exc:
                     out.status, out.message = r.Status.Value(exc.status), str(exc)
                 else:
                     out.robot_command_id = robot.accept(parts)
@@ -305,7 +310,7 @@ def _end_time(command: Any) -> float | None:
     return None
 
 
-class _TokenCheck(grpc.ServerInterceptor):  # type: ignore[misc]
+class _TokenCheck(_Interceptor):  # type: ignore[misc]
     """Refuses calls without the user token (except to auth and robot id)."""
 
     def __init__(self, creds: Credentials) -> None:
