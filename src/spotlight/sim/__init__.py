@@ -1,4 +1,4 @@
-"""Simulated world, RGB-D renderer, robot and VLM: everything runs without hardware.
+"""Simulated world, RGB-D renderer, robot and VLM, and a loopback Spot: everything runs without hardware.
 
 Examples:
     >>> import numpy as np
@@ -12,7 +12,7 @@ Examples:
 
 from __future__ import annotations
 
-from spotlight.sim._articulation import front_bbox, true_articulation, update_articulated_node
+from spotlight.sim._articulation import front_bbox, update_articulated_node
 from spotlight.sim._dataset import random_wall_world, write_yolo_dataset
 from spotlight.sim._models import World
 from spotlight.sim._oracle import OracleArticulatedDetector
@@ -20,6 +20,7 @@ from spotlight.sim._render import RenderedFrame, SensorModel, default_intrinsics
 from spotlight.sim._robot import SimulatedRobot
 from spotlight.sim._robot_config import SimulatedRobotConfig
 from spotlight.sim._scene_graph import initial_scene_graph
+from spotlight.sim._spot_loopback import SpotLoopback
 from spotlight.sim._views import look_at_element
 from spotlight.sim._vlm import SimulatedVLM
 from spotlight.sim._worlds import make_world
@@ -31,6 +32,7 @@ __all__ = [
     "SimulatedRobot",
     "SimulatedRobotConfig",
     "SimulatedVLM",
+    "SpotLoopback",
     "World",
     "default_intrinsics",
     "front_bbox",
@@ -39,7 +41,6 @@ __all__ = [
     "make_world",
     "random_wall_world",
     "render",
-    "true_articulation",
     "update_articulated_node",
     "write_yolo_dataset",
 ]
