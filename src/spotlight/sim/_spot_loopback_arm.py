@@ -196,22 +196,41 @@ def plan_impedance(
     tip0 = (M @ start_wr1 @ T_WR1_JAW_TIP)[:3, 3] + slip
     end = desired_wr1[-1]
     tip1 = (M @ end @ T_WR1_JAW_TIP)[:3, 3] + slip
+    press = _press(world, M, end, tip0, tip1, desired_tool[-1], stiffness, feed_forward, max_force)
     R_rel = end[:3, :3] @ start_wr1[:3, :3].T
     angle = float(np.linalg.norm(Rotation.from_matrix(R_rel).as_rotvec()))
-    if angle >= _TURN_MIN_RAD:
-        Rt = M[:3, :3] @ R_rel @ M[:3, :3].T
-        A0, A1 = M @ start_wr1, M @ end
-        axis, point = _fixed_line(Rt, A1[:3, 3] - Rt @ A0[:3, 3], tip0)
-        element = _nearest_element(world, point, 0.1)
-        e = world.element(element) if element else None
-        lever = isinstance(e, SwitchElement) and any(b.action == "lever" for b in e.buttons)
-        holds = bool(element) and grasped == element
-        plan = ImpedancePlan(end_wr1=end)
-        if lever or holds:
-            plan.action, plan.point, plan.direction, plan.touch = "turn", point, axis, point
-            plan.contact_fraction = 0.1
-            plan.wrench = np.array([0.0, 0.0, 2.0 if lever else 0.0, 0.35, 0.0, 0.0])
-        return plan
+    if angle < _TURN_MIN_RAD:
+        return press
+    Rt = M[:3, :3] @ R_rel @ M[:3, :3].T
+    A0, A1 = M @ start_wr1, M @ end
+    axis, point = _fixed_line(Rt, A1[:3, 3] - Rt @ A0[:3, 3], tip0)
+    element = _nearest_element(world, point, 0.1)
+    e = world.element(element) if element else None
+    kinds = {b.action for b in e.buttons} if isinstance(e, SwitchElement) else set()
+    touching = press.action == "press" and element == _nearest_element(world, press.touch, 0.05)
+    turned = ImpedancePlan(end_wr1=press.end_wr1, blocked=press.blocked)
+    if "lever" in kinds or ("turn" in kinds and (touching or grasped == element)):
+        turned.action, turned.point, turned.direction, turned.touch = "turn", point, axis, point
+        turned.contact_fraction = press.contact_fraction if touching else 0.1
+        turned.wrench = press.wrench.copy()
+        turned.wrench[3] = 0.35 if "turn" in kinds else 0.0  # the knob's detent torque
+        if "lever" in kinds:
+            turned.wrench[2] = max(turned.wrench[2], 2.0)  # the lever pushes back on the claw
+    return turned
+
+
+def _press(
+    world: World,
+    M: Mat4,
+    end: Mat4,
+    tip0: Vec3,
+    tip1: Vec3,
+    desired_tool: Mat4,
+    stiffness: Sequence[float],
+    feed_forward: Sequence[float],
+    max_force: float,
+) -> ImpedancePlan:
+    """The translation part of a trajectory: free, or stopped by the first surface in its way."""
     travel = tip1 - tip0
     length = float(np.linalg.norm(travel))
     if length < 1e-4:
@@ -221,12 +240,9 @@ def plan_impedance(
     if s is None:
         return ImpedancePlan(end_wr1=end)
     stop = end.copy()
-    back = (length - s) * (M[:3, :3].T @ d)  # believed-frame shortfall
-    stop[:3, 3] = end[:3, 3] - back
-    wrench = _press_wrench(
-        desired_tool[-1][:3, :3], (length - s) * (M[:3, :3].T @ d), stiffness, feed_forward,
-        max_force,
-    )  # fmt: skip
+    shortfall = (length - s) * (M[:3, :3].T @ d)  # believed frame
+    stop[:3, 3] = end[:3, 3] - shortfall
+    wrench = _press_wrench(desired_tool[:3, :3], shortfall, stiffness, feed_forward, max_force)
     return ImpedancePlan(
         end_wr1=stop,
         blocked=s < length - _SURFACE_MARGIN_M,
