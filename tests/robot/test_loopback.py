@@ -221,7 +221,7 @@ def test_pipeline_operates_rig_switches_through_the_sdk(index: int) -> None:
     before = [b.state for b in element.buttons]
     config = EXPERIMENTS["CF"].config(PipelineConfig(stand_off=0.75))
     pipe = Pipeline(config, YoloDetector.default(), sim.SimulatedVLM(sim.make_world("test_rig")))
-    with sim.SpotLoopback(world, seed=100 + index) as loop, spot_robot(loop) as spot:
+    with sim.SpotLoopback(world, seed=100 + index, time_scale=50.0) as loop, spot_robot(loop) as spot:
         base, T_gaze = robot_placement(world, 1.5, 0.0)
         assert spot.move_base(base).ok and spot.move_camera(T_gaze).ok
         result = pipe.operate(spot, element.pose)
@@ -243,9 +243,16 @@ def test_discover_wiring_through_the_sdk_learns_a_switch() -> None:
     graph = sim.initial_scene_graph(world, seed=0)
     switch = sorted({s for s, _ in world.wiring})[0]
     truth = {e for e in world.wiring if e[0] == switch}
-    with sim.SpotLoopback(world, seed=0) as loop, spot_robot(loop) as spot:
+    unwired = sorted({lp.lamp_id for lp in world.lamps} - {lamp for _, lamp in truth})[:1]
+    lamps = sorted({lamp for _, lamp in truth}) + unwired  # its lamps and one it does not switch
+    with sim.SpotLoopback(world, seed=0, time_scale=50.0) as loop, spot_robot(loop) as spot:
         report = discover_wiring(
-            spot, graph, sim.SimulatedVLM(world), WiringConfig(progress=False), switch_ids=[switch]
+            spot,
+            graph,
+            sim.SimulatedVLM(world),
+            WiringConfig(progress=False),
+            switch_ids=[switch],
+            lamp_ids=lamps,
         )
         pressed = [c for c in loop.contacts if c.element_id == switch]
     assert report.edges == truth
