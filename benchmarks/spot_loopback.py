@@ -33,6 +33,7 @@ import numpy as np
 from _common import print_table, write_result
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+logger = logging.getLogger("spot_loopback")
 STAND_OFF = 0.75
 
 
@@ -58,7 +59,9 @@ def _pipeline(seed: int) -> Any:
     from spotlight.sim import SimulatedVLM, make_world
 
     config = EXPERIMENTS["CF"].config(PipelineConfig(stand_off=STAND_OFF))
-    return Pipeline(config, YoloDetector.default(), SimulatedVLM(make_world("test_rig", seed=seed), seed=seed))
+    return Pipeline(
+        config, YoloDetector.default(), SimulatedVLM(make_world("test_rig", seed=seed), seed=seed)
+    )
 
 
 def press_errors(loopback: Any) -> list[float]:
@@ -128,7 +131,7 @@ def bench_cf(trials: int, seed: int, switches: list[int]) -> dict[str, Any]:
             sim_ok.append(run_attempt(pipe, spec, k, t, seed=seed).success)
             row = loopback_attempt(pipe, k, t, seed)
             loop_rows.append(row)
-            logging.info("switch %d trial %d: %s %s", k, t, row["success"], row["failure"])
+            logger.info("switch %d trial %d: %s %s", k, t, row["success"], row["failure"])
     n = len(loop_rows)
     ok = sum(r["success"] for r in loop_rows)
     presses = [e for r in loop_rows for e in r["press_errors_m"]]
@@ -144,7 +147,9 @@ def bench_cf(trials: int, seed: int, switches: list[int]) -> dict[str, Any]:
             "success_rate": ok / n,
             "wilson95": _wilson(ok, n),
             "per_switch": {m: sum(v) / len(v) for m, v in sorted(per_model.items())},
-            "failures": [(r["model"], r["failure"], r["reason"]) for r in loop_rows if not r["success"]],
+            "failures": [
+                (r["model"], r["failure"], r["reason"]) for r in loop_rows if not r["success"]
+            ],
             "operate_wall_s_median": float(np.median([r["wall_s"] for r in loop_rows])),
         },
         "simulated_robot": {
@@ -171,9 +176,7 @@ def wiring_run(seed: int, switch_ids: list[str] | None = None) -> dict[str, Any]
     vlm = sim.SimulatedVLM(world, seed=seed)
     t0 = time.perf_counter()
     with sim.SpotLoopback(world, seed=seed) as loop, spot_robot(loop) as spot:
-        rep = discover_wiring(
-            spot, graph, vlm, WiringConfig(progress=False), switch_ids=switch_ids
-        )
+        rep = discover_wiring(spot, graph, vlm, WiringConfig(progress=False), switch_ids=switch_ids)
     operated = {r.switch_id for r in rep.interactions if r.ok}
     truth = {e for e in world.wiring if switch_ids is None or e[0] in switch_ids}
     reach_truth = {e for e in truth if e[0] in operated}
@@ -210,8 +213,14 @@ def main(argv: list[str] | None = None) -> int:
     cf = figures["cf"]
     print_table(
         [
-            {"robot": "loopback Spot (SDK)", **{k: cf["loopback"][k] for k in ("n", "success_rate")}},
-            {"robot": "SimulatedRobot", **{k: cf["simulated_robot"][k] for k in ("n", "success_rate")}},
+            {
+                "robot": "loopback Spot (SDK)",
+                **{k: cf["loopback"][k] for k in ("n", "success_rate")},
+            },
+            {
+                "robot": "SimulatedRobot",
+                **{k: cf["simulated_robot"][k] for k in ("n", "success_rate")},
+            },
         ],
         title="CF on the test rig",
     )
@@ -219,7 +228,10 @@ def main(argv: list[str] | None = None) -> int:
     n_w = 1 if args.quick else args.wiring_seeds
     figures["wiring"] = [wiring_run(s) for s in range(1, n_w + 1)]
     print_table(
-        [{k: w[k] for k in ("seed", "exact", "exact_reachable", "robot_actions", "wall_s")} for w in figures["wiring"]],
+        [
+            {k: w[k] for k in ("seed", "exact", "exact_reachable", "robot_actions", "wall_s")}
+            for w in figures["wiring"]
+        ],
         title="discover_wiring in the apartment",
     )
     path = write_result("spot_loopback", figures)

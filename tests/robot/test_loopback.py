@@ -202,6 +202,42 @@ def test_a_blocked_base_goal_is_reported_blocked(loop: sim.SpotLoopback) -> None
     assert "block" in out.reason
 
 
+def test_bad_requests_get_the_sdk_statuses(loop: sim.SpotLoopback, sdk_robot: Any) -> None:
+    from bosdyn.client.image import UnknownImageSourceError, UnsupportedPixelFormatRequestedError
+    from bosdyn.client.robot_command import UnknownFrameError
+
+    image = sdk_robot.ensure_client(ImageClient.default_service_name)
+    bad = image_pb2.ImageRequest(
+        image_source_name="hand_depth_in_hand_color_frame",
+        pixel_format=image_pb2.Image.PIXEL_FORMAT_RGB_U8,
+    )
+    with pytest.raises(UnsupportedPixelFormatRequestedError):
+        image.get_image([bad])
+    with pytest.raises(UnknownImageSourceError):
+        image.get_image_from_sources(["frontleft_fisheye_image"])
+    sdk_robot.ensure_client(LeaseClient.default_service_name).take()
+    if not sdk_robot.is_powered_on():
+        sdk_robot.power_on(timeout_sec=10)
+    command = sdk_robot.ensure_client(RobotCommandClient.default_service_name)
+    walk = RobotCommandBuilder.synchro_se2_trajectory_point_command(0.0, 0.0, 0.0, "nowhere")
+    with pytest.raises(UnknownFrameError):
+        command.robot_command(walk, end_time_secs=time.time() + 5)
+
+
+def test_loopback_rejects_bad_arguments() -> None:
+    from spotlight.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError) as err:
+        sim.SpotLoopback("test_rig")  # type: ignore[arg-type]
+    assert err.value.argument == "world"
+    with pytest.raises(InvalidInputError) as err:
+        sim.SpotLoopback(sim.make_world("test_rig"), time_scale=0.0)
+    assert err.value.argument == "time_scale"
+    with pytest.raises(InvalidInputError) as err:
+        _ = sim.SpotLoopback(sim.make_world("test_rig")).ca_cert  # not started
+    assert err.value.argument == "ca_cert"
+
+
 # -- end to end --------------------------------------------------------------------------------
 def _in_plane_error(world: sim.World, element_id: str, point: np.ndarray) -> float:
     e = world.element(element_id)
@@ -210,18 +246,29 @@ def _in_plane_error(world: sim.World, element_id: str, point: np.ndarray) -> flo
     return math.hypot(float(d @ lat), float(d @ ver))
 
 
-@pytest.mark.parametrize("index", [0, 4])  # a push button, the rotary knob
-def test_pipeline_operates_rig_switches_through_the_sdk(index: int) -> None:
+@pytest.fixture(scope="module")
+def cf_pipeline() -> Any:
+    """The paper's CF pipeline, standing 0.75 m off for close-ups (docs/spot.md: arm reach)."""
     from spotlight.detect import YoloDetector
-    from spotlight.eval._experiments import EXPERIMENTS, robot_placement
+    from spotlight.eval._experiments import EXPERIMENTS
     from spotlight.pipeline import Pipeline, PipelineConfig
+
+    config = EXPERIMENTS["CF"].config(PipelineConfig(stand_off=0.75))
+    return Pipeline(config, YoloDetector.default(), sim.SimulatedVLM(sim.make_world("test_rig")))
+
+
+@pytest.mark.parametrize("index", [0, 4])  # a push button, the rotary knob
+def test_pipeline_operates_rig_switches_through_the_sdk(index: int, cf_pipeline: Any) -> None:
+    from spotlight.eval._experiments import robot_placement
 
     world = sim.make_world("test_rig", seed=0)
     element = world.switches[index]
     before = [b.state for b in element.buttons]
-    config = EXPERIMENTS["CF"].config(PipelineConfig(stand_off=0.75))
-    pipe = Pipeline(config, YoloDetector.default(), sim.SimulatedVLM(sim.make_world("test_rig")))
-    with sim.SpotLoopback(world, seed=100 + index, time_scale=50.0) as loop, spot_robot(loop) as spot:
+    pipe = cf_pipeline
+    with (
+        sim.SpotLoopback(world, seed=100 + index, time_scale=50.0) as loop,
+        spot_robot(loop) as spot,
+    ):
         base, T_gaze = robot_placement(world, 1.5, 0.0)
         assert spot.move_base(base).ok and spot.move_camera(T_gaze).ok
         result = pipe.operate(spot, element.pose)
