@@ -304,3 +304,23 @@ def test_discover_wiring_through_the_sdk_learns_a_switch() -> None:
         pressed = [c for c in loop.contacts if c.element_id == switch]
     assert report.edges == truth
     assert any(c.status.value == "success" for c in pressed)
+
+
+def test_follow_trajectory_pulls_a_drawer_through_the_sdk() -> None:
+    from spotlight.articulated import opening_trajectory
+    from spotlight.robot.motion import stand_off_pose
+    from spotlight.sim._articulation import true_articulation
+    from spotlight.types import ElementPose
+
+    world = sim.make_world("apartment", seed=0)
+    drawer = world.drawers[0]
+    handle = world.element(drawer.handle_id)
+    art = true_articulation(world, drawer.drawer_id)  # the pull is the adapter's, not perception's
+    at = ElementPose(np.asarray(handle.center), np.asarray(handle.normal))
+    with sim.SpotLoopback(world, config=IDEAL, time_scale=50.0) as loop, spot_robot(loop) as spot:
+        assert spot.move_base(stand_off_pose(at, distance=0.8, angle=0.0)).ok
+        out = spot.follow_trajectory(opening_trajectory(art, include_grasp=True, distance=0.2))
+        drags = [c for c in loop.contacts if c.kind == "drag"]
+    assert out.ok, out.reason
+    assert [c.element_id for c in drags] == [drawer.handle_id]
+    assert world.drawer(drawer.drawer_id).extension == pytest.approx(0.2, abs=0.01)

@@ -8,8 +8,12 @@ impedance spring plus the feed-forward force, up to the command's force limit.
 
 * little rotation (< 10°) → a press along the jaw tip's motion; blocked at the first surface
   hit by a ray cast through the scene; :func:`~spotlight.sim._physics.push` decides what it did;
-* a rotation → the motion's fixed axis and a point on it; a knob turns only when the claw holds
-  it, a toggle lever flips under the closed claw (:func:`~spotlight.sim._physics.turn`).
+* a rotation → the motion's fixed axis and a point on it; a knob turns when the jaw tip presses
+  on it or the claw holds it, a toggle lever flips under the claw
+  (:func:`~spotlight.sim._physics.turn`);
+* with a door or drawer handle in the closed claw → a drag of the jaw tip along the trajectory
+  (:func:`~spotlight.sim._physics.execute_opening`: the front follows its hinge or rail, or the
+  grasp slips).
 """
 
 from __future__ import annotations
@@ -22,11 +26,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from spotlight._typing import Mat4, Vec3
+from spotlight.geometry import Transform
 from spotlight.robot import OutcomeStatus
 from spotlight.sim._models import HandleElement, SwitchElement, World
-from spotlight.sim._physics import push, turn
+from spotlight.sim._physics import execute_opening, push, turn
 from spotlight.sim._robot_config import SimulatedRobotConfig
-from spotlight.sim._spot_loopback_geometry import T_WR1_JAW_TIP
+from spotlight.sim._spot_loopback_geometry import T_WR1_HAND, T_WR1_JAW_TIP
 
 __all__ = ["Contact", "ImpedancePlan", "nearest_grippable", "plan_impedance"]
 
@@ -40,7 +45,7 @@ class Contact:
     """Where the jaw tip met the world during one arm command (true world frame; scoring only).
 
     Attributes:
-        kind: ``"press"`` or ``"turn"``.
+        kind: ``"press"``, ``"turn"`` or ``"drag"`` (a grasped door or drawer handle).
         point: (3,) jaw-tip contact point (press) or the rotation's fixed point (turn), m.
         element_id: The nearest element (``""`` when none was near).
         status: What the simulator's physics did (``SUCCESS`` when the element actuated).
@@ -69,6 +74,8 @@ class ImpedancePlan:
         direction: (3,) true world unit vector: the press motion or the rotation axis.
         touch: (3,) true world point where the jaw tip met the surface (press) or the
             rotation's fixed point (turn).
+        waypoints: True-frame poses of the point between the jaws (``hand``, x along the jaws)
+            of a drag, the grasp first.
     """
 
     end_wr1: Mat4
@@ -79,11 +86,17 @@ class ImpedancePlan:
     point: Vec3 = field(default_factory=lambda: np.zeros(3))
     direction: Vec3 = field(default_factory=lambda: np.zeros(3))
     touch: Vec3 = field(default_factory=lambda: np.zeros(3))
+    waypoints: list[Transform] = field(default_factory=list)
 
     def apply(self, world: World, config: SimulatedRobotConfig) -> Contact | None:
         """Run the action on the world (its switch changes only on ``SUCCESS``)."""
         if not self.action:
             return None
+        if self.action == "drag":
+            result = execute_opening(world, self.waypoints)
+            o = result.outcome
+            end = self.waypoints[-1].translation
+            return Contact("drag", end, result.handle_id, o.status, o.reason)
         if self.action == "press":
             status, reason = push(
                 world, self.point, self.direction, tolerance_deg=config.push_tolerance_deg
@@ -109,19 +122,26 @@ def _nearest_element(world: World, p: Vec3, radius: float) -> str:
     return best
 
 
-def nearest_grippable(world: World, jaw_tip: Vec3) -> str:
-    """The knob, lever or handle the closing claw at true ``jaw_tip`` holds (``""``: none)."""
+def nearest_grippable(world: World, between_jaws: Sequence[Vec3]) -> str:
+    """The knob, lever or handle the closing claw holds (``""``: none).
+
+    Args:
+        world: The world (true frame).
+        between_jaws: (3,) true world points between the jaws, from the ``hand`` frame out to
+            the jaw tip: the claw holds what lies within ``_GRIP_RADIUS_M`` of one of them.
+    """
     for e in world.elements:
         if isinstance(e, HandleElement):
             c = np.asarray(e.center)
             ax = np.asarray(e.axis) / np.linalg.norm(e.axis)
-            t = float(np.clip((jaw_tip - c) @ ax, -e.length / 2, e.length / 2))
-            if float(np.linalg.norm(jaw_tip - (c + t * ax))) < _GRIP_RADIUS_M + e.bar_radius:
-                return e.element_id
+            for p in between_jaws:
+                t = float(np.clip((p - c) @ ax, -e.length / 2, e.length / 2))
+                if float(np.linalg.norm(p - (c + t * ax))) < _GRIP_RADIUS_M + e.bar_radius:
+                    return e.element_id
         elif isinstance(e, SwitchElement):
             for b in e.buttons:
                 if b.action in ("turn", "lever"):
-                    d = float(np.linalg.norm(jaw_tip - np.asarray(b.center)))
+                    d = min(float(np.linalg.norm(p - np.asarray(b.center))) for p in between_jaws)
                     if d < _GRIP_RADIUS_M + b.protrusion:
                         return e.element_id
     return ""
@@ -195,6 +215,8 @@ def plan_impedance(
     M = T_true_believed
     tip0 = (M @ start_wr1 @ T_WR1_JAW_TIP)[:3, 3] + slip
     end = desired_wr1[-1]
+    if grasped and isinstance(world.element(grasped), HandleElement):
+        return _drag(M, [start_wr1, *desired_wr1], slip)
     tip1 = (M @ end @ T_WR1_JAW_TIP)[:3, 3] + slip
     press = _press(world, M, end, tip0, tip1, desired_tool[-1], stiffness, feed_forward, max_force)
     R_rel = end[:3, :3] @ start_wr1[:3, :3].T
@@ -217,6 +239,20 @@ def plan_impedance(
         if "lever" in kinds:
             turned.wrench[2] = max(turned.wrench[2], 2.0)  # the lever pushes back on the claw
     return turned
+
+
+def _drag(M: Mat4, wr1_path: Sequence[Mat4], slip: Vec3) -> ImpedancePlan:
+    """A compliant drag of a grasped handle along the wrist path (believed frame)."""
+    waypoints = []
+    for W in wr1_path:
+        T = M @ W @ T_WR1_HAND  # the handle sits between the jaws
+        T[:3, 3] += slip
+        waypoints.append(Transform(T, "world", "gripper"))
+    pull = np.array([-10.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the front resists the pull along -x
+    return ImpedancePlan(
+        end_wr1=wr1_path[-1], contact_fraction=0.05, wrench=pull, action="drag",
+        waypoints=waypoints,
+    )  # fmt: skip
 
 
 def _press(

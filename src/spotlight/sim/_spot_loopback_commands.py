@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from spotlight._typing import Mat4
-from spotlight.robot import SE2Pose
+from spotlight.robot import OutcomeStatus, SE2Pose
 from spotlight.sim._physics import base_blocked
 from spotlight.sim._robot import _plan_drive
 from spotlight.sim._robot_config import draw_gripper_error
@@ -124,10 +124,14 @@ def _impedance(robot: LoopbackRobot, req: Any) -> Part:
 
     def effect() -> str:
         contact = plan.apply(robot.world, robot.sim.config)
-        if contact is not None:
-            robot.contacts.append(contact)
         robot.move_wr1(plan.end_wr1)
-        return "STATUS_TRAJECTORY_STALLED" if plan.blocked else "STATUS_TRAJECTORY_COMPLETE"
+        if contact is None:
+            return "STATUS_TRAJECTORY_COMPLETE"
+        robot.contacts.append(contact)
+        if contact.kind == "drag" and contact.status is OutcomeStatus.CONTACT_LOST:
+            robot.grasped = ""  # the handle slipped out of the claw
+        stalled = plan.blocked or contact.status is OutcomeStatus.STALLED
+        return "STATUS_TRAJECTORY_STALLED" if stalled else "STATUS_TRAJECTORY_COMPLETE"
 
     duration = max(_duration_s(points[-1].time_since_reference), 0.2)
     Wt = _wrist_tform_tool(req)
@@ -182,7 +186,7 @@ def _gripper(robot: LoopbackRobot, grip: Any) -> Part:
         if fraction > 0.2:
             robot.grasped = ""
         elif closing:
-            robot.grasped = nearest_grippable(robot.world, robot.true_jaw_tip())
+            robot.grasped = nearest_grippable(robot.world, robot.true_between_jaws())
         return "STATUS_APPLYING_FORCE" if robot.grasped else "STATUS_AT_GOAL"
 
     return Part("gripper", duration, effect)

@@ -141,11 +141,11 @@ class LoopbackRobot:
         out: Mat4 = self.T_vision_wr1() @ T_WR1_HAND
         return out
 
-    def true_jaw_tip(self) -> np.ndarray:
-        """(3,) true world position of the fixed jaw's tip (scoring and grasping only)."""
-        M = self.sim._to_true()
-        out: np.ndarray = (M @ self.T_vision_wr1() @ T_WR1_JAW_TIP)[:3, 3]
-        return out
+    def true_between_jaws(self, n: int = 5) -> list[np.ndarray]:
+        """(3,) true world points from ``hand`` to the jaw tip (what a closing claw holds)."""
+        T = self.sim._to_true() @ self.T_vision_wr1()
+        a, b = (T @ T_WR1_HAND)[:3, 3], (T @ T_WR1_JAW_TIP)[:3, 3]
+        return [a + (b - a) * k / (n - 1) for k in range(n)]
 
     def move_wr1(self, T_vision_wr1: Mat4) -> bool:
         """Put the wrist at a believed pose (through the simulated arm); False if unreachable."""
