@@ -6,7 +6,8 @@
    ``time_sync``, ``LeaseClient.acquire``, ``power_on``) connected to a
    :class:`~spotlight.sim.SpotLoopback`, next to the simulator's own ``SimulatedRobot`` with the
    same pipeline, the same error model and the same seeds. Success: the pipeline says so, the
-   eval's failure taxonomy finds nothing wrong, and the switch's state in the world changed.
+   eval's failure taxonomy finds nothing wrong, and every press or turn the arm made on the
+   switch actuated it in the world (a rocker's two presses switch it on, then off).
 2. **Press landing**: every press the loopback's arm made on a push button: in-plane distance of
    the jaw tip's contact point from the centre of the button it hit (truth; scoring only).
 3. **Wiring discovery in the apartment**: ``discover_wiring`` through the same stack, its edges
@@ -101,11 +102,15 @@ def loopback_attempt(pipe: Any, index: int, trial: int, seed: int) -> dict[str, 
         failure, c_err, _, _ = _classify(
             _believed_truth(loop.simulated_robot, element), element, result
         )
-        toggled = [b.state for b in element.buttons] != before
+        acts = [c for c in loop.contacts if c.element_id == element.element_id]
+        # every press or turn on the switch actuated it (a rocker's two presses: on, then off)
+        actuated = bool(acts) and all(c.status.value == "success" for c in acts)
         return {
             "model": element.model,
-            "success": bool(result.success and failure is None and toggled),
-            "failure": failure or ("" if toggled else "no toggle"),
+            "success": bool(result.success and failure is None and actuated),
+            "failure": failure or ("" if actuated else "not actuated"),
+            "actuations": [(c.kind, c.status.value, c.reason) for c in acts],
+            "state_changed": [b.state for b in element.buttons] != before,
             "reason": result.reason,
             "center_error_m": c_err,
             "press_errors_m": press_errors(loop),
