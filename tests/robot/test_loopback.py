@@ -180,26 +180,33 @@ def test_feedback_changes_with_time_and_the_claw_moves(
     sdk_robot.ensure_client(LeaseClient.default_service_name).take()  # other tests took it
     if not sdk_robot.is_powered_on():
         sdk_robot.power_on(timeout_sec=10)
-    cid = command.robot_command(RobotCommandBuilder.claw_gripper_open_fraction_command(1.0))
+    state = sdk_robot.ensure_client(RobotStateClient.default_service_name)
+    target = 0.0 if state.get_robot_state().manipulator_state.gripper_open_percentage > 50 else 1.0
+    # 0.2 rad/s: about 8 s of robot time, 0.4 s of wall time at time_scale 20
+    claw = RobotCommandBuilder.claw_gripper_open_fraction_command(target, max_vel=0.2)
+    cid = command.robot_command(claw)
     seen = []
-    for _ in range(200):
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
         fb = command.robot_command_feedback(cid).feedback
-        status = fb.synchronized_feedback.gripper_command_feedback.claw_gripper_feedback.status
-        seen.append(status)
-        if status != seen[0]:
+        seen.append(fb.synchronized_feedback.gripper_command_feedback.claw_gripper_feedback.status)
+        if seen[-1] != seen[0]:
             break
         time.sleep(0.005)
     name = gripper_command_pb2.ClawGripperCommand.Feedback.Status.Name
     assert [name(seen[0]), name(seen[-1])] == ["STATUS_IN_PROGRESS", "STATUS_AT_GOAL"]
-    state = sdk_robot.ensure_client(RobotStateClient.default_service_name).get_robot_state()
-    assert state.manipulator_state.gripper_open_percentage == pytest.approx(100.0)
+    opened = state.get_robot_state().manipulator_state.gripper_open_percentage
+    assert opened == pytest.approx(100.0 * target)
 
 
 def test_a_blocked_base_goal_is_reported_blocked(loop: sim.SpotLoopback) -> None:
+    from spotlight.robot import OutcomeStatus
+
+    start = loop.simulated_robot.base_pose
     with spot_robot(loop) as spot:
         out = spot.move_base(SE2Pose(-0.5, 0.0, math.pi), timeout_s=5.0)  # behind the rig's wall
-    assert out.status.value in ("stalled", "unreachable")
-    assert "block" in out.reason
+    assert out.status is OutcomeStatus.STALLED
+    assert loop.simulated_robot.base_pose == start  # it never walked into the wall
 
 
 def test_bad_requests_get_the_sdk_statuses(loop: sim.SpotLoopback, sdk_robot: Any) -> None:
