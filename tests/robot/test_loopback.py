@@ -331,3 +331,36 @@ def test_follow_trajectory_pulls_a_drawer_through_the_sdk() -> None:
     assert out.ok, out.reason
     assert [c.element_id for c in drags] == [drawer.handle_id]
     assert world.drawer(drawer.drawer_id).extension == pytest.approx(0.2, abs=0.01)
+
+
+def _wr1_for_tip(tip: np.ndarray, x_axis: np.ndarray) -> np.ndarray:
+    from spotlight.robot.spot._plan import tool_pose_facing
+    from spotlight.sim._spot_loopback_geometry import T_WR1_JAW_TIP
+
+    out: np.ndarray = tool_pose_facing(tip, x_axis).matrix @ np.linalg.inv(T_WR1_JAW_TIP)
+    return out
+
+
+@pytest.mark.parametrize("into_wall", [True, False])
+def test_a_press_stops_at_the_surface_and_a_press_into_air_feels_nothing(into_wall: bool) -> None:
+    from spotlight.sim._spot_loopback_arm import plan_impedance
+
+    world = sim.make_world("test_rig")
+    button = world.switches[0].buttons[0]
+    c, n = np.asarray(button.center), np.asarray(world.switches[0].normal)
+    start_tip = c + 0.05 * n if into_wall else c + 0.6 * n
+    end_tip = start_tip - 0.09 * n
+    start, end = _wr1_for_tip(start_tip, -n), _wr1_for_tip(end_tip, -n)
+    plan = plan_impedance(
+        world, np.eye(4), start, [end], [end], slip=np.zeros(3), grasped="",
+        stiffness=(200.0, 500.0, 500.0, 60.0, 60.0, 60.0), feed_forward=(8.0, 0, 0, 0, 0, 0),
+        max_force=20.0,
+    )  # fmt: skip
+    if into_wall:
+        assert plan.action == "press" and plan.blocked
+        assert 8.0 < plan.wrench[0] <= 20.0  # spring stretch plus feed-forward, capped
+        assert abs(float((plan.touch - c) @ n)) < 0.002  # stopped on the button's face
+        assert plan.apply(world, sim.SimulatedRobotConfig()).status.value == "success"
+    else:
+        assert plan.action == "" and not plan.blocked
+        assert not plan.wrench.any()
