@@ -9,7 +9,9 @@
    eval's failure taxonomy finds nothing wrong, and every press or turn the arm made on the
    switch actuated it in the world (a rocker's two presses switch it on, then off).
 2. **Press landing**: every press the loopback's arm made on a push button: in-plane distance of
-   the jaw tip's contact point from the centre of the button it hit (truth; scoring only).
+   the jaw tip's contact point from the centre of the button it hit (truth; scoring only), for
+   the single-button switches (where that centre is the switch's centre) and for all of them
+   (multi-button switches aim at offsets the affordance estimates).
 3. **Wiring discovery in the apartment**: ``discover_wiring`` through the same stack, its edges
    against the world's wiring (exact over all switches, and over the switches it operated).
 
@@ -36,6 +38,7 @@ from _common import print_table, write_result
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 logger = logging.getLogger("spot_loopback")
 STAND_OFF = 0.75
+SINGLE = ("push_single", "push_black", "push_small")  # one button: its centre is the switch's
 
 
 @contextmanager
@@ -118,6 +121,20 @@ def loopback_attempt(pipe: Any, index: int, trial: int, seed: int) -> dict[str, 
         }
 
 
+def _landing(errors: list[float]) -> dict[str, Any]:
+    """Median, 95th percentile, max (mm) and the share within 5 mm of press landing errors."""
+    if not errors:
+        return {"presses": 0}
+    mm = 1000 * np.asarray(errors)
+    return {
+        "presses": len(errors),
+        "median_mm": float(np.median(mm)),
+        "p95_mm": float(np.percentile(mm, 95)),
+        "max_mm": float(mm.max()),
+        "within_5mm": float(np.mean(mm <= 5.0)),
+    }
+
+
 def _wilson(k: int, n: int) -> tuple[float, float]:
     from spotlight.eval._stats import wilson_interval
 
@@ -140,6 +157,7 @@ def bench_cf(trials: int, seed: int, switches: list[int]) -> dict[str, Any]:
     n = len(loop_rows)
     ok = sum(r["success"] for r in loop_rows)
     presses = [e for r in loop_rows for e in r["press_errors_m"]]
+    single = [e for r in loop_rows if r["model"] in SINGLE for e in r["press_errors_m"]]
     per_model: dict[str, list[bool]] = {}
     for r in loop_rows:
         per_model.setdefault(r["model"], []).append(r["success"])
@@ -162,12 +180,8 @@ def bench_cf(trials: int, seed: int, switches: list[int]) -> dict[str, Any]:
             "success_rate": sum(sim_ok) / len(sim_ok),
             "wilson95": _wilson(sum(sim_ok), len(sim_ok)),
         },
-        "press_landing": {
-            "presses": len(presses),
-            "median_mm": 1000 * float(np.median(presses)) if presses else None,
-            "max_mm": 1000 * float(np.max(presses)) if presses else None,
-            "within_5mm": sum(e <= 0.005 for e in presses) / len(presses) if presses else None,
-        },
+        "press_landing_single_button": _landing(single),
+        "press_landing_every_push_button": _landing(presses),
     }
 
 
@@ -229,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:
         ],
         title="CF on the test rig",
     )
-    print("press landing:", cf["press_landing"])
+    print("press landing, single-button switches:", cf["press_landing_single_button"])
+    print("press landing, every push button:", cf["press_landing_every_push_button"])
     n_w = 1 if args.quick else args.wiring_seeds
     figures["wiring"] = [wiring_run(s) for s in range(1, n_w + 1)]
     print_table(

@@ -230,14 +230,17 @@ def plan_impedance(
     e = world.element(element) if element else None
     kinds = {b.action for b in e.buttons} if isinstance(e, SwitchElement) else set()
     touching = press.action == "press" and element == _nearest_element(world, press.touch, 0.05)
+    if "lever" in kinds:  # the lever yields along the sweep: nothing stops the claw
+        lever = ImpedancePlan(end_wr1=end, action="turn", point=point, direction=axis, touch=point)
+        lever.contact_fraction = 0.1
+        lever.wrench = np.array([2.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the lever pushes back
+        return lever
     turned = ImpedancePlan(end_wr1=press.end_wr1, blocked=press.blocked)
-    if "lever" in kinds or ("turn" in kinds and (touching or grasped == element)):
+    if "turn" in kinds and (touching or grasped == element):
         turned.action, turned.point, turned.direction, turned.touch = "turn", point, axis, point
         turned.contact_fraction = press.contact_fraction if touching else 0.1
         turned.wrench = press.wrench.copy()
-        turned.wrench[3] = 0.35 if "turn" in kinds else 0.0  # the knob's detent torque
-        if "lever" in kinds:
-            turned.wrench[2] = max(turned.wrench[2], 2.0)  # the lever pushes back on the claw
+        turned.wrench[3] = 0.35  # the knob's detent torque
     return turned
 
 
