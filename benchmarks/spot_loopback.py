@@ -86,7 +86,9 @@ def press_errors(loopback: Any) -> list[float]:
     return out
 
 
-def loopback_attempt(pipe: Any, index: int, trial: int, seed: int) -> dict[str, Any]:
+def loopback_attempt(
+    pipe: Any, index: int, trial: int, seed: int, *, config: Any = None
+) -> dict[str, Any]:
     """One CF attempt on rig switch ``index`` through the loopback Spot."""
     from spotlight.eval._experiments import _believed_truth, _classify, robot_placement
     from spotlight.sim import SpotLoopback, make_world
@@ -95,7 +97,8 @@ def loopback_attempt(pipe: Any, index: int, trial: int, seed: int) -> dict[str, 
     element = [e for e in world.elements if e.kind == "switch"][index]
     before = [b.state for b in element.buttons]
     rng = np.random.default_rng([seed, index, trial])
-    with SpotLoopback(world, seed=int(rng.integers(2**31))) as loop, spot_robot(loop) as spot:
+    loopback = SpotLoopback(world, config=config, seed=int(rng.integers(2**31)))
+    with loopback as loop, spot_robot(loop) as spot:
         base, T_gaze = robot_placement(world, 1.5, 0.0)
         spot.move_base(base)
         spot.move_camera(T_gaze)
@@ -185,6 +188,71 @@ def bench_cf(trials: int, seed: int, switches: list[int]) -> dict[str, Any]:
     }
 
 
+@contextmanager
+def recorded_sim_presses() -> Any:
+    """Record where the simulator's own robot's pushes meet the casing plane (true frame, m)."""
+    from spotlight.geometry import orthonormal_basis
+    from spotlight.sim import _robot
+    from spotlight.sim._physics import _nearest
+
+    errors: list[tuple[str, float]] = []
+    original = _robot.push
+
+    def push(world: Any, origin: Any, motion: Any, *, tolerance_deg: float) -> Any:
+        e, _ = _nearest(world, origin, 0.15)
+        buttons = [b for b in getattr(e, "buttons", []) if b.action == "toggle"]
+        if buttons:
+            lat, ver, n = orthonormal_basis(np.asarray(e.normal))
+            q = origin + float((np.asarray(e.center) - origin) @ n) / float(motion @ n) * motion
+            d = min(
+                math.hypot(float((b.center - q) @ lat), float((b.center - q) @ ver))
+                for b in buttons
+            )
+            errors.append((e.model, d))
+        return original(world, origin, motion, tolerance_deg=tolerance_deg)
+
+    _robot.push = push
+    try:
+        yield errors
+    finally:
+        _robot.push = original
+
+
+def bench_landing(trials: int, seed: int) -> dict[str, Any]:
+    """Press landing on the single-button switches: SimulatedRobot vs loopback, and an ideal loopback."""
+    from spotlight.eval._experiments import EXPERIMENTS, run_attempt
+    from spotlight.sim import SimulatedRobotConfig
+
+    pipe = _pipeline(seed)
+    indices = [k for k, m in enumerate(_rig_models()) if m in SINGLE]
+    with recorded_sim_presses() as sim_errors:
+        for k in indices:
+            for t in range(trials):
+                run_attempt(pipe, EXPERIMENTS["CF"], k, t, seed=seed)
+    ideal = SimulatedRobotConfig(
+        localization_noise=0.0, heading_noise_deg=0.0, arm_position_noise=0.0,
+        arm_rotation_noise_deg=0.0, gripper_noise=0.0,
+    )  # fmt: skip
+    ideal_errors = [
+        e
+        for k in indices
+        for t in range(trials)
+        for e in loopback_attempt(pipe, k, t, seed, config=ideal)["press_errors_m"]
+    ]
+    return {
+        "switches": [_rig_models()[k] for k in indices],
+        "trials": trials,
+        "simulated_robot_default_errors": _landing([e for _, e in sim_errors]),
+        "loopback_ideal_robot": _landing(ideal_errors),
+    }
+
+
+def _rig_models() -> list[str]:
+    from spotlight.sim import make_world
+
+    return [e.model for e in make_world("test_rig").elements if e.kind == "switch"]
+
+
 def wiring_run(seed: int, switch_ids: list[str] | None = None) -> dict[str, Any]:
     """``discover_wiring`` in the apartment (world ``seed``) through the loopback Spot."""
     from spotlight import sim
@@ -219,6 +287,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1, help="eval seed of the CF attempts")
     p.add_argument("--wiring-seeds", type=int, default=2, help="apartment seeds 1..N")
     p.add_argument("--quick", action="store_true", help="1 trial of 3 switches, 1 apartment")
+    p.add_argument(
+        "--landing", action="store_true",
+        help="only the press-landing comparison (results/spot_loopback_landing.json)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     for name in ("spotlight", "bosdyn"):
@@ -226,6 +298,11 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
+    if args.landing:
+        landing = bench_landing(args.trials, args.seed)
+        print(landing)
+        print(f"wrote {write_result('spot_loopback_landing', landing)}")
+        return 0
     switches = [0, 4, 5] if args.quick else list(range(9))
     trials = 1 if args.quick else args.trials
     figures: dict[str, Any] = {"cf": bench_cf(trials, args.seed, switches)}
