@@ -253,7 +253,9 @@ def _rig_models() -> list[str]:
     return [e.model for e in make_world("test_rig").elements if e.kind == "switch"]
 
 
-def wiring_run(seed: int, switch_ids: list[str] | None = None) -> dict[str, Any]:
+def wiring_run(
+    seed: int, switch_ids: list[str] | None = None, strategy: str | None = None
+) -> dict[str, Any]:
     """``discover_wiring`` in the apartment (world ``seed``) through the loopback Spot."""
     from spotlight import sim
     from spotlight.explore import WiringConfig, discover_wiring
@@ -269,6 +271,7 @@ def wiring_run(seed: int, switch_ids: list[str] | None = None) -> dict[str, Any]
     reach_truth = {e for e in truth if e[0] in operated}
     return {
         "seed": seed,
+        "strategy": cfg.strategy,
         "edges": sorted(rep.edges),
         "truth": sorted(truth),
         "exact": rep.edges == truth,
@@ -291,6 +294,8 @@ def main(argv: list[str] | None = None) -> int:
         "--landing", action="store_true",
         help="only the press-landing comparison (results/spot_loopback_landing.json)",
     )  # fmt: skip
+    p.add_argument("--wiring-only", action="store_true", help="only discover_wiring")
+    p.add_argument("--strategy", default=None, help="WiringConfig.strategy (default: its default)")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     for name in ("spotlight", "bosdyn"):
@@ -298,6 +303,11 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
+    if args.wiring_only:
+        runs = [wiring_run(s, strategy=args.strategy) for s in range(1, args.wiring_seeds + 1)]
+        print(runs)
+        print(f"wrote {write_result(f'spot_loopback_wiring_{args.strategy}', {'wiring': runs})}")
+        return 0
     if args.landing:
         landing = bench_landing(args.trials, args.seed)
         print(landing)
