@@ -265,7 +265,9 @@ def wiring_run(
     vlm = sim.SimulatedVLM(world, seed=seed)
     t0 = time.perf_counter()
     with sim.SpotLoopback(world, seed=seed) as loop, spot_robot(loop) as spot:
-        rep = discover_wiring(spot, graph, vlm, WiringConfig(progress=False), switch_ids=switch_ids)
+        extra = {} if strategy is None else {"strategy": strategy}
+        cfg = WiringConfig(progress=False, **extra)
+        rep = discover_wiring(spot, graph, vlm, cfg, switch_ids=switch_ids)
     operated = {r.switch_id for r in rep.interactions if r.ok}
     truth = {e for e in world.wiring if switch_ids is None or e[0] in switch_ids}
     reach_truth = {e for e in truth if e[0] in operated}
