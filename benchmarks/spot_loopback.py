@@ -279,6 +279,9 @@ def wiring_run(
         "exact": rep.edges == truth,
         "exact_reachable": rep.edges == reach_truth,
         "never_operated": sorted({e[0] for e in truth} - operated),
+        "failed_interactions": [
+            (r.switch_id, r.status.value, r.reason) for r in rep.interactions if not r.ok
+        ],
         "robot_actions": rep.robot_actions,
         "presses": len(loop.contacts),
         "wall_s": time.perf_counter() - t0,
