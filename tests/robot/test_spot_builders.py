@@ -239,27 +239,31 @@ def test_push_commands() -> None:
     p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center)
     cfg = SpotConfig(world_frame="odom")
     steps = build_primitive_commands(p, WALL, cfg)
-    assert [s.name for s in steps] == ["open", "approach", "press", "retreat"]
+    assert [s.name for s in steps] == ["approach", "press", "retreat"]
     assert [s.parts for s in steps] == [
-        ("gripper",),
-        ("arm_cartesian",),
+        ("arm_cartesian", "gripper"),
         ("arm_impedance",),
         ("arm_cartesian",),
     ]
+    assert steps[0].duration_s == pytest.approx(cfg.gripper_duration_s)  # the claw is slower
     claw = steps[0].command.synchronized_command.gripper_command.claw_gripper_command
     assert claw.trajectory.points[0].point == pytest.approx(CLAW_OPEN_ANGLE_RAD)
-    press = steps[2].command.synchronized_command.arm_command.arm_impedance_command
+    press = steps[1].command.synchronized_command.arm_command.arm_impedance_command
     assert press.root_frame_name == "odom"
-    assert press.feed_forward_wrench_at_tool_in_desired_tool.force.x == 8.0
-    assert list(press.diagonal_stiffness_matrix.values) == list(cfg.stiffness)
+    ff = press.feed_forward_wrench_at_tool_in_desired_tool.force.x
+    k = list(press.diagonal_stiffness_matrix.values)
+    assert k == [cfg.push_stiffness_n_per_m, *cfg.stiffness[1:]]
+    assert ff + k[0] * cfg.push_depth_m == pytest.approx(8.0)  # the paper's force at the surface
     assert press.max_force_mag.value == cfg.max_force_n
+    tool = press.wrist_tform_tool.position
+    assert (tool.x, tool.y, tool.z) == pytest.approx(cfg.wrist_tform_tool_m)
     target = _T(press.task_tform_desired_tool.points[0].pose)
     np.testing.assert_allclose(target[:3, 3], [1.04, 0.0, 1.0], atol=1e-9)
     np.testing.assert_allclose(target[:3, 0], [1.0, 0.0, 0.0], atol=1e-9)  # tool x into the wall
     assert press.task_tform_desired_tool.points[0].time_since_reference.seconds == 6
-    assert steps[2].stall_ok
-    assert steps[2].contact
-    retreat = steps[3].command.synchronized_command.arm_command.arm_cartesian_command
+    assert steps[1].stall_ok
+    assert steps[1].contact
+    retreat = steps[2].command.synchronized_command.arm_command.arm_cartesian_command
     np.testing.assert_allclose(
         _T(retreat.pose_trajectory_in_task.points[0].pose)[:3, 3], [0.9, 0, 1], atol=1e-9
     )
@@ -267,24 +271,53 @@ def test_push_commands() -> None:
 
 def test_turn_commands() -> None:
     p = MotionPrimitive(MotionType.ROTATION, WALL.normal, WALL.center)
-    steps = build_primitive_commands(p, WALL, SpotConfig(press_stall_is_contact=True))
-    assert [s.name for s in steps] == ["approach", "close", "turn", "open", "retreat"]
-    close = steps[1].command.synchronized_command.gripper_command.claw_gripper_command
+    steps = build_primitive_commands(p, WALL, SpotConfig())
+    assert [s.name for s in steps] == ["approach", "turn", "retreat"]
+    close = steps[0].command.synchronized_command.gripper_command.claw_gripper_command
     assert close.trajectory.points[0].point == 0.0
     assert close.maximum_open_close_velocity.value == 0.75
-    turn = steps[2].command.synchronized_command.arm_command.arm_impedance_command
+    turn = steps[1].command.synchronized_command.arm_command.arm_impedance_command
     a, b = (_T(pt.pose) for pt in turn.task_tform_desired_tool.points)
     rel = a[:3, :3].T @ b[:3, :3]
     assert math.degrees(math.acos((np.trace(rel) - 1) / 2)) == pytest.approx(70.0)
+    assert rel[2, 1] > 0.9  # +70° about tool x: y turns into z
     w = turn.feed_forward_wrench_at_tool_in_desired_tool
     assert (w.force.x, w.torque.x) == (0.0, 0.0)
-    assert not steps[2].stall_ok  # only presses may stall against the surface
+    assert steps[1].stall_ok  # the knob stops the fist short of its target; contact decides
 
 
 def test_toggle_commands() -> None:
     p = MotionPrimitive(MotionType.ROTATION, [0.0, 1.0, 0.0], WALL.center)
     steps = build_primitive_commands(p, WALL)
-    assert [s.name for s in steps] == ["close", "approach", "contact", "sweep", "retreat"]
-    sweep = steps[3].command.synchronized_command.arm_command.arm_impedance_command
+    assert [s.name for s in steps] == ["approach", "contact", "sweep", "retreat"]
+    sweep = steps[2].command.synchronized_command.arm_command.arm_impedance_command
     assert len(sweep.task_tform_desired_tool.points) == 4
     assert _which_arm(steps[1].command) == "arm_cartesian_command"
+
+
+def test_the_lower_jaw_tip_lands_on_the_switch_centre() -> None:
+    """Where the physical jaw tip is when the press's desired tool pose meets the wall plane."""
+    from spotlight.robot.spot import WRIST_TFORM_JAW_TIP_M
+
+    p = MotionPrimitive(MotionType.TRANSLATION, WALL.normal, WALL.center)
+    press = build_primitive_commands(p, WALL)[1]
+    imp = press.command.synchronized_command.arm_command.arm_impedance_command
+    tool = imp.wrist_tform_tool.position
+    wrist_T_tool = np.eye(4)
+    wrist_T_tool[:3, 3] = (tool.x, tool.y, tool.z)
+    T_tool = _T(imp.task_tform_desired_tool.points[0].pose)
+    T_wrist = T_tool @ np.linalg.inv(wrist_T_tool)
+    tip_in_wrist = np.array([*WRIST_TFORM_JAW_TIP_M, 1.0])
+    tip = (T_wrist @ tip_in_wrist)[:3]
+    direction = T_tool[:3, 0]  # the press moves the tip along tool x, into the wall
+    # The tip's path crosses the wall plane (x = 1) at the switch centre.
+    s = (WALL.center[0] - tip[0]) / direction[0]
+    landing = tip + s * direction
+    assert np.linalg.norm(landing - WALL.center) < 1e-9  # < 5 mm with room to spare
+    # With the hand frame as the tool (the old default) the jaw tip landed 3.9 cm low.
+    wrist_T_hand = np.eye(4)
+    wrist_T_hand[0, 3] = 0.19557
+    T_wrist_old = T_tool @ np.linalg.inv(wrist_T_hand)
+    tip_old = (T_wrist_old @ tip_in_wrist)[:3]
+    landing_old = tip_old + (WALL.center[0] - tip_old[0]) / direction[0] * direction
+    assert np.linalg.norm(landing_old - WALL.center) == pytest.approx(0.03943, abs=1e-6)
