@@ -96,8 +96,10 @@ def test_yaml_pointing_nowhere(tmp_path: Path) -> None:
         ({"load_size": 16}, "load_size"),
         ({"val_imgsz": 100}, "val_imgsz"),
         ({"epoch": 3}, "epoch"),
+        ({"zoom": 0.5}, "zoom"),
+        ({"zoom_prob": 1.5}, "zoom_prob"),
     ],
-    ids=["epochs", "imgsz", "optimizer", "load_size", "val_imgsz", "unknown"],
+    ids=["epochs", "imgsz", "optimizer", "load_size", "val_imgsz", "unknown", "zoom", "zoom_prob"],
 )
 def test_bad_settings_name_the_field(kw: dict[str, object], field: str) -> None:
     with pytest.raises(InvalidInputError) as ei:

@@ -14,6 +14,7 @@ from spotlight._checks import as_rgb_image, check_in_range
 from spotlight._typing import ImageU8
 from spotlight.detect._nms import non_max_suppression
 from spotlight.detect._preprocess import LetterboxInfo, letterbox, scale_boxes, to_input_tensor
+from spotlight.detect._tile import detect_tiled
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox, Detection
 
@@ -137,6 +138,7 @@ class DetectorBase:
         classes: Sequence[int] | None = None,
         agnostic: bool = False,
         rect: bool = True,
+        tile: int | None = None,
     ) -> list[Detection]:
         """Detect objects in one image, as ultralytics' ``predict()`` does.
 
@@ -152,6 +154,11 @@ class DetectorBase:
             agnostic: Class-agnostic NMS.
             rect: ``True``: letterbox pads only to a multiple of the stride (ultralytics' default
                 ``rect`` inference); ``False``: pad to the full ``imgsz`` square.
+            tile: Tiled inference for high-resolution frames: also run on overlapping
+                ``tile × tile`` windows of the full-resolution image (native scale, 25 %
+                overlap) and merge their boxes with the whole-frame pass at ``imgsz``, boxes cut
+                by a window edge joined (see ``spotlight.detect._tile``); ``None``: off. An
+                image that fits in one tile gets the plain pass.
 
         Returns:
             Detections in full-image pixel coordinates, clipped to the image, by descending score.
@@ -160,6 +167,11 @@ class DetectorBase:
         Raises:
             InvalidInputError: For a non-uint8 or wrongly shaped image or out-of-range arguments.
         """
+        if tile is not None:
+            return self._detect_tiled(
+                rgb, tile, conf=conf, iou=iou, imgsz=imgsz, max_det=max_det, classes=classes,
+                agnostic=agnostic, rect=rect,
+            )  # fmt: skip
         return self.detect_batch(
             [rgb],
             conf=conf,
@@ -225,6 +237,20 @@ class DetectorBase:
             for k, res in zip(members, nms_out, strict=True):
                 results[k] = self._to_detections(res.det, shape, boxed[k][1])
         return results
+
+    def _detect_tiled(self, rgb: ImageU8, tile: Any, **kw: Any) -> list[Detection]:
+        """:meth:`detect` with ``tile`` set: windows, whole-frame pass, merged boxes."""
+        t = _check_int("tile", tile, 32)
+        _, i, _, md, _ = self._check_common(
+            kw["conf"], kw["iou"], kw["imgsz"], kw["max_det"], kw["classes"], kw["agnostic"]
+        )
+        image = as_rgb_image("rgb", rgb)
+        opts = {k: v for k, v in kw.items() if k != "imgsz"}
+
+        def run(images: list[ImageU8], size: int | tuple[int, int]) -> list[list[Detection]]:
+            return self.detect_batch(images, imgsz=size, **opts)
+
+        return detect_tiled(run, image, tile=t, imgsz=kw["imgsz"], iou=i, max_det=md)
 
     def _device(self) -> torch.device:
         return torch.device("cpu")

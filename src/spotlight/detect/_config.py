@@ -20,9 +20,14 @@ class DetectConfig(FrozenConfig):
         iou: NMS IoU threshold, in [0, 1].
         imgsz: Letterbox size in pixels (the network input is ``imgsz`` × ``imgsz``).
         max_det: Most detections returned per image.
+        tile: Tiled inference for high-resolution frames: also detect in overlapping
+            ``tile × tile`` windows at the full resolution (the model's native scale) and merge
+            the boxes across windows; ``None``: off. Leave it out of the call when ``None``
+            (``model_dump(exclude_none=True)``) for detectors without the keyword.
     """
 
     conf: float = Field(0.25, ge=0.0, le=1.0)
     iou: float = Field(0.7, ge=0.0, le=1.0)
     imgsz: int = Field(640, ge=32, le=4096)
     max_det: int = Field(50, ge=1)
+    tile: int | None = Field(None, ge=32, le=4096)

@@ -97,6 +97,13 @@ class PipelineConfig(FrozenConfig):
         description="detection in the close-ups; 640 px, the default model's native scale (the six "
         "experiments at 640 against 320: CF 100 / 98.9 %, CF-1R 95.6 / 93.3 %, the others equal)",
     )
+    tile_beyond: float | None = Field(
+        1.0,
+        gt=0.0,
+        description="a view whose median depth is at least this far is detected in native-scale "
+        "tiles (DetectConfig.tile, or its imgsz) plus a whole-frame pass; nearer views (close-ups) "
+        "in one pass at imgsz; m; None: the DetectConfig as given",
+    )
     refine_boxes: bool = True
     refine: RefineConfig = RefineConfig()
     pose: PoseConfig = PoseConfig()

@@ -50,7 +50,7 @@ def open_front(
         look = gaze_pose(base, handle.center, height=cfg.view_height, forward=cfg.camera_forward)
         robot.move_camera(look, timeout_s=config.timeout_s)
         frame = robot.capture(config.camera)
-        dets = detector.detect(frame.rgb, **config.locate_detect.model_dump())
+        dets = detector.detect(frame.rgb, **config.locate_detect.model_dump(exclude_none=True))
         front_box, handle_box = _front_and_handle(frame, dets, handle.center, config)
     with stage(Stage.REFINEMENT, timings):
         parts["articulation"] = art = articulated.estimate_articulation(
@@ -110,7 +110,7 @@ def _relocate_handle(
     if not robot.move_camera(look, timeout_s=config.timeout_s).ok:
         return art
     frame = robot.capture(config.camera)
-    dets = detector.detect(frame.rgb, **config.detect.model_dump())
+    dets = detector.detect(frame.rgb, **config.detect.model_dump(exclude_none=True))
     boxes = [d.bbox for d in dets if d.label in cfg.handle_labels]
     box = nearest_box(frame, boxes, art.handle_center, cfg.target_radius)
     if box is None:

@@ -33,6 +33,7 @@ from spotlight.pipeline._results import (
     ViewResult,
 )
 from spotlight.pipeline._stages import StageFailedError, safe_stow, stage
+from spotlight.pipeline._view_scale import detect_kwargs
 from spotlight.robot import InteractionOutcome, Robot, SE2Pose, SupportsTrajectory
 from spotlight.robot.motion import DriftCorrection, drive_near, execute_all, gaze_pose
 from spotlight.types import BBox, Detection, ElementPose, MotionPrimitive, RGBDFrame, SupportsDetect
@@ -76,7 +77,8 @@ class Pipeline:
 
         ``detect`` overrides the close-up detection settings (``config.detect``).
         """
-        detections = self.detector.detect(frame.rgb, **(detect or self.config.detect).model_dump())
+        kw = detect_kwargs(frame, detect or self.config.detect, tile_beyond=self.config.tile_beyond)
+        detections = self.detector.detect(frame.rgb, **kw)
         candidates = []
         for det in detections:
             box = self._refined(frame, det.bbox)

@@ -28,6 +28,7 @@ __all__ = [
     "random_affine",
     "random_hsv",
     "resize_long_side",
+    "zoom_gain",
 ]
 
 PAD_VALUE = 114
@@ -47,6 +48,10 @@ class AugmentParams:
         shear: Shear range, ± degrees.
         fliplr: Probability of a left-right flip.
         mosaic: Probability of a 4-image mosaic.
+        zoom: Largest extra scale gain of a zoom-in (close-up): with probability
+            ``zoom_prob`` a non-mosaic item is scaled by a further log-uniform factor in
+            ``[1, zoom]`` around a random object (1: off).
+        zoom_prob: Probability of a zoom-in (when ``zoom > 1``).
     """
 
     hsv_h: float = 0.015
@@ -58,6 +63,8 @@ class AugmentParams:
     shear: float = 0.0
     fliplr: float = 0.5
     mosaic: float = 1.0
+    zoom: float = 1.0
+    zoom_prob: float = 0.0
 
 
 class Letterboxed(NamedTuple):
@@ -174,6 +181,19 @@ def box_candidates(
     return keep
 
 
+def zoom_gain(rng: np.random.Generator, aug: AugmentParams) -> float:
+    """A zoom-in factor: log-uniform in ``[1, aug.zoom]`` with probability ``aug.zoom_prob``, else 1.
+
+    Draws nothing from ``rng`` when zoom is off (``zoom == 1`` or ``zoom_prob == 0``), so runs
+    without zoom see the same random stream as before the option existed.
+    """
+    if aug.zoom <= 1.0 or aug.zoom_prob <= 0.0:
+        return 1.0
+    if rng.random() >= aug.zoom_prob:
+        return 1.0
+    return float(math.exp(rng.uniform(0.0, math.log(aug.zoom))))
+
+
 def random_affine(
     image: ImageU8,
     boxes: FloatArray,
@@ -184,6 +204,7 @@ def random_affine(
     out_size: tuple[int, int] | None = None,
     border: tuple[int, int] = (0, 0),
     center: tuple[float, float] | None = None,
+    gain: float = 1.0,
     pad_value: int = PAD_VALUE,
 ) -> tuple[ImageU8, FloatArray, np.ndarray]:
     """Random rotation/scale/shear/translation (ultralytics' ``random_perspective`` without perspective).
@@ -204,6 +225,8 @@ def random_affine(
         center: The (x, y) image point that lands at the output's centre before translation
             (default: the image centre). With an ``out_size`` smaller than the image this
             picks the crop.
+        gain: Extra scale factor on top of the random ``1 ± scale`` (a zoom-in, see
+            :func:`zoom_gain`).
         pad_value: Grey level where the image does not reach.
 
     Returns:
@@ -222,7 +245,7 @@ def random_affine(
     R = np.eye(3)
     degrees, translate, scale, shear = aug.degrees, aug.translate, aug.scale, aug.shear
     a = rng.uniform(-degrees, degrees)
-    s = rng.uniform(1 - scale, 1 + scale)
+    s = rng.uniform(1 - scale, 1 + scale) * gain
     R[:2] = cv2.getRotationMatrix2D(angle=a, center=(0, 0), scale=s)
     S = np.eye(3)
     S[0, 1] = math.tan(rng.uniform(-shear, shear) * math.pi / 180)

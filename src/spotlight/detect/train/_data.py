@@ -17,6 +17,7 @@ from spotlight.detect.train._augment import (
     random_affine,
     random_hsv,
     resize_long_side,
+    zoom_gain,
 )
 from spotlight.detect.train._dataset import Sample
 from spotlight.errors import InvalidInputError
@@ -107,6 +108,7 @@ class BatchSource:
             )
         elif self.load_size > S:
             im0, b0, c0 = self.load(i)
+            z = zoom_gain(rng, aug)
             img, b, c = random_affine(
                 im0,
                 b0,
@@ -114,12 +116,15 @@ class BatchSource:
                 rng,
                 aug,
                 out_size=(S, S),
-                center=_crop_center(im0.shape[:2], b0, rng),
+                center=_crop_center(im0.shape[:2], b0, rng, on_box=z > 1),
+                gain=z,
             )
         else:
             im0, b0, c0 = self.load(i)
             lb = letterbox(im0, b0, S, scaleup=False)
-            img, b, c = random_affine(lb.image, lb.boxes, c0, rng, aug)
+            z = zoom_gain(rng, aug)
+            center = _crop_center(lb.image.shape[:2], lb.boxes, rng, on_box=True) if z > 1 else None
+            img, b, c = random_affine(lb.image, lb.boxes, c0, rng, aug, center=center, gain=z)
         img = random_hsv(img, rng, hgain=aug.hsv_h, sgain=aug.hsv_s, vgain=aug.hsv_v)
         if rng.random() < aug.fliplr:
             img, b = hflip(img, b)
@@ -135,11 +140,11 @@ class BatchSource:
 
 
 def _crop_center(
-    shape: tuple[int, ...], boxes: FloatArray, rng: np.random.Generator
+    shape: tuple[int, ...], boxes: FloatArray, rng: np.random.Generator, *, on_box: bool = False
 ) -> tuple[float, float]:
-    """A crop centre: a random box's centre half the time (when there are boxes), else uniform."""
+    """A crop centre: a random box's centre half the time (``on_box``: always), else uniform."""
     h, w = shape[0], shape[1]
-    if boxes.shape[0] and rng.random() < 0.5:
+    if boxes.shape[0] and (on_box or rng.random() < 0.5):
         x1, y1, x2, y2 = boxes[int(rng.integers(boxes.shape[0]))]
         return float(x1 + x2) / 2, float(y1 + y2) / 2
     return float(rng.uniform(0, w)), float(rng.uniform(0, h))

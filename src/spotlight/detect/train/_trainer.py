@@ -90,6 +90,17 @@ class TrainConfig(FrozenConfig):
     shear: float = Field(0.0, ge=0, le=45, description="Shear range, ± degrees.")
     fliplr: float = Field(0.5, ge=0, le=1, description="Probability of a left-right flip.")
     mosaic: float = Field(1.0, ge=0, le=1, description="Probability of a 4-image mosaic.")
+    zoom: float = Field(
+        1.0,
+        ge=1.0,
+        le=16.0,
+        description="Zoom-in augmentation: with probability zoom_prob a non-mosaic item is "
+        "scaled by a further log-uniform factor in [1, zoom] around a random object, so objects "
+        "appear larger than in any training image (close-ups, large inputs); 1: off.",
+    )
+    zoom_prob: float = Field(
+        0.5, ge=0, le=1, description="Probability of a zoom-in when zoom > 1."
+    )
     close_mosaic: int = Field(
         10, ge=0, description="Turn mosaic off for the last this-many epochs."
     )
@@ -429,6 +440,8 @@ def train(
         shear=cfg.shear,
         fliplr=cfg.fliplr,
         mosaic=cfg.mosaic,
+        zoom=cfg.zoom,
+        zoom_prob=cfg.zoom_prob,
     )
     n_warm = max(round(cfg.warmup_epochs * nb), 100) if cfg.warmup_epochs > 0 else -1
     info = {
