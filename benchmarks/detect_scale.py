@@ -15,7 +15,7 @@ Two sections:
   milliseconds per frame (this machine, 1 thread, shared).
 
 Seeds: the far views of ``--far-seed`` (default 1000, never used while building the tiling,
-which was tried on seeds 0–29); the real split is the model card's.
+which was tried on seeds 0–9); the real split is the model card's.
 
 Run: ``python benchmarks/detect_scale.py [--weights W.safetensors] [--baseline OLD.safetensors]
 [--far-views 60] [--far-seed 1000] [--sections real,far]``.
@@ -126,7 +126,7 @@ def _match(truth: np.ndarray, dets: list[Any]) -> tuple[int, int]:
     return int(used.sum()), false
 
 
-def far_section(det: Any, views: int, seed: int) -> dict[str, Any]:
+def far_section(det: Any, views: int, seed: int, variants: list[str]) -> dict[str, Any]:
     """Recall of the 12 px+ switches in 1920×1080 far views, per inference variant."""
     frames = [_far_view(seed + k) for k in range(views)]
     n_truth = sum(t.shape[0] for _, t in frames)
@@ -138,7 +138,8 @@ def far_section(det: Any, views: int, seed: int) -> dict[str, Any]:
         "shorter_side_px_median": float(np.median(sides)),
         "shorter_side_px_p10": float(np.percentile(sides, 10)),
     }
-    for name, kw in FAR_VARIANTS.items():
+    for name in variants:
+        kw = FAR_VARIANTS[name]
         found = false = 0
         small_found = small_n = 0
         t0 = time.perf_counter()
@@ -170,6 +171,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--far-views", type=int, default=60)
     ap.add_argument("--far-seed", type=int, default=1000)
     ap.add_argument("--sections", default="real,far")
+    ap.add_argument(
+        "--variants",
+        default=",".join(FAR_VARIANTS),
+        help=f"far-view variants of {list(FAR_VARIANTS)}",
+    )
+    ap.add_argument("--baseline-far", action="store_true", help="far views for the baseline too")
     ap.add_argument("--out", default="detect_scale")
     a = ap.parse_args(argv)
     import torch
@@ -192,11 +199,10 @@ def main(argv: list[str] | None = None) -> int:
                 for s, r in fig["real"].items()
             ]
             print_table(rows, title=f"{key}: real held-out photos (12 images, 21 boxes)")
-        if "far" in sections:
-            fig["far"] = far = far_section(det, a.far_views, a.far_seed)
-            rows = [
-                {"variant": n, **{k: round(v, 3) for k, v in far[n].items()}} for n in FAR_VARIANTS
-            ]
+        if "far" in sections and (key == "model" or a.baseline_far):
+            variants = a.variants.split(",")
+            fig["far"] = far = far_section(det, a.far_views, a.far_seed, variants)
+            rows = [{"variant": n, **{k: round(v, 3) for k, v in far[n].items()}} for n in variants]
             print_table(
                 rows,
                 title=f"{key}: far views 1920x1080, {far['switches']} switches >= 12 px "

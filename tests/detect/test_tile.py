@@ -121,3 +121,42 @@ def test_bad_tile_names_the_argument(default_detector: YoloDetector) -> None:
     with pytest.raises(InvalidInputError) as ei:
         default_detector.detect(rgb, tile=0)
     assert ei.value.argument == "tile"
+
+
+def _far_view(seed: int) -> tuple[np.ndarray, list[BBox]]:
+    """A 1920×1080 render of a wall 2.5–6 m away and its switch boxes of ≥ 12 px."""
+    import math
+
+    from spotlight.geometry import CameraIntrinsics
+    from spotlight.sim import SensorModel, random_wall_world, render
+    from spotlight.sim._views import random_camera_pose
+
+    rng = np.random.default_rng([25, seed])
+    world = random_wall_world(rng, n_switches=(2, 4), shelf_fraction=0.25)
+    f = 960 / math.tan(math.radians(float(rng.uniform(55.0, 75.0))) / 2)
+    K = CameraIntrinsics(f, f, 959.5, 539.5, 1920, 1080)
+    target = world.switches[int(rng.integers(len(world.switches)))].center
+    T = random_camera_pose(
+        target, (1.0, 0.0, 0.0), rng, distance=(2.5, 6.0), max_angle_deg=45.0, min_height=0.25
+    )
+    sensor = SensorModel(exposure=float(np.exp(rng.normal(0.0, 0.3))), rgb_noise=2.0)
+    out = render(world, T, K, rng=rng, sensor=sensor, min_pixels=20, with_depth=False)
+    boxes = [t.bbox.clip(1920, 1080) for t in out.truth if t.kind == "switch"]
+    return out.frame.rgb, [b for b in boxes if min(b.width, b.height) >= 12]
+
+
+def _found(truth: list[BBox], dets: list[Detection]) -> int:
+    return sum(any(d.bbox.iou(b) >= 0.5 for d in dets) for b in truth)
+
+
+def test_tiles_find_small_far_switches_the_letterboxed_pass_misses(
+    default_detector: YoloDetector,
+) -> None:
+    # seed 2 of the benchmark's tuning views: two switches of 14 and 16 px at 1920x1080
+    rgb, truth = _far_view(2)
+    assert len(truth) == 2
+    assert max(min(b.width, b.height) for b in truth) < 24
+    plain = default_detector.detect(rgb, imgsz=640)
+    tiled = default_detector.detect(rgb, imgsz=640, tile=640)
+    assert _found(truth, plain) == 0  # 3x smaller in a 640 letterbox: 5 px
+    assert _found(truth, tiled) == 2

@@ -98,9 +98,7 @@ class TrainConfig(FrozenConfig):
         "scaled by a further log-uniform factor in [1, zoom] around a random object, so objects "
         "appear larger than in any training image (close-ups, large inputs); 1: off.",
     )
-    zoom_prob: float = Field(
-        0.5, ge=0, le=1, description="Probability of a zoom-in when zoom > 1."
-    )
+    zoom_prob: float = Field(0.5, ge=0, le=1, description="Probability of a zoom-in when zoom > 1.")
     close_mosaic: int = Field(
         10, ge=0, description="Turn mosaic off for the last this-many epochs."
     )
