@@ -58,3 +58,25 @@ def test_distance_is_the_median_of_valid_depth() -> None:
     d[30:45] = 0.5
     g = RGBDFrame(f.rgb, d, f.intrinsics, np.eye(4))
     assert view_distance(g) == pytest.approx(2.0)
+
+
+class _Recorder:
+    """A detector that records the keyword arguments of each call and finds nothing."""
+
+    def __init__(self) -> None:
+        self.calls: list[dict[str, Any]] = []
+
+    def detect(self, rgb: Any, **kw: Any) -> list[Any]:
+        self.calls.append(kw)
+        return []
+
+
+@pytest.mark.parametrize(("depth", "tile"), [(3.0, 640), (0.3, None)], ids=["far", "near"])
+def test_pipeline_observe_tiles_the_far_view(depth: float, tile: int | None) -> None:
+    from spotlight.pipeline import Pipeline, PipelineConfig
+
+    rec = _Recorder()
+    pipe = Pipeline(PipelineConfig(), rec, vlm=None)  # type: ignore[arg-type]
+    pipe.observe(_frame(1080, 1920, depth), detect=PipelineConfig().locate_detect)
+    assert rec.calls[0].get("tile") == tile
+    assert rec.calls[0]["imgsz"] == 640
