@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 from spotlight._checks import check_positive
@@ -48,7 +49,9 @@ def connect_spot(
     errors = sdk().errors
     client = require("bosdyn.client", extra="spot")
     try:
-        bd_sdk = client.create_standard_sdk(client_name)
+        with warnings.catch_warnings():  # the SDK reads its root certificate with a deprecated
+            warnings.simplefilter("ignore", DeprecationWarning)  # importlib.resources call
+            bd_sdk = client.create_standard_sdk(client_name)
         if cert is not None:
             bd_sdk.cert = cert
         robot = bd_sdk.create_robot(hostname)
