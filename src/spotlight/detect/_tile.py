@@ -27,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from spotlight._typing import FloatArray, ImageU8
+from spotlight.detect.metrics import _iou_matrix, box_overlaps
 from spotlight.errors import InvalidInputError
 from spotlight.types import BBox, Detection
 
@@ -118,31 +119,9 @@ def _cut_flags(xyxy: FloatArray, win: Window, height: int, width: int) -> np.nda
 
 def _ios_matrix(a: FloatArray, b: FloatArray) -> FloatArray:
     """(N, M) intersection over the smaller area of ``xyxy`` boxes."""
-    w = np.clip(
-        np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None
-    )
-    h = np.clip(
-        np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None
-    )
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    inter, area_a, area_b = box_overlaps(a, b)
     smaller = np.minimum(area_a[:, None], area_b[None, :])
-    out: FloatArray = (w * h) / np.maximum(smaller, 1e-9)
-    return out
-
-
-def _iou_matrix(a: FloatArray, b: FloatArray) -> FloatArray:
-    """(N, M) IoU of ``xyxy`` boxes."""
-    w = np.clip(
-        np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None
-    )
-    h = np.clip(
-        np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None
-    )
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    inter = w * h
-    out: FloatArray = inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-9)
+    out: FloatArray = inter / np.maximum(smaller, 1e-9)
     return out
 
 

@@ -157,14 +157,19 @@ class DetectionMetrics:
         return out
 
 
-def _iou_matrix(a: FloatArray, b: FloatArray) -> FloatArray:
-    """(N, M) IoU of xyxy boxes ``a`` (N, 4) and ``b`` (M, 4)."""
+def box_overlaps(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(N, M) intersection areas of xyxy boxes ``a`` (N, 4) and ``b`` (M, 4), and their areas."""
     lt = np.maximum(a[:, None, :2], b[None, :, :2])
     rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
     wh = np.clip(rb - lt, 0.0, None)
-    inter = wh[..., 0] * wh[..., 1]
     area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
     area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    return wh[..., 0] * wh[..., 1], area_a, area_b
+
+
+def _iou_matrix(a: FloatArray, b: FloatArray) -> FloatArray:
+    """(N, M) IoU of xyxy boxes ``a`` (N, 4) and ``b`` (M, 4)."""
+    inter, area_a, area_b = box_overlaps(a, b)
     union = area_a[:, None] + area_b[None, :] - inter
     out: FloatArray = inter / np.maximum(union, 1e-12)
     return out
