@@ -1,6 +1,6 @@
 """Write docs/img/pose_protruding.png: why one RANSAC plane slices a proud plate, and the fix.
 
-Panels: (a) a side view of the points of one frame of ``tests/pose/_plates.py`` (a plate 10 mm
+Panels: (a) a side view of the points of one frame of ``benchmarks/_plates.py`` (a plate 10 mm
 proud, box sides moved ±15 %; seed 3 of the issue-case test) with the single RANSAC plane and
 the parallel layers; (b) the points' offsets along each normal; (c) single- and multi-view
 normal errors from ``benchmarks/results/pose_protruding.json`` (run ``pose_protruding.py``
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "tests" / "pose"))
+sys.path.insert(0, str(HERE))
 import _plates as plates  # noqa: E402
 
 from spotlight.geometry import orthonormal_basis  # noqa: E402

@@ -1,6 +1,6 @@
 """Pose on plates and knobs standing proud of the wall, from an independent RGB-D generator.
 
-Data: ``tests/pose/_plates.py`` (not the simulator's renderer): a plate 5–15 cm standing 0–20 mm
+Data: ``benchmarks/_plates.py`` (not the simulator's renderer): a plate 5–15 cm standing 0–20 mm
 proud (60 %), with a knob 10–30 mm (25 %) or a rocker 2–8 mm (15 %), seen from 0.3–1.5 m at up
 to 60° off the normal, with range- and angle-dependent depth noise, dropouts, stereo shadows and
 flying pixels; every box side moved by U(-15 %, +15 %) of the box size. Elements are drawn from
@@ -34,7 +34,6 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent / "tests" / "pose"))
 import _plates as plates  # noqa: E402
 from _common import print_table, write_result  # noqa: E402
 

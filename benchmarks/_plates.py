@@ -1,6 +1,7 @@
 """An independent RGB-D generator: switch plates and knobs standing proud of a wall.
 
-Written for tests and ``benchmarks/pose_protruding.py`` without any code of ``spotlight.sim``:
+Written for ``benchmarks/pose_protruding.py`` (the pose fit was tuned and reported on it) without
+any code of ``spotlight.sim`` or ``spotlight.testing``:
 the scene is ray-cast analytically (wall plane, the plate as a box with its side faces, an
 optional knob cylinder or rocker box on the plate) and the depth image gets a sensor model:
 
