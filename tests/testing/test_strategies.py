@@ -51,6 +51,12 @@ def test_invalid_intrinsics_are_refused(kwargs: dict[str, Any]) -> None:
         CameraIntrinsics(**kwargs)
 
 
+@given(sst.invalid_rgbd_frames())
+def test_invalid_frames_are_refused(kwargs: dict[str, Any]) -> None:
+    with pytest.raises(InvalidInputError):
+        RGBDFrame(**kwargs)
+
+
 @given(sst.invalid_transforms())
 def test_invalid_transforms_are_refused(matrix: np.ndarray) -> None:
     with pytest.raises(InvalidInputError):

@@ -34,6 +34,7 @@ __all__ = [
     "invalid_bboxes",
     "invalid_element_poses",
     "invalid_intrinsics",
+    "invalid_rgbd_frames",
     "invalid_transforms",
     "rgbd_frames",
     "transforms",
@@ -170,3 +171,27 @@ def invalid_transforms() -> st.SearchStrategy[np.ndarray]:
     sheared = np.eye(4)
     sheared[0, 1] = 0.5
     return st.sampled_from([reflected, scaled, bad_row, nan, sheared])
+
+
+def invalid_rgbd_frames() -> st.SearchStrategy[dict[str, Any]]:
+    """Keyword arguments of :class:`~spotlight.types.RGBDFrame` it refuses.
+
+    Mismatched sizes, a 3-D or boolean depth, integer depth without ``depth_scale``, a float
+    colour image, a non-rigid pose.
+    """
+    K = CameraIntrinsics.from_fov(8, 6, hfov_deg=60)
+    rgb = np.zeros((6, 8, 3), np.uint8)
+    depth = np.ones((6, 8), np.float32)
+    base = {"rgb": rgb, "depth": depth, "intrinsics": K, "T_world_camera": np.eye(4)}
+    bad: dict[str, list[Any]] = {
+        "depth": [
+            np.ones((6, 7), np.float32),
+            np.ones((6, 8, 1), np.float32),
+            np.ones((6, 8), bool),
+            np.ones((6, 8), np.uint16),
+        ],
+        "rgb": [np.zeros((5, 8, 3), np.uint8), np.zeros((6, 8, 3), np.float64)],
+        "intrinsics": [CameraIntrinsics.from_fov(16, 12, hfov_deg=60), "K"],
+        "T_world_camera": [np.diag([2.0, 2.0, 2.0, 1.0]), np.eye(3)],
+    }
+    return st.sampled_from([{**base, key: v} for key, values in bad.items() for v in values])
