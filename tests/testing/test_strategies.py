@@ -72,3 +72,7 @@ def test_strategies_shrink_to_minimal_examples() -> None:
     assert (K.width, K.height) == (101, 8)
     inverted = find(sst.invalid_bboxes(), lambda b: True)
     assert inverted == (0.0, 0.0, 0.0, 0.0)
+    T = find(sst.transforms(), lambda t: True)
+    assert list(T.translation) == [0.0, 0.0, 0.0]
+    frame = find(sst.rgbd_frames(), lambda f: True)
+    assert frame.shape == (8, 8)
