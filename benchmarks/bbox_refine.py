@@ -165,6 +165,27 @@ def sim_cases(n: int, seed: int, *, width: int = 1280, height: int = 720) -> lis
     return cases[:n]
 
 
+def subset_stats(before: np.ndarray, after: np.ndarray, idx: np.ndarray) -> dict[str, Any]:
+    """Mean IoU before and after and the share made worse, on the boxes ``idx`` selects."""
+    if not idx.any():
+        return {"n": 0, "iou_before": None, "iou_after": None, "worse": None}
+    return {
+        "n": int(idx.sum()),
+        "iou_before": float(before[idx].mean()),
+        "iou_after": float(after[idx].mean()),
+        "worse": float(np.mean(after[idx] < before[idx] - WORSE)),
+    }
+
+
+def group_stats(cases: list[Case], before: np.ndarray, after: np.ndarray) -> dict[str, Any]:
+    """:func:`subset_stats` per case group."""
+    groups = [c.group for c in cases]
+    return {
+        g: subset_stats(before, after, np.array([x == g for x in groups]))
+        for g in sorted(set(groups))
+    }
+
+
 def evaluate(
     cases: list[Case], boxes: list[BBox], kwargs: dict[str, Any]
 ) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
@@ -261,25 +282,12 @@ def main(argv: list[str] | None = None) -> int:
             figures["results"].setdefault(set_name, {})[name] = row
             rows.append({"set": set_name, "variant": name, **row})
             if name in ("default", "paper"):
-                groups: dict[str, Any] = {}
-                for g in sorted({c.group for c in cases}):
-                    idx = np.array([c.group == g for c in cases])
-                    groups[g] = {
-                        "n": int(idx.sum()),
-                        "iou_before": float(b[idx].mean()),
-                        "iou_after": float(a[idx].mean()),
-                        "worse": float(np.mean(a[idx] < b[idx] - WORSE)),
-                    }
+                groups = group_stats(cases, b, a)
                 if set_name == "sim":
                     dist = np.array([c.distance for c in cases])
                     for lo, hi in ((0.3, 0.8), (0.8, 1.4), (1.4, 2.0)):
                         idx = (dist >= lo) & (dist < hi + 1e-9)
-                        groups[f"distance {lo}-{hi} m"] = {
-                            "n": int(idx.sum()),
-                            "iou_before": float(b[idx].mean()) if idx.any() else None,
-                            "iou_after": float(a[idx].mean()) if idx.any() else None,
-                            "worse": float(np.mean(a[idx] < b[idx] - WORSE)) if idx.any() else None,
-                        }
+                        groups[f"distance {lo}-{hi} m"] = subset_stats(b, a, idx)
                 figures["per_group"].setdefault(set_name, {})[name] = groups
     k = min(100, len(sets["sim"]))
     figures["timing_interleaved_sim"] = interleaved_timing(sets["sim"][:k], perturbed["sim"][:k])

@@ -33,7 +33,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import print_table, write_result
 
-from bbox_refine import REAL, WORSE, Case, perturb, sim_cases
+from bbox_refine import REAL, WORSE, Case, group_stats, perturb, sim_cases
 from spotlight.bbox_refine import RefineConfig, refine_bbox
 from spotlight.testing import switch_image
 from spotlight.types import BBox
@@ -81,15 +81,7 @@ def evaluate(cases: list[Case], boxes: list[BBox], cfg: RefineConfig) -> dict[st
         after.append(case.truth.iou(res.box))
         fell += res.fell_back
     b, a = np.array(before), np.array(after)
-    groups = {}
-    for g in sorted({c.group for c in cases}):
-        idx = np.array([c.group == g for c in cases])
-        groups[g] = {
-            "n": int(idx.sum()),
-            "iou_before": float(b[idx].mean()),
-            "iou_after": float(a[idx].mean()),
-            "worse": float(np.mean(a[idx] < b[idx] - WORSE)),
-        }
+    groups = group_stats(cases, b, a)
     return {
         "n": len(cases),
         "iou_before": float(b.mean()),
