@@ -111,9 +111,13 @@ class FakeRobot:
         return self._outcomes(call)
 
 
-def _replay(items: Sequence[Any], name: str) -> Callable[[], Any]:
+def _replay(script: Iterable[Any], name: str, kind: type) -> Callable[[], Any]:
+    """Each call returns the next of ``script``'s items (all ``kind``); the last one repeats."""
+    items = list(script)
     if not items:
         raise InvalidInputError(f"{name}: expected at least one item", argument=name)
+    if not all(isinstance(item, kind) for item in items):
+        raise InvalidInputError(f"{name}: expected {kind.__name__} items", argument=name)
     state = {"i": 0}
 
     def next_item() -> Any:
@@ -138,10 +142,7 @@ def _frame_source(frames: RGBDFrame | Sequence[RGBDFrame] | FrameSource | None) 
         return lambda camera: frames
     if callable(frames):
         return frames
-    items = list(frames)
-    if not all(isinstance(f, RGBDFrame) for f in items):
-        raise InvalidInputError("frames: expected RGBDFrame items", argument="frames")
-    next_frame = _replay(items, "frames")
+    next_frame = _replay(frames, "frames", RGBDFrame)
     return lambda camera: next_frame()
 
 
@@ -152,10 +153,7 @@ def _outcome_source(
         return _success
     if callable(outcomes):
         return outcomes
-    items = list(outcomes)
-    if not all(isinstance(o, InteractionOutcome) for o in items):
-        raise InvalidInputError("outcomes: expected InteractionOutcome items", argument="outcomes")
-    next_outcome = _replay(items, "outcomes")
+    next_outcome = _replay(outcomes, "outcomes", InteractionOutcome)
     return lambda call: next_outcome()
 
 
