@@ -16,6 +16,16 @@ from spotlight.types import BBox, ElementPose, MotionPrimitive
 __all__ = ["assert_boxes_close", "assert_pose_close", "assert_primitives_equal"]
 
 
+def _fail_if(problems: list[str], what: str, actual: object, expected: object) -> None:
+    """Raise one AssertionError listing ``problems`` (if any) with both values."""
+    if problems:
+        raise AssertionError(
+            f"{what} differ: "
+            + "; ".join(problems)
+            + f"\n  actual:   {actual}\n  expected: {expected}"
+        )
+
+
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     cos = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
     return math.degrees(math.acos(max(-1.0, min(1.0, cos))))
@@ -45,12 +55,7 @@ def assert_pose_close(
         problems.append(f"centre off by {off_c * 1e3:.2f} mm (tolerance {tol_c * 1e3:g} mm)")
     if not off_a <= tol_a:
         problems.append(f"normal off by {off_a:.2f}° (tolerance {tol_a:g}°)")
-    if problems:
-        raise AssertionError(
-            "poses differ: "
-            + "; ".join(problems)
-            + f"\n  actual:   {actual}\n  expected: {expected}"
-        )
+    _fail_if(problems, "poses", actual, expected)
 
 
 def assert_boxes_close(
@@ -79,12 +84,7 @@ def assert_boxes_close(
         got = actual.iou(expected)
         if not got >= need:
             problems.append(f"IoU {got:.3f} < {need:g}")
-    if problems:
-        raise AssertionError(
-            "boxes differ: "
-            + "; ".join(problems)
-            + f"\n  actual:   {actual}\n  expected: {expected}"
-        )
+    _fail_if(problems, "boxes", actual, expected)
 
 
 def assert_primitives_equal(
